@@ -1,0 +1,16 @@
+//! Robot description for jetcodesign: the kinematic tree (links, joints, frames), URDF import,
+//! the built-in iRonCub-Mk3 description, meshes and mass properties, the 8 design parameters
+//! applied as geometric variations, and URDF/MJCF export.
+
+pub mod error;
+pub mod inertia;
+pub mod kinematics;
+pub mod params;
+pub mod robot;
+pub mod spatial;
+pub mod urdf;
+
+pub use error::ModelError;
+pub use inertia::Inertial;
+pub use params::{DesignParams, PARAMETERS, ParamSpec};
+pub use robot::{Geometry, Joint, JointKind, JointLimits, JointSpec, Link, MeshStretch, Robot, Visual};

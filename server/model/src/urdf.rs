@@ -1,0 +1,169 @@
+//! URDF import (via urdf-rs): any URDF with revolute/continuous/fixed joints, STL/OBJ meshes,
+//! `package://` URIs resolved against a given package root.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::error::ModelError;
+use crate::inertia::Inertial;
+use crate::robot::{Geometry, JointKind, JointLimits, JointSpec, Link, Robot, Visual};
+use crate::spatial::pose;
+
+/// iRonCub jet frame names, in the project's jet order (l_arm, r_arm, chest_l, chest_r).
+pub const IRONCUB_JETS: [&str; 4] = [
+    "l_arm_jet_turbine",
+    "r_arm_jet_turbine",
+    "chest_l_jet_turbine",
+    "chest_r_jet_turbine",
+];
+
+/// Reads a URDF file. Mesh filenames `package://P/...` resolve to `package_root/P/...`,
+/// relative ones against the URDF's folder. Jets, base frame and soles are filled in when the
+/// iRonCub names are present; otherwise set them on the returned robot.
+pub fn load_urdf(path: &Path, package_root: Option<&Path>) -> Result<Robot, ModelError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let base_dir = path.parent().unwrap_or(Path::new("."));
+    parse_urdf(&text, path, base_dir, package_root)
+}
+
+/// Parses URDF text; `source` only names the file in error messages.
+pub fn parse_urdf(
+    text: &str,
+    source: &Path,
+    base_dir: &Path,
+    package_root: Option<&Path>,
+) -> Result<Robot, ModelError> {
+    let err = |message: String| ModelError::Urdf {
+        path: source.to_path_buf(),
+        message,
+    };
+    let urdf = urdf_rs::read_from_string(text).map_err(|e| err(e.to_string()))?;
+    let mut links = Vec::with_capacity(urdf.links.len());
+    for l in &urdf.links {
+        let i = &l.inertial;
+        let o = pose(*i.origin.xyz, *i.origin.rpy);
+        let t = &i.inertia;
+        let tensor = Matrix3::new(t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz);
+        let values = [i.mass.value, t.ixx, t.iyy, t.izz, t.ixy, t.ixz, t.iyz];
+        if values.iter().any(|v| !v.is_finite()) || i.mass.value < 0.0 {
+            return Err(err(format!("link '{}' has a negative or non-finite inertial", l.name)));
+        }
+        let inertial = Inertial {
+            mass_kg: i.mass.value,
+            com_m: Vector3::zeros(),
+            inertia_kgm2: tensor,
+        }
+        .transformed(&o);
+        let mut visuals = Vec::new();
+        for v in &l.visual {
+            let geometry = match &v.geometry {
+                urdf_rs::Geometry::Box { size } => Geometry::Box {
+                    size_m: Vector3::from(**size),
+                },
+                urdf_rs::Geometry::Cylinder { radius, length } => Geometry::Cylinder {
+                    radius_m: *radius,
+                    length_m: *length,
+                },
+                urdf_rs::Geometry::Capsule { radius, length } => Geometry::Capsule {
+                    radius_m: *radius,
+                    length_m: *length,
+                },
+                urdf_rs::Geometry::Sphere { radius } => Geometry::Sphere { radius_m: *radius },
+                urdf_rs::Geometry::Mesh { filename, scale } => Geometry::Mesh {
+                    path: resolve_mesh_path(filename, base_dir, package_root)
+                        .map_err(|m| err(format!("link '{}': {m}", l.name)))?,
+                    scale: scale.map(|s| Vector3::from(*s)).unwrap_or(Vector3::repeat(1.0)),
+                    stretches: Vec::new(),
+                },
+            };
+            let rgba = v
+                .material
+                .as_ref()
+                .and_then(|m| m.color.as_ref())
+                .map(|c| *c.rgba)
+                .unwrap_or([0.7, 0.7, 0.72, 1.0]);
+            visuals.push(Visual {
+                origin: pose(*v.origin.xyz, *v.origin.rpy),
+                geometry,
+                rgba,
+            });
+        }
+        links.push(Link {
+            name: l.name.clone(),
+            inertial,
+            visuals,
+        });
+    }
+    let mut joints = Vec::with_capacity(urdf.joints.len());
+    for j in &urdf.joints {
+        let (kind, limits) = match j.joint_type {
+            urdf_rs::JointType::Revolute => (
+                JointKind::Revolute,
+                Some(JointLimits {
+                    lower_rad: j.limit.lower,
+                    upper_rad: j.limit.upper,
+                    effort: j.limit.effort,
+                    velocity: j.limit.velocity,
+                }),
+            ),
+            urdf_rs::JointType::Continuous => (JointKind::Revolute, None),
+            urdf_rs::JointType::Fixed => (JointKind::Fixed, None),
+            ref other => {
+                return Err(err(format!(
+                    "joint '{}' has unsupported type {other:?} (only revolute, continuous and fixed)",
+                    j.name
+                )));
+            }
+        };
+        if let Some(l) = limits {
+            if !(l.lower_rad <= l.upper_rad) {
+                return Err(err(format!("joint '{}' has lower limit above upper limit", j.name)));
+            }
+        }
+        joints.push(JointSpec {
+            name: j.name.clone(),
+            kind,
+            parent: j.parent.link.clone(),
+            child: j.child.link.clone(),
+            origin: pose(*j.origin.xyz, *j.origin.rpy),
+            axis: Vector3::from(*j.axis.xyz),
+            limits,
+            damping: j.dynamics.as_ref().map(|d| d.damping).unwrap_or(0.0),
+        });
+    }
+    let mut robot = Robot::from_parts(&urdf.name, links, joints)?;
+    if IRONCUB_JETS.iter().all(|n| robot.link_index(n).is_ok()) {
+        robot.jets = IRONCUB_JETS.iter().map(|s| s.to_string()).collect();
+    }
+    if robot.link_index("chest").is_ok() {
+        robot.base_frame = "chest".into();
+    }
+    robot.soles = ["l_sole", "r_sole"]
+        .iter()
+        .filter(|n| robot.link_index(n).is_ok())
+        .map(|s| s.to_string())
+        .collect();
+    Ok(robot)
+}
+
+/// Resolves a URDF mesh filename to a path on disk.
+pub fn resolve_mesh_path(
+    filename: &str,
+    base_dir: &Path,
+    package_root: Option<&Path>,
+) -> Result<PathBuf, String> {
+    if let Some(rest) = filename.strip_prefix("package://") {
+        let root = package_root.ok_or_else(|| {
+            format!("mesh '{filename}' uses package:// but no package root was given")
+        })?;
+        Ok(root.join(rest))
+    } else if let Some(rest) = filename.strip_prefix("file://") {
+        Ok(PathBuf::from(rest))
+    } else {
+        Ok(base_dir.join(filename))
+    }
+}
