@@ -13,4 +13,4 @@ pub mod urdf;
 pub use error::ModelError;
 pub use inertia::Inertial;
 pub use params::{DesignParams, PARAMETERS, ParamSpec};
-pub use robot::{Geometry, Joint, JointKind, JointLimits, JointSpec, Link, MeshStretch, Robot, Visual};
+pub use robot::{Geometry, Joint, JointKind, JointLimits, JointSpec, Link, MeshStretch, Robot, ServoGains, Visual};

@@ -128,6 +128,15 @@ pub struct Robot {
     pub soles: Vec<String>,
     /// Home posture by joint name (rad); joints not listed are at 0.
     pub home_posture: BTreeMap<String, f64>,
+    /// Position-servo gains by joint name (the plant's PD servos and the MJCF actuators).
+    pub servos: BTreeMap<String, ServoGains>,
+}
+
+/// Gains of a joint's position servo: torque = kp (q_cmd − q) − kv q̇.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ServoGains {
+    pub kp_nm_per_rad: f64,
+    pub kv_nms_per_rad: f64,
 }
 
 impl Robot {
@@ -223,6 +232,7 @@ impl Robot {
             base_frame: String::new(),
             soles: Vec::new(),
             home_posture: BTreeMap::new(),
+            servos: BTreeMap::new(),
         })
     }
 
