@@ -1,0 +1,310 @@
+//! A whole flight: trim, the closed loop (MPC at its period, physics at 1 ms), stop conditions,
+//! objectives, diagnostics and the replay log.
+
+use std::time::Instant;
+
+use nalgebra::{SVector, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use jc_model::Robot;
+use jc_model::kinematics::Posture;
+
+use crate::jets::{JetModel, JetState, NUM_JETS};
+use crate::mpc::controller::{Measurement, Mpc, MpcConfig};
+use crate::mpc::model::NS;
+use crate::mpc::weights::WeightMultipliers;
+use crate::mpc::MpcError;
+use crate::objectives::{OBJECTIVE_DT_S, ObjectiveAccumulator, ObjectiveSample, Objectives, thrust_power_w};
+use crate::plant::{ARM_JOINTS, JetDrive, PHYSICS_DT_S, Plant, PlantError};
+use crate::qp::{QpSolver, QpStatus};
+use crate::trajectory::Track;
+use crate::trim::{TrimError, solve_trim};
+
+/// CoM error (m) beyond which a flight has failed.
+pub const MAX_COM_ERROR_M: f64 = 2.5;
+
+/// A horizontal push on the chest (tests of disturbance rejection).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Push {
+    pub start_s: f64,
+    pub duration_s: f64,
+    pub force_world_n: [f64; 3],
+}
+
+/// What to fly and how.
+#[derive(Debug, Clone)]
+pub struct FlightSettings {
+    pub track: Track,
+    pub weights: WeightMultipliers,
+    pub mpc_period_s: f64,
+    /// Replay log rate (Hz); `None` for no log.
+    pub log_rate_hz: Option<f64>,
+    pub push: Option<Push>,
+    /// Flight duration (s); defaults to the track's end.
+    pub duration_s: Option<f64>,
+}
+
+/// Errors that prevent a flight from starting (a failed flight is a result, not an error).
+#[derive(Debug, thiserror::Error)]
+pub enum FlightError {
+    #[error(transparent)]
+    Trim(#[from] TrimError),
+    #[error(transparent)]
+    Plant(#[from] PlantError),
+    #[error(transparent)]
+    Mpc(#[from] MpcError),
+    #[error("flight settings: {0}")]
+    Settings(String),
+}
+
+/// Everything kept with an evaluation besides the objectives.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Diagnostics {
+    pub feasible: bool,
+    pub failure_reason: Option<String>,
+    /// Flown fraction of the track's duration plus the fraction of failed QP solves.
+    pub violation: f64,
+    pub flown_s: f64,
+    pub max_com_error_m: f64,
+    pub qp_solves: u64,
+    pub qp_failures: u64,
+    pub max_solve_s: f64,
+    pub mean_solve_s: f64,
+    pub peak_thrust_n: f64,
+    pub mean_thrust_n: f64,
+    pub throttle_limit_s: f64,
+    pub joint_limit_hits: u64,
+    pub wall_s: f64,
+    pub realtime_factor: f64,
+    pub physics_s: f64,
+    pub linearisation_s: f64,
+    pub qp_s: f64,
+}
+
+/// One replay sample.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LogSample {
+    pub time_s: f64,
+    pub base_position_m: [f64; 3],
+    pub base_quat_wxyz: [f64; 4],
+    pub joint_positions_rad: Vec<f64>,
+    pub thrusts_n: [f64; NUM_JETS],
+    pub throttles_pct: [f64; NUM_JETS],
+    pub com_m: [f64; 3],
+    pub com_ref_m: [f64; 3],
+}
+
+/// The replay log of a flight (root_link pose, joints in `joint_names` order).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct FlightLog {
+    pub joint_names: Vec<String>,
+    pub samples: Vec<LogSample>,
+}
+
+/// Result of one flight.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FlightResult {
+    /// Objectives over the flown part (None when not even one sample was taken).
+    pub objectives: Option<Objectives>,
+    pub diagnostics: Diagnostics,
+    pub log: Option<FlightLog>,
+}
+
+/// The home posture of a robot as a name → angle map.
+pub fn home_posture(robot: &Robot) -> Posture {
+    robot.home_posture.clone()
+}
+
+/// Builds the plant at the airborne trim: home posture, zero velocity, root CoM at the origin.
+pub fn trimmed_plant(robot: &Robot) -> Result<(Plant, [f64; NUM_JETS]), FlightError> {
+    let posture = home_posture(robot);
+    let trim = solve_trim(robot, &posture, 9.81)?;
+    let joints = robot.home_configuration();
+    let root = trim.root_pose(Vector3::zeros());
+    let jets = trim.thrusts_n.map(|t| JetState { thrust_n: t, rate_n_per_s: 0.0 });
+    let mut plant = Plant::new(robot, &root, &joints, jets)?;
+    // Put the CoM at the world origin so track offsets are world positions.
+    let com = plant.state()?.com_m;
+    let mut q = plant.q.clone();
+    for k in 0..3 {
+        q[k] -= com[k];
+    }
+    plant.q = q;
+    Ok((plant, trim.thrusts_n))
+}
+
+fn measurement(plant: &mut Plant, thrusts_for_lambda: &[f64; NUM_JETS]) -> Result<Measurement, PlantError> {
+    let m = plant.operating_point(thrusts_for_lambda)?;
+    Ok(Measurement {
+        time_s: plant.time_s,
+        com_m: m.com_m,
+        linear_momentum_body: m.linear_momentum_body,
+        rpy: m.op.rpy,
+        angular_momentum_body: m.angular_momentum_body,
+        jets: plant.jets,
+        arm_joints_rad: m.arm_joints_rad,
+        alpha_g: 1.0,
+        op: m.op,
+    })
+}
+
+/// Flies `robot` along the track with the MPC on `solver`.
+pub fn fly<S: QpSolver>(robot: &Robot, settings: &FlightSettings, solver: S) -> Result<FlightResult, FlightError> {
+    let started = Instant::now();
+    let (mut plant, trim_thrusts) = trimmed_plant(robot)?;
+    let jet_model = JetModel::lab();
+    let mut throttle = [0.0; NUM_JETS];
+    for j in 0..NUM_JETS {
+        throttle[j] = jet_model
+            .steady_throttle_pct(trim_thrusts[j])
+            .map_err(|e| FlightError::Settings(format!("trim thrust of jet {j}: {e}")))?;
+    }
+    plant.drive = JetDrive::Throttle(throttle);
+    let mut lower = SVector::<f64, NS>::zeros();
+    let mut upper = SVector::<f64, NS>::zeros();
+    for (c, name) in ARM_JOINTS.iter().enumerate() {
+        let j = &robot.joints[robot.joint_index(name).map_err(|e| FlightError::Settings(e.to_string()))?];
+        let l = j
+            .limits
+            .ok_or_else(|| FlightError::Settings(format!("arm joint {name} has no limits")))?;
+        lower[c] = l.lower_rad;
+        upper[c] = l.upper_rad;
+    }
+    let config = MpcConfig {
+        period_s: settings.mpc_period_s,
+        weights: settings.weights,
+        arm_lower_rad: lower,
+        arm_upper_rad: upper,
+    };
+    let start = measurement(&mut plant, &trim_thrusts)?;
+    let mut mpc = Mpc::new(config, solver, &start, throttle)?;
+    let steps_per_tick = (settings.mpc_period_s / PHYSICS_DT_S).round() as usize;
+    let duration = settings.duration_s.unwrap_or(settings.track.end_time_s());
+    if !(duration.is_finite() && duration > 0.0) {
+        return Err(FlightError::Settings(format!("flight duration {duration} s must be positive")));
+    }
+    let total_ticks = (duration / settings.mpc_period_s).round() as u64;
+    let objective_every = (OBJECTIVE_DT_S / settings.mpc_period_s).round() as u64;
+    let log_every = settings
+        .log_rate_hz
+        .map(|hz| ((1.0 / hz) / settings.mpc_period_s).floor().max(1.0) as u64);
+    let joint_names = plant.model.joint_names.clone();
+    let mut log = log_every.map(|_| FlightLog {
+        joint_names: joint_names.clone(),
+        samples: Vec::with_capacity((duration * settings.log_rate_hz.unwrap_or(0.0)) as usize + 2),
+    });
+
+    let mut acc = ObjectiveAccumulator::new();
+    let mut d = Diagnostics::default();
+    let mut thrust_sum = 0.0;
+    let mut thrust_samples = 0u64;
+    let mut failure: Option<String> = None;
+    let (mut t_phys, mut t_lin, mut t_qp) = (0.0, 0.0, 0.0);
+    let mut solve_sum = 0.0;
+    let mut ticks_done = 0u64;
+    for tick in 0..total_ticks {
+        let t0 = Instant::now();
+        let thrusts = plant.thrusts_n();
+        let m = measurement(&mut plant, &thrusts)?;
+        let com_ref = mpc.com_reference(&settings.track, m.time_s);
+        let err = (m.com_m - com_ref).norm();
+        d.max_com_error_m = d.max_com_error_m.max(err);
+        if !err.is_finite() || !plant.q.iter().all(|x| x.is_finite()) {
+            failure = Some(format!("non-finite state at t = {:.2} s", m.time_s));
+            break;
+        }
+        if err > MAX_COM_ERROR_M {
+            failure = Some(format!("CoM error {:.2} m above {MAX_COM_ERROR_M} m at t = {:.2} s", err, m.time_s));
+            break;
+        }
+        if tick % objective_every == 0 {
+            let s = plant.state()?;
+            let power = thrust_power_w(&thrusts, &s.jet_positions_m, &s.jet_axes, &s.base_position_m, &s.base_velocity_m_s, &s.base_omega_world)
+                .unwrap_or(f64::NAN);
+            let sample = ObjectiveSample { time_s: m.time_s, com_m: m.com_m.into(), com_ref_m: com_ref.into(), thrust_power_w: power };
+            if acc.push(&sample).is_err() {
+                failure = Some(format!("non-finite objective sample at t = {:.2} s", m.time_s));
+                break;
+            }
+        }
+        if let (Some(every), Some(log)) = (log_every, log.as_mut()) {
+            if tick % every == 0 {
+                log.samples.push(log_sample(&plant, m.com_m, com_ref, mpc.commands().throttle_pct));
+            }
+        }
+        let t1 = Instant::now();
+        t_lin += (t1 - t0).as_secs_f64();
+        let report = mpc.tick(&m, &settings.track);
+        let t2 = Instant::now();
+        t_qp += (t2 - t1).as_secs_f64();
+        d.qp_solves += 1;
+        solve_sum += report.solve_time_s;
+        d.max_solve_s = d.max_solve_s.max(report.solve_time_s);
+        if report.status != QpStatus::Solved {
+            d.qp_failures += 1;
+        }
+        let cmd = *mpc.commands();
+        for (c, &k) in plant.arm_joint_indices().clone().iter().enumerate() {
+            let target = cmd.arm_joint_targets_rad[c];
+            plant.joint_targets[k] = target;
+            let j = &robot.joints[robot.joint_index(ARM_JOINTS[c]).expect("checked above")];
+            if let Some(l) = j.limits {
+                if target <= l.lower_rad + 1e-9 || target >= l.upper_rad - 1e-9 {
+                    d.joint_limit_hits += 1;
+                }
+            }
+        }
+        plant.drive = JetDrive::Throttle(cmd.throttle_pct);
+        if cmd.throttle_pct.iter().any(|&u| u <= 1e-6 || u >= 100.0 - 1e-6) {
+            d.throttle_limit_s += settings.mpc_period_s;
+        }
+        if let Some(p) = settings.push {
+            let active = m.time_s >= p.start_s && m.time_s < p.start_s + p.duration_s;
+            plant.push_force_world = if active { Vector3::from(p.force_world_n) } else { Vector3::zeros() };
+        }
+        for _ in 0..steps_per_tick {
+            plant.step()?;
+        }
+        for t in plant.thrusts_n() {
+            d.peak_thrust_n = d.peak_thrust_n.max(t);
+            thrust_sum += t;
+            thrust_samples += 1;
+        }
+        t_phys += t2.elapsed().as_secs_f64();
+        ticks_done += 1;
+    }
+    d.flown_s = ticks_done as f64 * settings.mpc_period_s;
+    d.mean_solve_s = if d.qp_solves > 0 { solve_sum / d.qp_solves as f64 } else { 0.0 };
+    d.mean_thrust_n = if thrust_samples > 0 { thrust_sum / thrust_samples as f64 } else { 0.0 };
+    d.qp_failures = d.qp_failures.max(mpc.qp_failures);
+    if failure.is_none() && d.qp_failures > 0 {
+        failure = Some(format!("{} QP solves failed", d.qp_failures));
+    }
+    let failed_fraction = 1.0 - (d.flown_s / duration).min(1.0);
+    let qp_fraction = if d.qp_solves > 0 { d.qp_failures as f64 / d.qp_solves as f64 } else { 1.0 };
+    d.violation = failed_fraction + qp_fraction;
+    d.feasible = failure.is_none();
+    d.failure_reason = failure;
+    d.wall_s = started.elapsed().as_secs_f64();
+    d.realtime_factor = d.flown_s / d.wall_s.max(1e-12);
+    d.physics_s = t_phys;
+    d.linearisation_s = t_lin;
+    d.qp_s = t_qp;
+    let objectives = acc.finish(OBJECTIVE_DT_S).ok();
+    Ok(FlightResult { objectives, diagnostics: d, log })
+}
+
+fn log_sample(plant: &Plant, com: Vector3<f64>, com_ref: Vector3<f64>, throttles: [f64; NUM_JETS]) -> LogSample {
+    let q = plant.q.as_slice();
+    let quat = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[6], q[3], q[4], q[5]));
+    LogSample {
+        time_s: plant.time_s,
+        base_position_m: [q[0], q[1], q[2]],
+        base_quat_wxyz: [quat.w, quat.i, quat.j, quat.k],
+        joint_positions_rad: (0..plant.model.n_joints).map(|k| plant.joint_position(k)).collect(),
+        thrusts_n: plant.thrusts_n(),
+        throttles_pct: throttles,
+        com_m: com.into(),
+        com_ref_m: com_ref.into(),
+    }
+}

@@ -1,0 +1,164 @@
+//! The MPC's prediction model: the 27-state momentum dynamics linearised at the measured state
+//! (lab-mpc-reference §1.2–1.4), continuous time, frozen over the horizon.
+
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use crate::jets::JetLinearisation;
+
+/// State size: CoM (3), linear momentum (3), rpy (3), angular momentum (3), thrusts (4),
+/// thrust rates (4), CoM error integral (3), rpy error integral (3), gravity scale α_g (1).
+pub const NX: usize = 27;
+/// Joint-increment inputs (arm joints).
+pub const NS: usize = 8;
+/// Jet auxiliary inputs.
+pub const NV: usize = 4;
+
+/// Offsets of the state blocks.
+pub mod idx {
+    pub const COM: usize = 0;
+    pub const LIN_MOM: usize = 3;
+    pub const RPY: usize = 6;
+    pub const ANG_MOM: usize = 9;
+    pub const THRUST: usize = 12;
+    pub const THRUST_RATE: usize = 16;
+    pub const COM_ERR: usize = 20;
+    pub const RPY_ERR: usize = 23;
+    pub const ALPHA_G: usize = 26;
+}
+
+pub type StateMatrix = SMatrix<f64, NX, NX>;
+pub type JointInputMatrix = SMatrix<f64, NX, NS>;
+pub type ThrottleInputMatrix = SMatrix<f64, NX, NV>;
+pub type StateVector = SVector<f64, NX>;
+
+/// Everything the prediction model needs from the measured robot state (chest = body frame B).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OperatingPoint {
+    pub mass_kg: f64,
+    /// World-from-chest rotation R.
+    pub rotation: Matrix3<f64>,
+    /// Chest angular velocity in chest axes.
+    pub omega_body: Vector3<f64>,
+    /// Locked inertia about the CoM in chest axes.
+    pub inertia_body: Matrix3<f64>,
+    /// Current (wrapped) chest roll, pitch, yaw.
+    pub rpy: Vector3<f64>,
+    /// Thrust map A_B: per jet [a_i ; r_i × a_i] in chest axes (rows: force 0..3, torque 3..6).
+    pub thrust_map: SMatrix<f64, 6, NV>,
+    /// Λ = ∂(A_B(s) T₀)/∂s over the 8 arm joints (rows: force, torque).
+    pub joint_map: SMatrix<f64, 6, NS>,
+    pub jets: [JetLinearisation; NV],
+    /// World gravity vector.
+    pub gravity: Vector3<f64>,
+}
+
+/// Continuous-time x' = A x + B_s Δs + B_v v + c.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContinuousModel {
+    pub a: StateMatrix,
+    pub b_joint: JointInputMatrix,
+    pub b_throttle: ThrottleInputMatrix,
+    pub c: StateVector,
+}
+
+impl ContinuousModel {
+    /// An all-zero model (preallocated, filled by `linearise`).
+    pub fn zeros() -> Self {
+        Self {
+            a: StateMatrix::zeros(),
+            b_joint: JointInputMatrix::zeros(),
+            b_throttle: ThrottleInputMatrix::zeros(),
+            c: StateVector::zeros(),
+        }
+    }
+}
+
+/// W⁻¹(φ): body angular velocity → rpy rates for R = Rz(yaw) Ry(pitch) Rx(roll).
+pub fn rpy_rate_from_body_rate(rpy: &Vector3<f64>) -> Matrix3<f64> {
+    let (sr, cr) = rpy.x.sin_cos();
+    let (sp, cp) = rpy.y.sin_cos();
+    let tp = sp / cp;
+    Matrix3::new(1.0, sr * tp, cr * tp, 0.0, cr, -sr, 0.0, sr / cp, cr / cp)
+}
+
+fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// Fills `out` with the model linearised at `op`, for CoM reference `com_ref_now` and rpy
+/// reference `rpy_ref` (what the integral states accumulate against).
+pub fn linearise(op: &OperatingPoint, com_ref_now: &Vector3<f64>, rpy_ref: &Vector3<f64>, out: &mut ContinuousModel) {
+    use idx::*;
+    out.a.fill(0.0);
+    out.b_joint.fill(0.0);
+    out.b_throttle.fill(0.0);
+    out.c.fill(0.0);
+    let m = op.mass_kg;
+    let s_omega = skew(&op.omega_body);
+    // ṗ = R l / m
+    out.a.fixed_view_mut::<3, 3>(COM, LIN_MOM).copy_from(&(op.rotation / m));
+    // l̇ = −S(ω) l + A_lin T + Λ_lin Δs + α_g m Rᵀ g
+    out.a.fixed_view_mut::<3, 3>(LIN_MOM, LIN_MOM).copy_from(&(-s_omega));
+    out.a
+        .fixed_view_mut::<3, 4>(LIN_MOM, THRUST)
+        .copy_from(&op.thrust_map.fixed_view::<3, 4>(0, 0));
+    out.a
+        .fixed_view_mut::<3, 1>(LIN_MOM, ALPHA_G)
+        .copy_from(&(op.rotation.transpose() * op.gravity * m));
+    // φ̇ = W⁻¹ I⁻¹ k (joint-motion term dropped, as the lab)
+    let inertia_inv = op.inertia_body.try_inverse().unwrap_or_else(Matrix3::zeros);
+    out.a
+        .fixed_view_mut::<3, 3>(RPY, ANG_MOM)
+        .copy_from(&(rpy_rate_from_body_rate(&op.rpy) * inertia_inv));
+    // k̇ = −S(ω) k + A_ang T + Λ_ang Δs
+    out.a.fixed_view_mut::<3, 3>(ANG_MOM, ANG_MOM).copy_from(&(-s_omega));
+    out.a
+        .fixed_view_mut::<3, 4>(ANG_MOM, THRUST)
+        .copy_from(&op.thrust_map.fixed_view::<3, 4>(3, 0));
+    out.b_joint.fixed_view_mut::<6, 8>(LIN_MOM, 0).rows_mut(0, 3).copy_from(&op.joint_map.fixed_view::<3, 8>(0, 0));
+    out.b_joint.fixed_view_mut::<3, 8>(ANG_MOM, 0).copy_from(&op.joint_map.fixed_view::<3, 8>(3, 0));
+    // Thrust dynamics, per jet.
+    for (i, jet) in op.jets.iter().enumerate() {
+        out.a[(THRUST + i, THRUST_RATE + i)] = 1.0;
+        out.a[(THRUST_RATE + i, THRUST + i)] = jet.h_thrust;
+        out.a[(THRUST_RATE + i, THRUST_RATE + i)] = jet.h_rate;
+        out.b_throttle[(THRUST_RATE + i, i)] = jet.input_gain;
+        out.c[THRUST_RATE + i] = jet.affine;
+    }
+    // Error "integrals" against the current references.
+    for k in 0..3 {
+        out.a[(COM_ERR + k, COM + k)] = 1.0;
+        out.c[COM_ERR + k] = -com_ref_now[k];
+        out.a[(RPY_ERR + k, RPY + k)] = 1.0;
+        out.c[RPY_ERR + k] = -rpy_ref[k];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rpy_rate_map_inverts_the_body_rate_map() {
+        let rpy: Vector3<f64> = Vector3::new(0.2, -0.4, 1.0);
+        let (sr, cr) = rpy.x.sin_cos();
+        let (sp, cp) = rpy.y.sin_cos();
+        // W: rpy rates → body rates (ZYX).
+        let w = Matrix3::new(1.0, 0.0, -sp, 0.0, cr, sr * cp, 0.0, -sr, cr * cp);
+        let prod = rpy_rate_from_body_rate(&rpy) * w;
+        assert!((prod - Matrix3::identity()).norm() < 1e-12);
+    }
+
+    #[test]
+    fn body_rate_map_matches_finite_differences_of_the_rotation() {
+        // ω_body = Rᵀ Ṙ (vee); with R(φ) = Rz Ry Rx, φ̇ = W⁻¹ ω_body.
+        let rpy: Vector3<f64> = Vector3::new(0.3, 0.2, -0.7);
+        let rate = Vector3::new(0.5, -0.2, 0.9);
+        let rot = |p: Vector3<f64>| nalgebra::Rotation3::from_euler_angles(p.x, p.y, p.z).into_inner();
+        let h = 1e-6;
+        let rdot = (rot(rpy + rate * h) - rot(rpy - rate * h)) / (2.0 * h);
+        let s = rot(rpy).transpose() * rdot;
+        let omega = Vector3::new(s[(2, 1)], s[(0, 2)], s[(1, 0)]);
+        let back = rpy_rate_from_body_rate(&rpy) * omega;
+        assert!((back - rate).norm() < 1e-8, "{back} vs {rate}");
+    }
+}

@@ -1,0 +1,360 @@
+//! The simulated robot (the plant): the full floating-base multibody with all joints on PD
+//! servos, joint and base damping, jets whose thrust acts at their frames along −z, integrated
+//! at 1 ms by semi-implicit Euler on ABA. Allocation-free after construction.
+
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, SMatrix, SVector, Vector3};
+
+use jc_dynamics::{
+    Data, DynamicsError, ExternalForces, Model, ReferenceFrame, aba_with_armature, centroidal_momentum, centroidal_momentum_matrix,
+    com_jacobian, forward_kinematics, frame_com_offset_jacobian, frame_placement, frame_velocity,
+    relative_frame_jacobian, JOINT_Q_OFFSET, JOINT_V_OFFSET,
+};
+use jc_model::Robot;
+
+use crate::jets::{JetLinearisation, JetModel, JetState, NUM_JETS};
+use crate::mpc::model::{NS, NV, OperatingPoint};
+
+/// The 8 joints the MPC moves, in its input order.
+pub const ARM_JOINTS: [&str; NS] = [
+    "l_shoulder_pitch",
+    "l_shoulder_roll",
+    "l_shoulder_yaw",
+    "l_elbow",
+    "r_shoulder_pitch",
+    "r_shoulder_roll",
+    "r_shoulder_yaw",
+    "r_elbow",
+];
+
+/// Viscous damping on the 6 base DoF (as the lab's MuJoCo free joint), N·s/m and N·m·s/rad.
+pub const BASE_DAMPING: f64 = 2.0;
+/// Physics step (s).
+pub const PHYSICS_DT_S: f64 = 0.001;
+
+/// How the jets are driven.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum JetDrive {
+    /// Throttle commands (%) through the jet dynamics (closed loop).
+    Throttle([f64; NUM_JETS]),
+    /// Thrusts held fixed (N) (open-loop plant runs).
+    FixedThrust([f64; NUM_JETS]),
+}
+
+/// Errors building or running the plant.
+#[derive(Debug, thiserror::Error)]
+pub enum PlantError {
+    #[error(transparent)]
+    Dynamics(#[from] DynamicsError),
+    #[error("robot has no servo gains for joint '{0}'")]
+    NoServo(String),
+    #[error("robot must name 4 jets and a base frame")]
+    Roles,
+}
+
+/// The plant's state and workspace.
+pub struct Plant {
+    pub model: Model,
+    pub data: Data,
+    pub q: DVector<f64>,
+    pub v: DVector<f64>,
+    pub time_s: f64,
+    /// Joint position commands in configuration order (rad).
+    pub joint_targets: DVector<f64>,
+    pub jets: [JetState; NUM_JETS],
+    pub drive: JetDrive,
+    /// An extra force on the base frame's origin, world axes (pushes in tests).
+    pub push_force_world: Vector3<f64>,
+    jet_model: JetModel,
+    kp: DVector<f64>,
+    kv: DVector<f64>,
+    damping: DVector<f64>,
+    lower: DVector<f64>,
+    upper: DVector<f64>,
+    tau: DVector<f64>,
+    armature: DVector<f64>,
+    q_lin: DVector<f64>,
+    fext: ExternalForces,
+    jet_frames: [usize; NUM_JETS],
+    base_frame: usize,
+    arm_joints: [usize; NS],
+    jac_rel: DMatrix<f64>,
+    jac_base: DMatrix<f64>,
+}
+
+/// The MPC's operating point with the measured CoM, momentum (chest axes) and arm angles.
+#[derive(Debug, Clone, Copy)]
+pub struct OperatingMeasurement {
+    pub op: OperatingPoint,
+    pub com_m: Vector3<f64>,
+    pub linear_momentum_body: Vector3<f64>,
+    pub angular_momentum_body: Vector3<f64>,
+    pub arm_joints_rad: SVector<f64, NS>,
+}
+
+/// A measured snapshot of the plant for the controller and the logs (world axes unless stated).
+#[derive(Debug, Clone, Copy)]
+pub struct PlantState {
+    pub com_m: Vector3<f64>,
+    pub com_velocity_m_s: Vector3<f64>,
+    pub base_rotation: Matrix3<f64>,
+    pub base_position_m: Vector3<f64>,
+    pub base_velocity_m_s: Vector3<f64>,
+    pub base_omega_world: Vector3<f64>,
+    pub jet_positions_m: [Vector3<f64>; NUM_JETS],
+    /// Direction of each thrust force (frame −z) in world.
+    pub jet_axes: [Vector3<f64>; NUM_JETS],
+}
+
+impl Plant {
+    /// Builds the plant of a robot at a root pose and joint posture (configuration order), at rest.
+    pub fn new(robot: &Robot, root: &Isometry3<f64>, joints: &[f64], jets: [JetState; NUM_JETS]) -> Result<Self, PlantError> {
+        let model = Model::from_robot(robot)?;
+        let data = Data::new(&model);
+        let q = model.configuration(root, joints)?;
+        let n = model.n_joints;
+        let mut kp = DVector::zeros(n);
+        let mut kv = DVector::zeros(n);
+        let mut damping = DVector::zeros(n);
+        let mut lower = DVector::from_element(n, f64::NEG_INFINITY);
+        let mut upper = DVector::from_element(n, f64::INFINITY);
+        for k in 0..n {
+            let name = &model.joint_names[k];
+            let servo = robot.servos.get(name).ok_or_else(|| PlantError::NoServo(name.clone()))?;
+            kp[k] = servo.kp_nm_per_rad;
+            kv[k] = servo.kv_nms_per_rad;
+            damping[k] = model.joint_damping[k];
+            if let Some(l) = model.joint_limits[k] {
+                lower[k] = l.lower_rad;
+                upper[k] = l.upper_rad;
+            }
+        }
+        if robot.jets.len() != NUM_JETS || robot.base_frame.is_empty() {
+            return Err(PlantError::Roles);
+        }
+        let mut jet_frames = [0; NUM_JETS];
+        for (k, name) in robot.jets.iter().enumerate() {
+            jet_frames[k] = model.frame_index(name)?;
+        }
+        let base_frame = model.frame_index(&robot.base_frame)?;
+        let mut arm_joints = [0; NS];
+        for (k, name) in ARM_JOINTS.iter().enumerate() {
+            arm_joints[k] = model.joint_index(name)?;
+        }
+        let nv = model.nv;
+        let fext = ExternalForces::new(&model);
+        Ok(Self {
+            v: DVector::zeros(nv),
+            joint_targets: DVector::from_column_slice(joints),
+            jets,
+            drive: JetDrive::FixedThrust([jets[0].thrust_n, jets[1].thrust_n, jets[2].thrust_n, jets[3].thrust_n]),
+            push_force_world: Vector3::zeros(),
+            jet_model: JetModel::lab(),
+            tau: DVector::zeros(nv),
+            armature: DVector::zeros(n),
+            q_lin: q.clone(),
+            jac_rel: DMatrix::zeros(6, nv),
+            jac_base: DMatrix::zeros(3, nv),
+            time_s: 0.0,
+            kp,
+            kv,
+            damping,
+            lower,
+            upper,
+            fext,
+            jet_frames,
+            base_frame,
+            arm_joints,
+            q,
+            model,
+            data,
+        })
+    }
+
+    /// Configuration indices of the MPC's arm joints.
+    pub fn arm_joint_indices(&self) -> &[usize; NS] {
+        &self.arm_joints
+    }
+
+    /// Joint angle (rad) of configuration joint `k`.
+    pub fn joint_position(&self, k: usize) -> f64 {
+        self.q[JOINT_Q_OFFSET + k]
+    }
+
+    /// Current thrusts (N).
+    pub fn thrusts_n(&self) -> [f64; NUM_JETS] {
+        [self.jets[0].thrust_n, self.jets[1].thrust_n, self.jets[2].thrust_n, self.jets[3].thrust_n]
+    }
+
+    /// One physics step.
+    pub fn step(&mut self) -> Result<(), PlantError> {
+        let dt = PHYSICS_DT_S;
+        match self.drive {
+            JetDrive::Throttle(u) => self.jet_model.step_all(&mut self.jets, &u, dt),
+            JetDrive::FixedThrust(t) => {
+                for (j, &t) in self.jets.iter_mut().zip(&t) {
+                    j.thrust_n = t.clamp(0.0, 250.0);
+                    j.rate_n_per_s = 0.0;
+                }
+            }
+        }
+        // Servos (commands clamped to the joint range, as MuJoCo's ctrlrange) and damping.
+        let n = self.model.n_joints;
+        for k in 0..n {
+            let q = self.q[JOINT_Q_OFFSET + k];
+            let qd = self.v[JOINT_V_OFFSET + k];
+            let target = self.joint_targets[k].clamp(self.lower[k], self.upper[k]);
+            // Linearly implicit servo: the torque uses the end-of-step velocity and position,
+            // τ = kp (q* − q − dt v⁺) − c v⁺ with c = kv + damping, which moves dt (kp dt + c) into
+            // the joint's inertia. Explicit PD is unstable at 1 ms on the light ankle and neck links.
+            let c = self.kv[k] + self.damping[k];
+            self.tau[JOINT_V_OFFSET + k] = self.kp[k] * (target - q) - (self.kp[k] * dt + c) * qd;
+            self.armature[k] = dt * (self.kp[k] * dt + c);
+        }
+        for k in 0..6 {
+            self.tau[k] = -BASE_DAMPING * self.v[k];
+        }
+        self.fext.clear();
+        for (k, &frame) in self.jet_frames.iter().enumerate() {
+            self.fext
+                .add_frame_force(&self.model, frame, &Vector3::new(0.0, 0.0, -self.jets[k].thrust_n))?;
+        }
+        if self.push_force_world != Vector3::zeros() {
+            // The push is given in world axes: express it in the base frame's axes at its origin.
+            forward_kinematics(&self.model, &mut self.data, self.q.as_slice(), None)?;
+            let rot = frame_placement(&self.model, &self.data, self.base_frame)?.rotation;
+            let local = rot.transpose() * self.push_force_world;
+            self.fext.add_frame_force(&self.model, self.base_frame, &local)?;
+        }
+        aba_with_armature(
+            &self.model,
+            &mut self.data,
+            self.q.as_slice(),
+            self.v.as_slice(),
+            self.tau.as_slice(),
+            Some(&self.fext),
+            self.armature.as_slice(),
+        )?;
+        // Semi-implicit Euler: velocity first, then the configuration with the new velocity.
+        self.v.axpy(dt, &self.data.ddq, 1.0);
+        self.model.integrate_in_place(self.q.as_mut_slice(), self.v.as_slice(), dt)?;
+        self.time_s += dt;
+        Ok(())
+    }
+
+    /// Kinematic snapshot (refreshes kinematics, CoM and momentum in `data`).
+    pub fn state(&mut self) -> Result<PlantState, PlantError> {
+        let (q, v) = (self.q.as_slice(), self.v.as_slice());
+        forward_kinematics(&self.model, &mut self.data, q, Some(v))?;
+        centroidal_momentum(&self.model, &mut self.data, q, v)?;
+        let base = frame_placement(&self.model, &self.data, self.base_frame)?;
+        let twist = frame_velocity(&self.model, &self.data, self.base_frame, ReferenceFrame::LocalWorldAligned)?;
+        let mut jet_positions_m = [Vector3::zeros(); NUM_JETS];
+        let mut jet_axes = [Vector3::zeros(); NUM_JETS];
+        for (k, &f) in self.jet_frames.iter().enumerate() {
+            let p = frame_placement(&self.model, &self.data, f)?;
+            jet_positions_m[k] = p.translation;
+            jet_axes[k] = -p.rotation.column(2).into_owned();
+        }
+        let mass = self.data.mass_kg;
+        Ok(PlantState {
+            com_m: self.data.com,
+            com_velocity_m_s: self.data.centroidal_momentum.fixed_rows::<3>(0) / mass,
+            base_rotation: base.rotation,
+            base_position_m: base.translation,
+            base_velocity_m_s: twist.fixed_rows::<3>(0).into_owned(),
+            base_omega_world: twist.fixed_rows::<3>(3).into_owned(),
+            jet_positions_m,
+            jet_axes,
+        })
+    }
+
+    /// The MPC's operating point and the measured state at the current configuration (chest = B).
+    /// The joint-dependent terms (thrust map, Λ, locked inertia) are evaluated with the arms at
+    /// their commanded angles: the MPC's joint increments are added to the commands, so this is the
+    /// configuration they are increments of (with the measured angles, a servo lag becomes an
+    /// unmodelled integrator and the arms oscillate).
+    pub fn operating_point(&mut self, thrust_for_lambda: &[f64; NUM_JETS]) -> Result<OperatingMeasurement, PlantError> {
+        let (q, v) = (self.q.as_slice(), self.v.as_slice());
+        forward_kinematics(&self.model, &mut self.data, q, Some(v))?;
+        let omega_body = frame_velocity(&self.model, &self.data, self.base_frame, ReferenceFrame::Local)?
+            .fixed_rows::<3>(3)
+            .into_owned();
+        centroidal_momentum(&self.model, &mut self.data, q, v)?;
+        let measured_com = self.data.com;
+        let h = self.data.centroidal_momentum;
+        let mut arms = SVector::<f64, NS>::zeros();
+        self.q_lin.copy_from(&self.q);
+        for (c, &k) in self.arm_joints.iter().enumerate() {
+            arms[c] = self.q[JOINT_Q_OFFSET + k];
+            self.q_lin[JOINT_Q_OFFSET + k] = self.joint_targets[k].clamp(self.lower[k], self.upper[k]);
+        }
+        let q = self.q_lin.as_slice();
+        // Each algorithm refreshes the kinematics and marks other results stale: keep this order.
+        centroidal_momentum_matrix(&self.model, &mut self.data, q)?;
+        com_jacobian(&self.model, &mut self.data, q)?;
+        let base = frame_placement(&self.model, &self.data, self.base_frame)?;
+        let rot = base.rotation;
+        let rt = rot.transpose();
+        let com = self.data.com;
+        let lin_body = rt * h.fixed_rows::<3>(0);
+        let ang_body = rt * h.fixed_rows::<3>(3);
+        let inertia_body = rt * self.data.centroidal_inertia * rot;
+        let mut thrust_map = SMatrix::<f64, 6, NV>::zeros();
+        let mut joint_map = SMatrix::<f64, 6, NS>::zeros();
+        for (i, &f) in self.jet_frames.iter().enumerate() {
+            let p = frame_placement(&self.model, &self.data, f)?;
+            let a = rt * (-p.rotation.column(2).into_owned());
+            let r = rt * (p.translation - com);
+            thrust_map.fixed_view_mut::<3, 1>(0, i).copy_from(&a);
+            thrust_map.fixed_view_mut::<3, 1>(3, i).copy_from(&r.cross(&a));
+            // Λ = ∂(A_B(s) T₀)/∂s: d a = −S(a) J_ω ds, d r = (J_p − J_G) ds, both in chest axes.
+            relative_frame_jacobian(&self.model, &self.data, f, self.base_frame, &mut self.jac_rel)?;
+            frame_com_offset_jacobian(&self.model, &self.data, f, &mut self.jac_base)?;
+            let s_a = skew(&a);
+            let t0 = thrust_for_lambda[i];
+            for (c, &k) in self.arm_joints.iter().enumerate() {
+                let col = JOINT_V_OFFSET + k;
+                let jw = Vector3::new(self.jac_rel[(3, col)], self.jac_rel[(4, col)], self.jac_rel[(5, col)]);
+                let jp = rt * Vector3::new(self.jac_base[(0, col)], self.jac_base[(1, col)], self.jac_base[(2, col)]);
+                let da = -s_a * jw;
+                let dr = jp;
+                let lin = da * t0;
+                let ang = (dr.cross(&a) + r.cross(&da)) * t0;
+                for row in 0..3 {
+                    joint_map[(row, c)] += lin[row];
+                    joint_map[(3 + row, c)] += ang[row];
+                }
+            }
+        }
+        let rpy = rpy_of(&rot);
+        let op = OperatingPoint {
+            mass_kg: self.data.mass_kg,
+            rotation: rot,
+            omega_body,
+            inertia_body,
+            rpy,
+            thrust_map,
+            joint_map,
+            jets: [JetLinearisation { h_thrust: 0.0, h_rate: 0.0, input_gain: 0.0, affine: 0.0 }; NUM_JETS],
+            gravity: self.model.gravity,
+        };
+        Ok(OperatingMeasurement {
+            op,
+            com_m: measured_com,
+            linear_momentum_body: lin_body,
+            angular_momentum_body: ang_body,
+            arm_joints_rad: arms,
+        })
+    }
+}
+
+fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// Roll, pitch, yaw of R = Rz(yaw) Ry(pitch) Rx(roll).
+pub fn rpy_of(rot: &Matrix3<f64>) -> Vector3<f64> {
+    let r = nalgebra::Rotation3::from_matrix_unchecked(*rot);
+    let (a, b, c) = r.euler_angles();
+    Vector3::new(a, b, c)
+}
