@@ -10,11 +10,13 @@ use jc_model::Robot;
 use jc_model::kinematics::Posture;
 
 use crate::jets::{JetModel, JetState, NUM_JETS};
+use crate::mpc::MpcError;
 use crate::mpc::controller::{Measurement, Mpc, MpcConfig};
 use crate::mpc::model::NS;
 use crate::mpc::weights::WeightMultipliers;
-use crate::mpc::MpcError;
-use crate::objectives::{OBJECTIVE_DT_S, ObjectiveAccumulator, ObjectiveSample, Objectives, thrust_power_w};
+use crate::objectives::{
+    OBJECTIVE_DT_S, ObjectiveAccumulator, ObjectiveSample, Objectives, thrust_power_w,
+};
 use crate::plant::{ARM_JOINTS, JetDrive, PHYSICS_DT_S, Plant, PlantError};
 use crate::qp::{QpSolver, QpStatus};
 use crate::trajectory::Track;
@@ -121,7 +123,10 @@ pub fn trimmed_plant(robot: &Robot) -> Result<(Plant, [f64; NUM_JETS]), FlightEr
     let trim = solve_trim(robot, &posture, 9.81)?;
     let joints = robot.home_configuration();
     let root = trim.root_pose(Vector3::zeros());
-    let jets = trim.thrusts_n.map(|t| JetState { thrust_n: t, rate_n_per_s: 0.0 });
+    let jets = trim.thrusts_n.map(|t| JetState {
+        thrust_n: t,
+        rate_n_per_s: 0.0,
+    });
     let mut plant = Plant::new(robot, &root, &joints, jets)?;
     // Put the CoM at the world origin so track offsets are world positions.
     let com = plant.state()?.com_m;
@@ -133,7 +138,10 @@ pub fn trimmed_plant(robot: &Robot) -> Result<(Plant, [f64; NUM_JETS]), FlightEr
     Ok((plant, trim.thrusts_n))
 }
 
-fn measurement(plant: &mut Plant, thrusts_for_lambda: &[f64; NUM_JETS]) -> Result<Measurement, PlantError> {
+fn measurement(
+    plant: &mut Plant,
+    thrusts_for_lambda: &[f64; NUM_JETS],
+) -> Result<Measurement, PlantError> {
     let m = plant.operating_point(thrusts_for_lambda)?;
     Ok(Measurement {
         time_s: plant.time_s,
@@ -149,7 +157,11 @@ fn measurement(plant: &mut Plant, thrusts_for_lambda: &[f64; NUM_JETS]) -> Resul
 }
 
 /// Flies `robot` along the track with the MPC on `solver`.
-pub fn fly<S: QpSolver>(robot: &Robot, settings: &FlightSettings, solver: S) -> Result<FlightResult, FlightError> {
+pub fn fly<S: QpSolver>(
+    robot: &Robot,
+    settings: &FlightSettings,
+    solver: S,
+) -> Result<FlightResult, FlightError> {
     let started = Instant::now();
     let (mut plant, trim_thrusts) = trimmed_plant(robot)?;
     let jet_model = JetModel::lab();
@@ -163,7 +175,9 @@ pub fn fly<S: QpSolver>(robot: &Robot, settings: &FlightSettings, solver: S) -> 
     let mut lower = SVector::<f64, NS>::zeros();
     let mut upper = SVector::<f64, NS>::zeros();
     for (c, name) in ARM_JOINTS.iter().enumerate() {
-        let j = &robot.joints[robot.joint_index(name).map_err(|e| FlightError::Settings(e.to_string()))?];
+        let j = &robot.joints[robot
+            .joint_index(name)
+            .map_err(|e| FlightError::Settings(e.to_string()))?];
         let l = j
             .limits
             .ok_or_else(|| FlightError::Settings(format!("arm joint {name} has no limits")))?;
@@ -181,7 +195,9 @@ pub fn fly<S: QpSolver>(robot: &Robot, settings: &FlightSettings, solver: S) -> 
     let steps_per_tick = (settings.mpc_period_s / PHYSICS_DT_S).round() as usize;
     let duration = settings.duration_s.unwrap_or(settings.track.end_time_s());
     if !(duration.is_finite() && duration > 0.0) {
-        return Err(FlightError::Settings(format!("flight duration {duration} s must be positive")));
+        return Err(FlightError::Settings(format!(
+            "flight duration {duration} s must be positive"
+        )));
     }
     let total_ticks = (duration / settings.mpc_period_s).round() as u64;
     let objective_every = (OBJECTIVE_DT_S / settings.mpc_period_s).round() as u64;
@@ -214,22 +230,45 @@ pub fn fly<S: QpSolver>(robot: &Robot, settings: &FlightSettings, solver: S) -> 
             break;
         }
         if err > MAX_COM_ERROR_M {
-            failure = Some(format!("CoM error {:.2} m above {MAX_COM_ERROR_M} m at t = {:.2} s", err, m.time_s));
+            failure = Some(format!(
+                "CoM error {:.2} m above {MAX_COM_ERROR_M} m at t = {:.2} s",
+                err, m.time_s
+            ));
             break;
         }
         if tick % objective_every == 0 {
             let s = plant.state()?;
-            let power = thrust_power_w(&thrusts, &s.jet_positions_m, &s.jet_axes, &s.base_position_m, &s.base_velocity_m_s, &s.base_omega_world)
-                .unwrap_or(f64::NAN);
-            let sample = ObjectiveSample { time_s: m.time_s, com_m: m.com_m.into(), com_ref_m: com_ref.into(), thrust_power_w: power };
+            let power = thrust_power_w(
+                &thrusts,
+                &s.jet_positions_m,
+                &s.jet_axes,
+                &s.base_position_m,
+                &s.base_velocity_m_s,
+                &s.base_omega_world,
+            )
+            .unwrap_or(f64::NAN);
+            let sample = ObjectiveSample {
+                time_s: m.time_s,
+                com_m: m.com_m.into(),
+                com_ref_m: com_ref.into(),
+                thrust_power_w: power,
+            };
             if acc.push(&sample).is_err() {
-                failure = Some(format!("non-finite objective sample at t = {:.2} s", m.time_s));
+                failure = Some(format!(
+                    "non-finite objective sample at t = {:.2} s",
+                    m.time_s
+                ));
                 break;
             }
         }
         if let (Some(every), Some(log)) = (log_every, log.as_mut()) {
             if tick % every == 0 {
-                log.samples.push(log_sample(&plant, m.com_m, com_ref, mpc.commands().throttle_pct));
+                log.samples.push(log_sample(
+                    &plant,
+                    m.com_m,
+                    com_ref,
+                    mpc.commands().throttle_pct,
+                ));
             }
         }
         let t1 = Instant::now();
@@ -255,12 +294,20 @@ pub fn fly<S: QpSolver>(robot: &Robot, settings: &FlightSettings, solver: S) -> 
             }
         }
         plant.drive = JetDrive::Throttle(cmd.throttle_pct);
-        if cmd.throttle_pct.iter().any(|&u| u <= 1e-6 || u >= 100.0 - 1e-6) {
+        if cmd
+            .throttle_pct
+            .iter()
+            .any(|&u| u <= 1e-6 || u >= 100.0 - 1e-6)
+        {
             d.throttle_limit_s += settings.mpc_period_s;
         }
         if let Some(p) = settings.push {
             let active = m.time_s >= p.start_s && m.time_s < p.start_s + p.duration_s;
-            plant.push_force_world = if active { Vector3::from(p.force_world_n) } else { Vector3::zeros() };
+            plant.push_force_world = if active {
+                Vector3::from(p.force_world_n)
+            } else {
+                Vector3::zeros()
+            };
         }
         for _ in 0..steps_per_tick {
             plant.step()?;
@@ -274,14 +321,26 @@ pub fn fly<S: QpSolver>(robot: &Robot, settings: &FlightSettings, solver: S) -> 
         ticks_done += 1;
     }
     d.flown_s = ticks_done as f64 * settings.mpc_period_s;
-    d.mean_solve_s = if d.qp_solves > 0 { solve_sum / d.qp_solves as f64 } else { 0.0 };
-    d.mean_thrust_n = if thrust_samples > 0 { thrust_sum / thrust_samples as f64 } else { 0.0 };
+    d.mean_solve_s = if d.qp_solves > 0 {
+        solve_sum / d.qp_solves as f64
+    } else {
+        0.0
+    };
+    d.mean_thrust_n = if thrust_samples > 0 {
+        thrust_sum / thrust_samples as f64
+    } else {
+        0.0
+    };
     d.qp_failures = d.qp_failures.max(mpc.qp_failures);
     if failure.is_none() && d.qp_failures > 0 {
         failure = Some(format!("{} QP solves failed", d.qp_failures));
     }
     let failed_fraction = 1.0 - (d.flown_s / duration).min(1.0);
-    let qp_fraction = if d.qp_solves > 0 { d.qp_failures as f64 / d.qp_solves as f64 } else { 1.0 };
+    let qp_fraction = if d.qp_solves > 0 {
+        d.qp_failures as f64 / d.qp_solves as f64
+    } else {
+        1.0
+    };
     d.violation = failed_fraction + qp_fraction;
     d.feasible = failure.is_none();
     d.failure_reason = failure;
@@ -291,17 +350,28 @@ pub fn fly<S: QpSolver>(robot: &Robot, settings: &FlightSettings, solver: S) -> 
     d.linearisation_s = t_lin;
     d.qp_s = t_qp;
     let objectives = acc.finish(OBJECTIVE_DT_S).ok();
-    Ok(FlightResult { objectives, diagnostics: d, log })
+    Ok(FlightResult {
+        objectives,
+        diagnostics: d,
+        log,
+    })
 }
 
-fn log_sample(plant: &Plant, com: Vector3<f64>, com_ref: Vector3<f64>, throttles: [f64; NUM_JETS]) -> LogSample {
+fn log_sample(
+    plant: &Plant,
+    com: Vector3<f64>,
+    com_ref: Vector3<f64>,
+    throttles: [f64; NUM_JETS],
+) -> LogSample {
     let q = plant.q.as_slice();
     let quat = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[6], q[3], q[4], q[5]));
     LogSample {
         time_s: plant.time_s,
         base_position_m: [q[0], q[1], q[2]],
         base_quat_wxyz: [quat.w, quat.i, quat.j, quat.k],
-        joint_positions_rad: (0..plant.model.n_joints).map(|k| plant.joint_position(k)).collect(),
+        joint_positions_rad: (0..plant.model.n_joints)
+            .map(|k| plant.joint_position(k))
+            .collect(),
         thrusts_n: plant.thrusts_n(),
         throttles_pct: throttles,
         com_m: com.into(),

@@ -1,8 +1,8 @@
+pub mod flight;
 pub mod jets;
+pub mod mpc;
 pub mod objectives;
+pub mod plant;
 pub mod qp;
 pub mod trajectory;
-pub mod mpc;
 pub mod trim;
-pub mod plant;
-pub mod flight;

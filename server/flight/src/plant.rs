@@ -5,9 +5,10 @@
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, SMatrix, SVector, Vector3};
 
 use jc_dynamics::{
-    Data, DynamicsError, ExternalForces, Model, ReferenceFrame, aba_with_armature, centroidal_momentum, centroidal_momentum_matrix,
-    com_jacobian, forward_kinematics, frame_com_offset_jacobian, frame_placement, frame_velocity,
-    relative_frame_jacobian, JOINT_Q_OFFSET, JOINT_V_OFFSET,
+    Data, DynamicsError, ExternalForces, JOINT_Q_OFFSET, JOINT_V_OFFSET, Model, ReferenceFrame,
+    aba_with_armature, centroidal_momentum, centroidal_momentum_matrix, com_jacobian,
+    forward_kinematics, frame_com_offset_jacobian, frame_jacobian, frame_placement, frame_velocity,
+    relative_frame_jacobian,
 };
 use jc_model::Robot;
 
@@ -79,6 +80,9 @@ pub struct Plant {
     arm_joints: [usize; NS],
     jac_rel: DMatrix<f64>,
     jac_base: DMatrix<f64>,
+    jac_chest: DMatrix<f64>,
+    /// Joint angles (configuration order) at which the locked-body attitude equals the chest's.
+    posture_ref: DVector<f64>,
 }
 
 /// The MPC's operating point with the measured CoM, momentum (chest axes) and arm angles.
@@ -89,6 +93,8 @@ pub struct OperatingMeasurement {
     pub linear_momentum_body: Vector3<f64>,
     pub angular_momentum_body: Vector3<f64>,
     pub arm_joints_rad: SVector<f64, NS>,
+    /// Roll, pitch, yaw of the chest itself (`op.rpy` is the locked body's).
+    pub chest_rpy: Vector3<f64>,
 }
 
 /// A measured snapshot of the plant for the controller and the logs (world axes unless stated).
@@ -107,7 +113,12 @@ pub struct PlantState {
 
 impl Plant {
     /// Builds the plant of a robot at a root pose and joint posture (configuration order), at rest.
-    pub fn new(robot: &Robot, root: &Isometry3<f64>, joints: &[f64], jets: [JetState; NUM_JETS]) -> Result<Self, PlantError> {
+    pub fn new(
+        robot: &Robot,
+        root: &Isometry3<f64>,
+        joints: &[f64],
+        jets: [JetState; NUM_JETS],
+    ) -> Result<Self, PlantError> {
         let model = Model::from_robot(robot)?;
         let data = Data::new(&model);
         let q = model.configuration(root, joints)?;
@@ -119,7 +130,10 @@ impl Plant {
         let mut upper = DVector::from_element(n, f64::INFINITY);
         for k in 0..n {
             let name = &model.joint_names[k];
-            let servo = robot.servos.get(name).ok_or_else(|| PlantError::NoServo(name.clone()))?;
+            let servo = robot
+                .servos
+                .get(name)
+                .ok_or_else(|| PlantError::NoServo(name.clone()))?;
             kp[k] = servo.kp_nm_per_rad;
             kv[k] = servo.kv_nms_per_rad;
             damping[k] = model.joint_damping[k];
@@ -146,7 +160,12 @@ impl Plant {
             v: DVector::zeros(nv),
             joint_targets: DVector::from_column_slice(joints),
             jets,
-            drive: JetDrive::FixedThrust([jets[0].thrust_n, jets[1].thrust_n, jets[2].thrust_n, jets[3].thrust_n]),
+            drive: JetDrive::FixedThrust([
+                jets[0].thrust_n,
+                jets[1].thrust_n,
+                jets[2].thrust_n,
+                jets[3].thrust_n,
+            ]),
             push_force_world: Vector3::zeros(),
             jet_model: JetModel::lab(),
             tau: DVector::zeros(nv),
@@ -154,6 +173,8 @@ impl Plant {
             q_lin: q.clone(),
             jac_rel: DMatrix::zeros(6, nv),
             jac_base: DMatrix::zeros(3, nv),
+            jac_chest: DMatrix::zeros(6, nv),
+            posture_ref: DVector::from_column_slice(joints),
             time_s: 0.0,
             kp,
             kv,
@@ -182,7 +203,12 @@ impl Plant {
 
     /// Current thrusts (N).
     pub fn thrusts_n(&self) -> [f64; NUM_JETS] {
-        [self.jets[0].thrust_n, self.jets[1].thrust_n, self.jets[2].thrust_n, self.jets[3].thrust_n]
+        [
+            self.jets[0].thrust_n,
+            self.jets[1].thrust_n,
+            self.jets[2].thrust_n,
+            self.jets[3].thrust_n,
+        ]
     }
 
     /// One physics step.
@@ -215,15 +241,19 @@ impl Plant {
         }
         self.fext.clear();
         for (k, &frame) in self.jet_frames.iter().enumerate() {
-            self.fext
-                .add_frame_force(&self.model, frame, &Vector3::new(0.0, 0.0, -self.jets[k].thrust_n))?;
+            self.fext.add_frame_force(
+                &self.model,
+                frame,
+                &Vector3::new(0.0, 0.0, -self.jets[k].thrust_n),
+            )?;
         }
         if self.push_force_world != Vector3::zeros() {
             // The push is given in world axes: express it in the base frame's axes at its origin.
             forward_kinematics(&self.model, &mut self.data, self.q.as_slice(), None)?;
             let rot = frame_placement(&self.model, &self.data, self.base_frame)?.rotation;
             let local = rot.transpose() * self.push_force_world;
-            self.fext.add_frame_force(&self.model, self.base_frame, &local)?;
+            self.fext
+                .add_frame_force(&self.model, self.base_frame, &local)?;
         }
         aba_with_armature(
             &self.model,
@@ -236,7 +266,8 @@ impl Plant {
         )?;
         // Semi-implicit Euler: velocity first, then the configuration with the new velocity.
         self.v.axpy(dt, &self.data.ddq, 1.0);
-        self.model.integrate_in_place(self.q.as_mut_slice(), self.v.as_slice(), dt)?;
+        self.model
+            .integrate_in_place(self.q.as_mut_slice(), self.v.as_slice(), dt)?;
         self.time_s += dt;
         Ok(())
     }
@@ -247,7 +278,12 @@ impl Plant {
         forward_kinematics(&self.model, &mut self.data, q, Some(v))?;
         centroidal_momentum(&self.model, &mut self.data, q, v)?;
         let base = frame_placement(&self.model, &self.data, self.base_frame)?;
-        let twist = frame_velocity(&self.model, &self.data, self.base_frame, ReferenceFrame::LocalWorldAligned)?;
+        let twist = frame_velocity(
+            &self.model,
+            &self.data,
+            self.base_frame,
+            ReferenceFrame::LocalWorldAligned,
+        )?;
         let mut jet_positions_m = [Vector3::zeros(); NUM_JETS];
         let mut jet_axes = [Vector3::zeros(); NUM_JETS];
         for (k, &f) in self.jet_frames.iter().enumerate() {
@@ -268,54 +304,94 @@ impl Plant {
         })
     }
 
-    /// The MPC's operating point and the measured state at the current configuration (chest = B).
-    /// The joint-dependent terms (thrust map, Λ, locked inertia) are evaluated with the arms at
-    /// their commanded angles: the MPC's joint increments are added to the commands, so this is the
-    /// configuration they are increments of (with the measured angles, a servo lag becomes an
-    /// unmodelled integrator and the arms oscillate).
-    pub fn operating_point(&mut self, thrust_for_lambda: &[f64; NUM_JETS]) -> Result<OperatingMeasurement, PlantError> {
+    /// The MPC's operating point and the measured state at the current configuration.
+    ///
+    /// The MPC models the robot as one locked rigid body (lab-mpc-reference §1.2), but the plant's
+    /// chest rocks on the light torso and hip servos (≈ 5–7 Hz, barely damped) while the total
+    /// angular momentum stays put: at hover ≈ 98 % of the chest's angular rate is such internal
+    /// motion. Handed the chest's instantaneous pose, the MPC freezes one phase of that rocking
+    /// over its 1.1 s horizon (a ±0.05 rad chest tilt reads as a ±30 N sustained side force through
+    /// Rᵀg), answers with the arms and throttles, and so pumps the rocking until the flight
+    /// diverges. So the operating point is taken on the robot made rigid at its commanded posture
+    /// (every joint at its servo target: the MPC's joint increments are added to the commands, so
+    /// this is also the configuration they are increments of) and turned so that its locked-body
+    /// attitude equals the measured one ([`Self::locked_body_turn`]). B is the chest of that rigid
+    /// robot: thrust map, Λ and inertia are evaluated in it, momenta are measured (exactly, in the
+    /// world) and expressed in its axes, ω is the locked-body rate I⁻¹k and φ (`op.rpy`) is the
+    /// measured locked-body attitude. CoM and momenta are the plant's own, unaffected by the choice.
+    pub fn operating_point(
+        &mut self,
+        thrust_for_lambda: &[f64; NUM_JETS],
+    ) -> Result<OperatingMeasurement, PlantError> {
         let (q, v) = (self.q.as_slice(), self.v.as_slice());
-        forward_kinematics(&self.model, &mut self.data, q, Some(v))?;
-        let omega_body = frame_velocity(&self.model, &self.data, self.base_frame, ReferenceFrame::Local)?
-            .fixed_rows::<3>(3)
-            .into_owned();
         centroidal_momentum(&self.model, &mut self.data, q, v)?;
         let measured_com = self.data.com;
         let h = self.data.centroidal_momentum;
+        // Locked-body attitude of the measured configuration.
+        centroidal_momentum_matrix(&self.model, &mut self.data, q)?;
+        let chest_rot = frame_placement(&self.model, &self.data, self.base_frame)?.rotation;
+        let turn = self.locked_body_turn(false)?;
+        let locked_rot = nalgebra::Rotation3::new(-turn).into_inner() * chest_rot;
         let mut arms = SVector::<f64, NS>::zeros();
-        self.q_lin.copy_from(&self.q);
         for (c, &k) in self.arm_joints.iter().enumerate() {
             arms[c] = self.q[JOINT_Q_OFFSET + k];
-            self.q_lin[JOINT_Q_OFFSET + k] = self.joint_targets[k].clamp(self.lower[k], self.upper[k]);
+        }
+        self.q_lin.copy_from(&self.q);
+        for k in 0..self.model.n_joints {
+            self.q_lin[JOINT_Q_OFFSET + k] =
+                self.joint_targets[k].clamp(self.lower[k], self.upper[k]);
         }
         let q = self.q_lin.as_slice();
         // Each algorithm refreshes the kinematics and marks other results stale: keep this order.
         centroidal_momentum_matrix(&self.model, &mut self.data, q)?;
         com_jacobian(&self.model, &mut self.data, q)?;
-        let base = frame_placement(&self.model, &self.data, self.base_frame)?;
-        let rot = base.rotation;
+        let lin_chest_rot = frame_placement(&self.model, &self.data, self.base_frame)?.rotation;
+        let lin_turn = self.locked_body_turn(true)?;
+        // The rigid robot turned as a whole so that its locked attitude is the measured one;
+        // body-axes quantities of the rigid robot are invariant under that turn.
+        let lin_locked_rot = nalgebra::Rotation3::new(-lin_turn).into_inner() * lin_chest_rot;
+        let rot = locked_rot * lin_locked_rot.transpose() * lin_chest_rot;
         let rt = rot.transpose();
+        let lrt = lin_chest_rot.transpose();
         let com = self.data.com;
         let lin_body = rt * h.fixed_rows::<3>(0);
         let ang_body = rt * h.fixed_rows::<3>(3);
-        let inertia_body = rt * self.data.centroidal_inertia * rot;
+        let inertia_body = lrt * self.data.centroidal_inertia * lin_chest_rot;
+        let omega_body = inertia_body.try_inverse().unwrap_or_else(Matrix3::zeros) * ang_body;
         let mut thrust_map = SMatrix::<f64, 6, NV>::zeros();
         let mut joint_map = SMatrix::<f64, 6, NS>::zeros();
         for (i, &f) in self.jet_frames.iter().enumerate() {
             let p = frame_placement(&self.model, &self.data, f)?;
-            let a = rt * (-p.rotation.column(2).into_owned());
-            let r = rt * (p.translation - com);
+            let a = lrt * (-p.rotation.column(2).into_owned());
+            let r = lrt * (p.translation - com);
             thrust_map.fixed_view_mut::<3, 1>(0, i).copy_from(&a);
-            thrust_map.fixed_view_mut::<3, 1>(3, i).copy_from(&r.cross(&a));
+            thrust_map
+                .fixed_view_mut::<3, 1>(3, i)
+                .copy_from(&r.cross(&a));
             // Λ = ∂(A_B(s) T₀)/∂s: d a = −S(a) J_ω ds, d r = (J_p − J_G) ds, both in chest axes.
-            relative_frame_jacobian(&self.model, &self.data, f, self.base_frame, &mut self.jac_rel)?;
+            relative_frame_jacobian(
+                &self.model,
+                &self.data,
+                f,
+                self.base_frame,
+                &mut self.jac_rel,
+            )?;
             frame_com_offset_jacobian(&self.model, &self.data, f, &mut self.jac_base)?;
             let s_a = skew(&a);
             let t0 = thrust_for_lambda[i];
             for (c, &k) in self.arm_joints.iter().enumerate() {
                 let col = JOINT_V_OFFSET + k;
-                let jw = Vector3::new(self.jac_rel[(3, col)], self.jac_rel[(4, col)], self.jac_rel[(5, col)]);
-                let jp = rt * Vector3::new(self.jac_base[(0, col)], self.jac_base[(1, col)], self.jac_base[(2, col)]);
+                let jw = Vector3::new(
+                    self.jac_rel[(3, col)],
+                    self.jac_rel[(4, col)],
+                    self.jac_rel[(5, col)],
+                );
+                let jp = lrt
+                    * Vector3::new(
+                        self.jac_base[(0, col)],
+                        self.jac_base[(1, col)],
+                        self.jac_base[(2, col)],
+                    );
                 let da = -s_a * jw;
                 let dr = jp;
                 let lin = da * t0;
@@ -326,16 +402,20 @@ impl Plant {
                 }
             }
         }
-        let rpy = rpy_of(&rot);
         let op = OperatingPoint {
             mass_kg: self.data.mass_kg,
             rotation: rot,
             omega_body,
             inertia_body,
-            rpy,
+            rpy: rpy_of(&locked_rot),
             thrust_map,
             joint_map,
-            jets: [JetLinearisation { h_thrust: 0.0, h_rate: 0.0, input_gain: 0.0, affine: 0.0 }; NUM_JETS],
+            jets: [JetLinearisation {
+                h_thrust: 0.0,
+                h_rate: 0.0,
+                input_gain: 0.0,
+                affine: 0.0,
+            }; NUM_JETS],
             gravity: self.model.gravity,
         };
         Ok(OperatingMeasurement {
@@ -344,7 +424,42 @@ impl Plant {
             linear_momentum_body: lin_body,
             angular_momentum_body: ang_body,
             arm_joints_rad: arms,
+            chest_rpy: rpy_of(&chest_rot),
         })
+    }
+
+    /// How far (world axes, rad) the joints' displacement from the start posture has turned the
+    /// chest relative to the locked body, for the measured (`rigid` false) or the commanded
+    /// configuration. The locked body turns at I⁻¹k by definition, and with the floating base held
+    /// a joint motion q̇ turns the chest by J_c q̇ and the locked body by I⁻¹ A_j q̇ (J_c: the
+    /// chest's angular Jacobian, A_j: the joint columns of the angular rows of the centroidal
+    /// momentum matrix), so to first order the turn is (J_c − I⁻¹ A_j)(q − q_start).
+    /// Needs the kinematics and the centroidal matrix current at that configuration.
+    fn locked_body_turn(&mut self, rigid: bool) -> Result<Vector3<f64>, PlantError> {
+        frame_jacobian(
+            &self.model,
+            &self.data,
+            self.base_frame,
+            ReferenceFrame::LocalWorldAligned,
+            &mut self.jac_chest,
+        )?;
+        let inertia_inv = self
+            .data
+            .centroidal_inertia
+            .try_inverse()
+            .unwrap_or_else(Matrix3::zeros);
+        let q = if rigid { &self.q_lin } else { &self.q };
+        let mut chest_turn = Vector3::zeros();
+        let mut momentum = Vector3::zeros();
+        for k in 0..self.model.n_joints {
+            let dq = q[JOINT_Q_OFFSET + k] - self.posture_ref[k];
+            let col = JOINT_V_OFFSET + k;
+            for r in 0..3 {
+                chest_turn[r] += self.jac_chest[(3 + r, col)] * dq;
+                momentum[r] += self.data.centroidal_matrix[(3 + r, col)] * dq;
+            }
+        }
+        Ok(chest_turn - inertia_inv * momentum)
     }
 }
 

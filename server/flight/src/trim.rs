@@ -36,14 +36,27 @@ impl Trim {
     pub fn root_pose(&self, position: Vector3<f64>) -> Isometry3<f64> {
         Isometry3::from_parts(
             Translation3::from(position),
-            UnitQuaternion::from_euler_angles(self.root_roll_rad, self.root_pitch_rad, self.root_yaw_rad),
+            UnitQuaternion::from_euler_angles(
+                self.root_roll_rad,
+                self.root_pitch_rad,
+                self.root_yaw_rad,
+            ),
         )
     }
 }
 
 /// Net wrench (force; torque about the CoM) of gravity and the given thrusts.
-fn residual(robot: &Robot, jets: &[usize; 4], posture: &Posture, x: &SVector<f64, 6>, gravity: f64) -> SVector<f64, 6> {
-    let root = Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_euler_angles(x[0], x[1], 0.0));
+fn residual(
+    robot: &Robot,
+    jets: &[usize; 4],
+    posture: &Posture,
+    x: &SVector<f64, 6>,
+    gravity: f64,
+) -> SVector<f64, 6> {
+    let root = Isometry3::from_parts(
+        Translation3::identity(),
+        UnitQuaternion::from_euler_angles(x[0], x[1], 0.0),
+    );
     let poses = link_poses(robot, &root, posture);
     let mut mass = 0.0;
     let mut com = Vector3::zeros();
@@ -77,7 +90,14 @@ pub fn solve_trim(robot: &Robot, posture: &Posture, gravity: f64) -> Result<Trim
         jets[k] = robot.link_index(name)?;
     }
     let weight = robot.total_mass_kg() * gravity;
-    let mut x = SVector::<f64, 6>::from_column_slice(&[0.0, 0.0, weight / 4.0, weight / 4.0, weight / 4.0, weight / 4.0]);
+    let mut x = SVector::<f64, 6>::from_column_slice(&[
+        0.0,
+        0.0,
+        weight / 4.0,
+        weight / 4.0,
+        weight / 4.0,
+        weight / 4.0,
+    ]);
     let mut r = residual(robot, &jets, posture, &x, gravity);
     let mut iterations = 0;
     while r.norm() > 1e-11 * weight && iterations < 50 {
@@ -88,7 +108,9 @@ pub fn solve_trim(robot: &Robot, posture: &Posture, gravity: f64) -> Result<Trim
             xp[c] += h;
             let mut xm = x;
             xm[c] -= h;
-            let col = (residual(robot, &jets, posture, &xp, gravity) - residual(robot, &jets, posture, &xm, gravity)) / (2.0 * h);
+            let col = (residual(robot, &jets, posture, &xp, gravity)
+                - residual(robot, &jets, posture, &xm, gravity))
+                / (2.0 * h);
             jac.set_column(c, &col);
         }
         let Some(step) = jac.lu().solve(&(-r)) else {
@@ -102,7 +124,10 @@ pub fn solve_trim(robot: &Robot, posture: &Posture, gravity: f64) -> Result<Trim
     }
     let res = r.norm();
     if !(res <= 1e-8 * weight) {
-        return Err(TrimError::NoConvergence { residual: res, iterations });
+        return Err(TrimError::NoConvergence {
+            residual: res,
+            iterations,
+        });
     }
     let thrusts_n = [x[2], x[3], x[4], x[5]];
     for (jet, &t) in thrusts_n.iter().enumerate() {

@@ -17,13 +17,21 @@ fn mpc_hover_holds_the_com_within_millimetres() {
         push: None,
         duration_s: None,
     };
-    let r = fly(&robot, &settings, ClarabelQp::new(ClarabelQpSettings::default())).unwrap();
+    let r = fly(
+        &robot,
+        &settings,
+        ClarabelQp::new(ClarabelQpSettings::default()),
+    )
+    .unwrap();
     eprintln!("{:#?}", r.diagnostics);
     assert!(r.diagnostics.feasible, "{:?}", r.diagnostics.failure_reason);
     assert_eq!(r.diagnostics.qp_failures, 0);
     // Measured 12.3 mm over 3 s (servo sag under the jet loads is an unmodelled disturbance and
     // the lab's integral states reset every solve, so a slow drift remains); 2 cm bounds it.
     // flight.md asks for millimetres: not reached yet, see the Flight issue's note.
-    assert!(r.diagnostics.max_com_error_m < 0.02, "max CoM error {}", r.diagnostics.max_com_error_m);
+    assert!(
+        r.diagnostics.max_com_error_m < 0.02,
+        "max CoM error {}",
+        r.diagnostics.max_com_error_m
+    );
 }
-

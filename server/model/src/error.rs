@@ -27,6 +27,10 @@ pub enum ModelError {
         value: f64,
         message: String,
     },
+    #[error("invalid geometry {what}: {message}")]
+    Geometry { what: String, message: String },
     #[error("cannot write {path}: {message}")]
     Write { path: PathBuf, message: String },
+    #[error("variation spec, {context}: {message}")]
+    Variation { context: String, message: String },
 }

@@ -90,12 +90,7 @@ impl Inertial {
 
     /// A uniform straight prism (bar) of cross-section `area_m2` and density `density_kg_m3`
     /// between two points, modelled as a thin solid cylinder of equal area.
-    pub fn bar(
-        from: &Vector3<f64>,
-        to: &Vector3<f64>,
-        area_m2: f64,
-        density_kg_m3: f64,
-    ) -> Self {
+    pub fn bar(from: &Vector3<f64>, to: &Vector3<f64>, area_m2: f64, density_kg_m3: f64) -> Self {
         let axis = to - from;
         let length = axis.norm();
         if length == 0.0 {

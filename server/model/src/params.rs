@@ -41,7 +41,10 @@ impl ParamSpec {
         }
         let k = (value / self.step).round();
         if (value - k * self.step).abs() > 1e-6 {
-            return Err(err(format!("off the grid (step {} {})", self.step, self.unit)));
+            return Err(err(format!(
+                "off the grid (step {} {})",
+                self.step, self.unit
+            )));
         }
         Ok(k as usize)
     }
@@ -49,14 +52,62 @@ impl ParamSpec {
 
 /// The 8 parameters in paper order; `DesignParams::values()` uses the same order.
 pub const PARAMETERS: [ParamSpec; 8] = [
-    ParamSpec { name: "jet_angle_deg", unit: "deg", max: 14.0, step: 2.0, description: "jetpack turbine cant increase about chest x through the mount" },
-    ParamSpec { name: "jet_offset_mm", unit: "mm", max: 30.0, step: 5.0, description: "jetpack turbine outward offset perpendicular to its axis (longer bracket)" },
-    ParamSpec { name: "jet_height_mm", unit: "mm", max: 30.0, step: 5.0, description: "jetpack turbine raised along chest z" },
-    ParamSpec { name: "forearm_mm", unit: "mm", max: 40.0, step: 5.0, description: "forearm lengthened: arm turbine moves along elbow -z" },
-    ParamSpec { name: "shoulder_mm", unit: "mm", max: 50.0, step: 5.0, description: "shoulder yoke lengthened along shoulder_1 y" },
-    ParamSpec { name: "hip_mm", unit: "mm", max: 50.0, step: 5.0, description: "hip roll joint moved outward along hip_1 y" },
-    ParamSpec { name: "ankle_mm", unit: "mm", max: 50.0, step: 5.0, description: "ankle link lengthened downward: soles drop" },
-    ParamSpec { name: "foot_mm", unit: "mm", max: 100.0, step: 10.0, description: "front foot plate moved forward" },
+    ParamSpec {
+        name: "jet_angle_deg",
+        unit: "deg",
+        max: 14.0,
+        step: 2.0,
+        description: "jetpack turbine cant increase about chest x through the mount",
+    },
+    ParamSpec {
+        name: "jet_offset_mm",
+        unit: "mm",
+        max: 30.0,
+        step: 5.0,
+        description: "jetpack turbine outward offset perpendicular to its axis (longer bracket)",
+    },
+    ParamSpec {
+        name: "jet_height_mm",
+        unit: "mm",
+        max: 30.0,
+        step: 5.0,
+        description: "jetpack turbine raised along chest z",
+    },
+    ParamSpec {
+        name: "forearm_mm",
+        unit: "mm",
+        max: 40.0,
+        step: 5.0,
+        description: "forearm lengthened: arm turbine moves along elbow -z",
+    },
+    ParamSpec {
+        name: "shoulder_mm",
+        unit: "mm",
+        max: 50.0,
+        step: 5.0,
+        description: "shoulder yoke lengthened along shoulder_1 y",
+    },
+    ParamSpec {
+        name: "hip_mm",
+        unit: "mm",
+        max: 50.0,
+        step: 5.0,
+        description: "hip roll joint moved outward along hip_1 y",
+    },
+    ParamSpec {
+        name: "ankle_mm",
+        unit: "mm",
+        max: 50.0,
+        step: 5.0,
+        description: "ankle link lengthened downward: soles drop",
+    },
+    ParamSpec {
+        name: "foot_mm",
+        unit: "mm",
+        max: 100.0,
+        step: 10.0,
+        description: "front foot plate moved forward",
+    },
 ];
 
 /// A point of the design space: the 8 increments in their display units (deg, mm).
@@ -148,8 +199,20 @@ mod tests {
 
     #[test]
     fn off_grid_and_out_of_range_are_errors() {
-        assert!(PARAMETERS[0].level(3.0).unwrap_err().to_string().contains("off the grid"));
-        assert!(PARAMETERS[7].level(110.0).unwrap_err().to_string().contains("out of range"));
+        assert!(
+            PARAMETERS[0]
+                .level(3.0)
+                .unwrap_err()
+                .to_string()
+                .contains("off the grid")
+        );
+        assert!(
+            PARAMETERS[7]
+                .level(110.0)
+                .unwrap_err()
+                .to_string()
+                .contains("out of range")
+        );
         assert!(PARAMETERS[1].level(f64::NAN).is_err());
         assert_eq!(PARAMETERS[7].level(100.0).unwrap(), 10);
     }

@@ -160,24 +160,40 @@ impl Robot {
         }
         let mut parent_of: Vec<Option<usize>> = vec![None; links.len()];
         for (ji, j) in joints.iter().enumerate() {
-            let p = *index
-                .get(j.parent.as_str())
-                .ok_or_else(|| tree_err(format!("joint '{}' has unknown parent link '{}'", j.name, j.parent)))?;
-            let c = *index
-                .get(j.child.as_str())
-                .ok_or_else(|| tree_err(format!("joint '{}' has unknown child link '{}'", j.name, j.child)))?;
+            let p = *index.get(j.parent.as_str()).ok_or_else(|| {
+                tree_err(format!(
+                    "joint '{}' has unknown parent link '{}'",
+                    j.name, j.parent
+                ))
+            })?;
+            let c = *index.get(j.child.as_str()).ok_or_else(|| {
+                tree_err(format!(
+                    "joint '{}' has unknown child link '{}'",
+                    j.name, j.child
+                ))
+            })?;
             if parent_of[c].is_some() {
-                return Err(tree_err(format!("link '{}' has two parent joints", j.child)));
+                return Err(tree_err(format!(
+                    "link '{}' has two parent joints",
+                    j.child
+                )));
             }
             parent_of[c] = Some(ji);
             if p == c {
-                return Err(tree_err(format!("joint '{}' connects link '{}' to itself", j.name, j.child)));
+                return Err(tree_err(format!(
+                    "joint '{}' connects link '{}' to itself",
+                    j.name, j.child
+                )));
             }
         }
-        let roots: Vec<usize> = (0..links.len()).filter(|&i| parent_of[i].is_none()).collect();
+        let roots: Vec<usize> = (0..links.len())
+            .filter(|&i| parent_of[i].is_none())
+            .collect();
         if roots.len() != 1 {
             let names: Vec<&str> = roots.iter().map(|&i| names[i].as_str()).collect();
-            return Err(tree_err(format!("expected exactly one root link, found {names:?}")));
+            return Err(tree_err(format!(
+                "expected exactly one root link, found {names:?}"
+            )));
         }
         // Breadth-first order from the root, children in declaration order.
         let mut order = vec![roots[0]];
@@ -199,7 +215,10 @@ impl Robot {
             new_index[old] = new;
         }
         let mut new_links: Vec<Option<Link>> = links.into_iter().map(Some).collect();
-        let sorted_links: Vec<Link> = order.iter().map(|&o| new_links[o].take().expect("each link once")).collect();
+        let sorted_links: Vec<Link> = order
+            .iter()
+            .map(|&o| new_links[o].take().expect("each link once"))
+            .collect();
         let mut sorted_joints: Vec<Joint> = Vec::with_capacity(joints.len());
         for &old in order.iter().skip(1) {
             let ji = parent_of[old].expect("non-root has a parent");
@@ -207,7 +226,10 @@ impl Robot {
             let axis = if j.kind == JointKind::Revolute {
                 let n = j.axis.norm();
                 if !(n > 0.0) || !n.is_finite() {
-                    return Err(tree_err(format!("joint '{}' has a zero or non-finite axis", j.name)));
+                    return Err(tree_err(format!(
+                        "joint '{}' has a zero or non-finite axis",
+                        j.name
+                    )));
                 }
                 j.axis / n
             } else {

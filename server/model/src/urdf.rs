@@ -47,10 +47,15 @@ pub fn parse_urdf(
         let i = &l.inertial;
         let o = pose(*i.origin.xyz, *i.origin.rpy);
         let t = &i.inertia;
-        let tensor = Matrix3::new(t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz);
+        let tensor = Matrix3::new(
+            t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
+        );
         let values = [i.mass.value, t.ixx, t.iyy, t.izz, t.ixy, t.ixz, t.iyz];
         if values.iter().any(|v| !v.is_finite()) || i.mass.value < 0.0 {
-            return Err(err(format!("link '{}' has a negative or non-finite inertial", l.name)));
+            return Err(err(format!(
+                "link '{}' has a negative or non-finite inertial",
+                l.name
+            )));
         }
         let inertial = Inertial {
             mass_kg: i.mass.value,
@@ -76,7 +81,9 @@ pub fn parse_urdf(
                 urdf_rs::Geometry::Mesh { filename, scale } => Geometry::Mesh {
                     path: resolve_mesh_path(filename, base_dir, package_root)
                         .map_err(|m| err(format!("link '{}': {m}", l.name)))?,
-                    scale: scale.map(|s| Vector3::from(*s)).unwrap_or(Vector3::repeat(1.0)),
+                    scale: scale
+                        .map(|s| Vector3::from(*s))
+                        .unwrap_or(Vector3::repeat(1.0)),
                     stretches: Vec::new(),
                 },
             };
@@ -121,7 +128,10 @@ pub fn parse_urdf(
         };
         if let Some(l) = limits {
             if !(l.lower_rad <= l.upper_rad) {
-                return Err(err(format!("joint '{}' has lower limit above upper limit", j.name)));
+                return Err(err(format!(
+                    "joint '{}' has lower limit above upper limit",
+                    j.name
+                )));
             }
         }
         joints.push(JointSpec {

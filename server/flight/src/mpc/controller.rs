@@ -7,7 +7,7 @@ use crate::jets::{JetModel, JetState, NUM_JETS};
 use crate::mpc::MpcError;
 use crate::mpc::grid::{Grid, KNOTS};
 use crate::mpc::model::{ContinuousModel, NS, NV, OperatingPoint, StateVector, idx, linearise};
-use crate::mpc::problem::{MpcQp, TickData, v_offset, x_offset, ds_offset};
+use crate::mpc::problem::{MpcQp, TickData, ds_offset, v_offset, x_offset};
 use crate::mpc::weights::{WeightMultipliers, Weights};
 use crate::qp::{QpSolver, QpStatus};
 use crate::trajectory::Track;
@@ -158,7 +158,11 @@ impl<S: QpSolver> Mpc<S> {
         // Jet linearisation at the measured thrusts, input gain at the previous prediction.
         let mut op = m.op;
         for j in 0..NUM_JETS {
-            op.jets[j] = self.jet_model.linearise_with_gain_point(m.jets[j], self.v_prev[j], self.predicted_jets[j]);
+            op.jets[j] = self.jet_model.linearise_with_gain_point(
+                m.jets[j],
+                self.v_prev[j],
+                self.predicted_jets[j],
+            );
         }
         let com_ref_now = self.com_reference(track, m.time_s);
         linearise(&op, &com_ref_now, &self.rpy_ref, &mut self.model);
@@ -166,15 +170,19 @@ impl<S: QpSolver> Mpc<S> {
         // Initial state, with the integral states reset to the current error (as the lab).
         let x0 = &mut self.x0;
         x0.fixed_rows_mut::<3>(idx::COM).copy_from(&m.com_m);
-        x0.fixed_rows_mut::<3>(idx::LIN_MOM).copy_from(&m.linear_momentum_body);
+        x0.fixed_rows_mut::<3>(idx::LIN_MOM)
+            .copy_from(&m.linear_momentum_body);
         x0.fixed_rows_mut::<3>(idx::RPY).copy_from(&rpy_unwrapped);
-        x0.fixed_rows_mut::<3>(idx::ANG_MOM).copy_from(&m.angular_momentum_body);
+        x0.fixed_rows_mut::<3>(idx::ANG_MOM)
+            .copy_from(&m.angular_momentum_body);
         for j in 0..NUM_JETS {
             x0[idx::THRUST + j] = m.jets[j].thrust_n;
             x0[idx::THRUST_RATE + j] = m.jets[j].rate_n_per_s;
         }
-        x0.fixed_rows_mut::<3>(idx::COM_ERR).copy_from(&(m.com_m - com_ref_now));
-        x0.fixed_rows_mut::<3>(idx::RPY_ERR).copy_from(&(rpy_unwrapped - self.rpy_ref));
+        x0.fixed_rows_mut::<3>(idx::COM_ERR)
+            .copy_from(&(m.com_m - com_ref_now));
+        x0.fixed_rows_mut::<3>(idx::RPY_ERR)
+            .copy_from(&(rpy_unwrapped - self.rpy_ref));
         x0[idx::ALPHA_G] = m.alpha_g;
 
         // References sampled at each knot's absolute time.
@@ -183,8 +191,10 @@ impl<S: QpSolver> Mpc<S> {
             let (p, v, _) = track.sample(m.time_s + self.grid.knot_time_s[k]);
             let r = &mut self.references[k];
             r.fill(0.0);
-            r.fixed_rows_mut::<3>(idx::COM).copy_from(&(self.com_origin + p));
-            r.fixed_rows_mut::<3>(idx::LIN_MOM).copy_from(&(rt * v * op.mass_kg));
+            r.fixed_rows_mut::<3>(idx::COM)
+                .copy_from(&(self.com_origin + p));
+            r.fixed_rows_mut::<3>(idx::LIN_MOM)
+                .copy_from(&(rt * v * op.mass_kg));
             r.fixed_rows_mut::<3>(idx::RPY).copy_from(&self.rpy_ref);
         }
 
@@ -212,8 +222,8 @@ impl<S: QpSolver> Mpc<S> {
         if status == QpStatus::Solved {
             for c in 0..NS {
                 let ds = self.z[ds_offset(0) + c];
-                self.commands.arm_joint_targets_rad[c] =
-                    (s_cmd[c] + ds).clamp(self.config.arm_lower_rad[c], self.config.arm_upper_rad[c]);
+                self.commands.arm_joint_targets_rad[c] = (s_cmd[c] + ds)
+                    .clamp(self.config.arm_lower_rad[c], self.config.arm_upper_rad[c]);
             }
             if throttle_tick {
                 for j in 0..NV {

@@ -33,7 +33,11 @@ impl Grid {
     /// Builds the grid for an MPC period that divides the 0.1 s throttle period.
     pub fn new(period_s: f64) -> Result<Self, MpcError> {
         let ratio = THROTTLE_PERIOD_S / period_s;
-        if !period_s.is_finite() || period_s <= 0.0 || (ratio - ratio.round()).abs() > 1e-9 || ratio.round() < 1.0 {
+        if !period_s.is_finite()
+            || period_s <= 0.0
+            || (ratio - ratio.round()).abs() > 1e-9
+            || ratio.round() < 1.0
+        {
             return Err(MpcError::Settings(format!(
                 "MPC period {:.4} ms must divide the 100 ms throttle period",
                 period_s * 1e3
@@ -90,7 +94,9 @@ mod tests {
     #[test]
     fn default_grid_matches_the_labs_numbers() {
         let g = Grid::new(0.005).unwrap();
-        let expected_small = [0.005, 0.0080952, 0.0111905, 0.0142857, 0.0173810, 0.0204762, 0.0235714];
+        let expected_small = [
+            0.005, 0.0080952, 0.0111905, 0.0142857, 0.0173810, 0.0204762, 0.0235714,
+        ];
         for (a, b) in g.dt_s.iter().zip(expected_small) {
             assert!((a - b).abs() < 1e-7, "{a} vs {b}");
         }

@@ -1,8 +1,8 @@
 //! The MPC's prediction model: the 27-state momentum dynamics linearised at the measured state
 //! (lab-mpc-reference §1.2–1.4), continuous time, frozen over the horizon.
 
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use crate::jets::JetLinearisation;
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 /// State size: CoM (3), linear momentum (3), rpy (3), angular momentum (3), thrusts (4),
 /// thrust rates (4), CoM error integral (3), rpy error integral (3), gravity scale α_g (1).
@@ -86,7 +86,12 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 
 /// Fills `out` with the model linearised at `op`, for CoM reference `com_ref_now` and rpy
 /// reference `rpy_ref` (what the integral states accumulate against).
-pub fn linearise(op: &OperatingPoint, com_ref_now: &Vector3<f64>, rpy_ref: &Vector3<f64>, out: &mut ContinuousModel) {
+pub fn linearise(
+    op: &OperatingPoint,
+    com_ref_now: &Vector3<f64>,
+    rpy_ref: &Vector3<f64>,
+    out: &mut ContinuousModel,
+) {
     use idx::*;
     out.a.fill(0.0);
     out.b_joint.fill(0.0);
@@ -95,9 +100,13 @@ pub fn linearise(op: &OperatingPoint, com_ref_now: &Vector3<f64>, rpy_ref: &Vect
     let m = op.mass_kg;
     let s_omega = skew(&op.omega_body);
     // ṗ = R l / m
-    out.a.fixed_view_mut::<3, 3>(COM, LIN_MOM).copy_from(&(op.rotation / m));
+    out.a
+        .fixed_view_mut::<3, 3>(COM, LIN_MOM)
+        .copy_from(&(op.rotation / m));
     // l̇ = −S(ω) l + A_lin T + Λ_lin Δs + α_g m Rᵀ g
-    out.a.fixed_view_mut::<3, 3>(LIN_MOM, LIN_MOM).copy_from(&(-s_omega));
+    out.a
+        .fixed_view_mut::<3, 3>(LIN_MOM, LIN_MOM)
+        .copy_from(&(-s_omega));
     out.a
         .fixed_view_mut::<3, 4>(LIN_MOM, THRUST)
         .copy_from(&op.thrust_map.fixed_view::<3, 4>(0, 0));
@@ -110,12 +119,19 @@ pub fn linearise(op: &OperatingPoint, com_ref_now: &Vector3<f64>, rpy_ref: &Vect
         .fixed_view_mut::<3, 3>(RPY, ANG_MOM)
         .copy_from(&(rpy_rate_from_body_rate(&op.rpy) * inertia_inv));
     // k̇ = −S(ω) k + A_ang T + Λ_ang Δs
-    out.a.fixed_view_mut::<3, 3>(ANG_MOM, ANG_MOM).copy_from(&(-s_omega));
+    out.a
+        .fixed_view_mut::<3, 3>(ANG_MOM, ANG_MOM)
+        .copy_from(&(-s_omega));
     out.a
         .fixed_view_mut::<3, 4>(ANG_MOM, THRUST)
         .copy_from(&op.thrust_map.fixed_view::<3, 4>(3, 0));
-    out.b_joint.fixed_view_mut::<6, 8>(LIN_MOM, 0).rows_mut(0, 3).copy_from(&op.joint_map.fixed_view::<3, 8>(0, 0));
-    out.b_joint.fixed_view_mut::<3, 8>(ANG_MOM, 0).copy_from(&op.joint_map.fixed_view::<3, 8>(3, 0));
+    out.b_joint
+        .fixed_view_mut::<6, 8>(LIN_MOM, 0)
+        .rows_mut(0, 3)
+        .copy_from(&op.joint_map.fixed_view::<3, 8>(0, 0));
+    out.b_joint
+        .fixed_view_mut::<3, 8>(ANG_MOM, 0)
+        .copy_from(&op.joint_map.fixed_view::<3, 8>(3, 0));
     // Thrust dynamics, per jet.
     for (i, jet) in op.jets.iter().enumerate() {
         out.a[(THRUST + i, THRUST_RATE + i)] = 1.0;
@@ -153,7 +169,8 @@ mod tests {
         // ω_body = Rᵀ Ṙ (vee); with R(φ) = Rz Ry Rx, φ̇ = W⁻¹ ω_body.
         let rpy: Vector3<f64> = Vector3::new(0.3, 0.2, -0.7);
         let rate = Vector3::new(0.5, -0.2, 0.9);
-        let rot = |p: Vector3<f64>| nalgebra::Rotation3::from_euler_angles(p.x, p.y, p.z).into_inner();
+        let rot =
+            |p: Vector3<f64>| nalgebra::Rotation3::from_euler_angles(p.x, p.y, p.z).into_inner();
         let h = 1e-6;
         let rdot = (rot(rpy + rate * h) - rot(rpy - rate * h)) / (2.0 * h);
         let s = rot(rpy).transpose() * rdot;

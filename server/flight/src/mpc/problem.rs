@@ -143,7 +143,10 @@ impl MpcQp {
             }
             let vs = v_offset(Grid::throttle_input(i));
             for j in 0..NV {
-                positions.push(a_eq.index_of(row + idx::THRUST_RATE + j, vs + j).expect("stored"));
+                positions.push(
+                    a_eq.index_of(row + idx::THRUST_RATE + j, vs + j)
+                        .expect("stored"),
+                );
             }
         }
 
@@ -159,7 +162,11 @@ impl MpcQp {
         for k in 0..=KNOTS {
             for (r, &w) in q_diag.iter().enumerate() {
                 // x_0 is fixed by the initial-state equality and carries no weight.
-                p_trip.push((x_offset(k) + r, x_offset(k) + r, if k == 0 { 0.0 } else { w }));
+                p_trip.push((
+                    x_offset(k) + r,
+                    x_offset(k) + r,
+                    if k == 0 { 0.0 } else { w },
+                ));
             }
         }
         for j in 0..JOINT_INPUTS {
@@ -172,7 +179,11 @@ impl MpcQp {
             for c in 0..NV {
                 let d = v_offset(j) + c;
                 // Rate penalty W (v_{j+1} − v_j)² on the chain, continuity on v_0.
-                let neighbours = if j == 0 || j == THROTTLE_INPUTS - 1 { 1.0 } else { 2.0 };
+                let neighbours = if j == 0 || j == THROTTLE_INPUTS - 1 {
+                    1.0
+                } else {
+                    2.0
+                };
                 let mut diag = weights.throttle_rate * neighbours;
                 if j == 0 {
                     diag += weights.initial_throttle;
@@ -183,7 +194,8 @@ impl MpcQp {
                 }
             }
         }
-        let p_upper = CscMatrix::from_triplets(NZ, NZ, &p_trip).expect("MPC Hessian pattern is in range");
+        let p_upper =
+            CscMatrix::from_triplets(NZ, NZ, &p_trip).expect("MPC Hessian pattern is in range");
         Self {
             grid,
             problem: QpProblem::new(p_upper, a_eq),
@@ -237,7 +249,11 @@ impl MpcQp {
         for j in 0..THROTTLE_INPUTS {
             for c in 0..NV {
                 let d = v_offset(j) + c;
-                p.q[d] = if j == 0 { -weights.initial_throttle * tick.v_prev[c] } else { 0.0 };
+                p.q[d] = if j == 0 {
+                    -weights.initial_throttle * tick.v_prev[c]
+                } else {
+                    0.0
+                };
                 if j == 0 && !tick.throttle_free {
                     p.lo[d] = tick.v_prev[c];
                     p.hi[d] = tick.v_prev[c];

@@ -5,7 +5,9 @@ use serde::{Deserialize, Serialize};
 use crate::mpc::MpcError;
 
 /// Names of the 8 tunable groups, in the order of the study genes.
-pub const WEIGHT_NAMES: [&str; 8] = ["w_x", "w_l", "w_phi", "w_omega", "w_ex", "w_ephi", "w_ds", "w_uth"];
+pub const WEIGHT_NAMES: [&str; 8] = [
+    "w_x", "w_l", "w_phi", "w_omega", "w_ex", "w_ephi", "w_ds", "w_uth",
+];
 
 /// Scalar multipliers of the lab's default weight vectors (1 = the lab's weights).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -26,13 +28,18 @@ impl WeightMultipliers {
                 .split_once('=')
                 .ok_or_else(|| MpcError::Weights(format!("'{item}' is not NAME=VALUE")))?;
             let name = name.trim();
-            let value: f64 = value
-                .trim()
-                .parse()
-                .map_err(|_| MpcError::Weights(format!("{name}: '{}' is not a number", value.trim())))?;
-            let idx = WEIGHT_NAMES.iter().position(|n| *n == name).ok_or_else(|| {
-                MpcError::Weights(format!("unknown weight '{name}' (expected one of {})", WEIGHT_NAMES.join(", ")))
+            let value: f64 = value.trim().parse().map_err(|_| {
+                MpcError::Weights(format!("{name}: '{}' is not a number", value.trim()))
             })?;
+            let idx = WEIGHT_NAMES
+                .iter()
+                .position(|n| *n == name)
+                .ok_or_else(|| {
+                    MpcError::Weights(format!(
+                        "unknown weight '{name}' (expected one of {})",
+                        WEIGHT_NAMES.join(", ")
+                    ))
+                })?;
             out.0[idx] = value;
         }
         out.validate()?;
@@ -43,7 +50,9 @@ impl WeightMultipliers {
     pub fn validate(&self) -> Result<(), MpcError> {
         for (name, v) in WEIGHT_NAMES.iter().zip(self.0) {
             if !v.is_finite() || v <= 0.0 {
-                return Err(MpcError::Weights(format!("{name} = {v}: must be a finite positive number")));
+                return Err(MpcError::Weights(format!(
+                    "{name} = {v}: must be a finite positive number"
+                )));
             }
         }
         Ok(())
@@ -102,8 +111,18 @@ mod tests {
 
     #[test]
     fn bad_weights_are_named() {
-        assert!(WeightMultipliers::parse("w_q=1").unwrap_err().to_string().contains("unknown weight 'w_q'"));
-        assert!(WeightMultipliers::parse("w_x=-1").unwrap_err().to_string().contains("w_x"));
+        assert!(
+            WeightMultipliers::parse("w_q=1")
+                .unwrap_err()
+                .to_string()
+                .contains("unknown weight 'w_q'")
+        );
+        assert!(
+            WeightMultipliers::parse("w_x=-1")
+                .unwrap_err()
+                .to_string()
+                .contains("w_x")
+        );
         assert!(WeightMultipliers::parse("w_x=inf").is_err());
         assert!(WeightMultipliers::parse("w_x=abc").is_err());
         assert!(WeightMultipliers::parse("w_x").is_err());

@@ -1,0 +1,185 @@
+//! `jetcodesign fly`: one design–controller pair flown along a track; prints objectives and
+//! diagnostics (and writes the replay log on request).
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use anyhow::{Context, bail};
+use clap::Args;
+use jc_flight::flight::{FlightSettings, fly};
+use jc_flight::mpc::weights::{WEIGHT_NAMES, WeightMultipliers};
+use jc_flight::qp::{ClarabelQp, ClarabelQpSettings};
+use jc_flight::trajectory::{BUILTIN_TRACKS, Track};
+use jc_model::variation::{VariationSpec, apply};
+use serde::Serialize;
+
+use crate::model::{base_robot, design_params};
+
+#[derive(Args)]
+pub struct FlyArgs {
+    /// Design id (from --designs) or `nominal`.
+    #[arg(long, default_value = "nominal")]
+    design: String,
+    /// Design file (JSON or CSV) holding the id.
+    #[arg(long)]
+    designs: Option<PathBuf>,
+    /// Base robot: `builtin` (iRonCub-Mk3) or a URDF path.
+    #[arg(long, default_value = "builtin")]
+    model: String,
+    /// Root that `package://` mesh URIs of a URDF resolve against.
+    #[arg(long)]
+    package_root: Option<PathBuf>,
+    /// Weight multipliers `NAME=VALUE,...` (names: w_x, w_l, w_phi, w_omega, w_ex, w_ephi, w_ds, w_uth).
+    #[arg(long, conflicts_with = "weights_file")]
+    weights: Option<String>,
+    /// Weight multipliers as a TOML or JSON table of NAME = VALUE.
+    #[arg(long)]
+    weights_file: Option<PathBuf>,
+    /// `gates`, `short`, or a track file (TOML or JSON).
+    #[arg(long, default_value = "gates")]
+    track: String,
+    /// MPC period in milliseconds (must divide 100 ms).
+    #[arg(long, default_value_t = 5.0)]
+    mpc_period_ms: f64,
+    /// Write the replay log (JSON, 50 Hz) to this file.
+    #[arg(long)]
+    log: Option<PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Serialize)]
+struct FlyOut {
+    design: String,
+    track: String,
+    weights: BTreeMap<String, f64>,
+    feasible: bool,
+    failure_reason: Option<String>,
+    mse_x_m2: Option<f64>,
+    mse_y_m2: Option<f64>,
+    mse_z_m2: Option<f64>,
+    mse_total_m2: Option<f64>,
+    energy_j: Option<f64>,
+    max_com_error_m: f64,
+    qp_failures: u64,
+    wall_s: f64,
+    realtime_factor: f64,
+    diagnostics: jc_flight::flight::Diagnostics,
+}
+
+fn weights(args: &FlyArgs) -> anyhow::Result<WeightMultipliers> {
+    if let Some(text) = &args.weights {
+        return Ok(WeightMultipliers::parse(text)?);
+    }
+    let Some(path) = &args.weights_file else {
+        return Ok(WeightMultipliers::default());
+    };
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let table: BTreeMap<String, f64> = if text.trim_start().starts_with('{') {
+        serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a JSON object of numbers", path.display()))?
+    } else {
+        toml::from_str(&text)
+            .with_context(|| format!("{}: not a TOML table of numbers", path.display()))?
+    };
+    let joined: Vec<String> = table.iter().map(|(k, v)| format!("{k}={v}")).collect();
+    WeightMultipliers::parse(&joined.join(",")).with_context(|| format!("in {}", path.display()))
+}
+
+fn track(name: &str) -> anyhow::Result<Track> {
+    if BUILTIN_TRACKS.contains(&name) {
+        Ok(Track::builtin(name)?)
+    } else if std::path::Path::new(name).exists() {
+        Ok(Track::load(name)?)
+    } else {
+        bail!(
+            "--track '{name}' is neither a built-in track ({}) nor an existing file",
+            BUILTIN_TRACKS.join(", ")
+        )
+    }
+}
+
+/// Runs `fly`.
+pub fn run(args: FlyArgs) -> anyhow::Result<()> {
+    let weights = weights(&args)?;
+    let track = track(&args.track)?;
+    let (label, params) = design_params(&args.design, args.designs.as_deref())?;
+    let base = base_robot(&args.model, args.package_root.as_deref())?;
+    let robot = apply(&base, &VariationSpec::ironcub_mk3(), &params)?;
+    let settings = FlightSettings {
+        track,
+        weights,
+        mpc_period_s: args.mpc_period_ms / 1000.0,
+        log_rate_hz: args.log.as_ref().map(|_| 50.0),
+        push: None,
+        duration_s: None,
+    };
+    let result = fly(
+        &robot,
+        &settings,
+        ClarabelQp::new(ClarabelQpSettings::default()),
+    )?;
+    if let (Some(path), Some(log)) = (&args.log, &result.log) {
+        let text = serde_json::to_string(log)?;
+        jc_design::io::write_atomic(path, text.as_bytes())
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    let d = &result.diagnostics;
+    let o = result.objectives.as_ref();
+    let out = FlyOut {
+        design: label,
+        track: args.track.clone(),
+        weights: WEIGHT_NAMES
+            .iter()
+            .zip(weights.0)
+            .map(|(n, v)| (n.to_string(), v))
+            .collect(),
+        feasible: d.feasible,
+        failure_reason: d.failure_reason.clone(),
+        mse_x_m2: o.map(|o| o.mse_m2[0]),
+        mse_y_m2: o.map(|o| o.mse_m2[1]),
+        mse_z_m2: o.map(|o| o.mse_m2[2]),
+        mse_total_m2: o.map(|o| o.mse_total_m2),
+        energy_j: o.map(|o| o.energy_j),
+        max_com_error_m: d.max_com_error_m,
+        qp_failures: d.qp_failures,
+        wall_s: d.wall_s,
+        realtime_factor: d.realtime_factor,
+        diagnostics: d.clone(),
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!("design {} on track {}", out.design, out.track);
+        println!(
+            "feasible        {}{}",
+            out.feasible,
+            out.failure_reason
+                .as_deref()
+                .map(|r| format!(" ({r})"))
+                .unwrap_or_default()
+        );
+        let f = |v: Option<f64>| v.map(|v| format!("{v:.6}")).unwrap_or_else(|| "-".into());
+        println!(
+            "MSE x/y/z (m²)  {} / {} / {}",
+            f(out.mse_x_m2),
+            f(out.mse_y_m2),
+            f(out.mse_z_m2)
+        );
+        println!("MSE_total (m²)  {}", f(out.mse_total_m2));
+        println!("energy (J)      {}", f(out.energy_j));
+        println!("max CoM error   {:.4} m", out.max_com_error_m);
+        println!("QP failures     {} of {}", out.qp_failures, d.qp_solves);
+        println!(
+            "wall time       {:.2} s (real-time factor {:.2})",
+            out.wall_s, out.realtime_factor
+        );
+        println!(
+            "split           physics {:.2} s, linearisation {:.2} s, QP {:.2} s",
+            d.physics_s, d.linearisation_s, d.qp_s
+        );
+    }
+    Ok(())
+}

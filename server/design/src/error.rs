@@ -1,0 +1,42 @@
+//! Errors of the design layer; every message names the file, line, field or value at fault.
+
+use std::path::PathBuf;
+
+/// Anything that can go wrong while sampling, clustering, reading or writing designs.
+#[derive(Debug, thiserror::Error)]
+pub enum DesignError {
+    #[error("cannot read {path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot write {path}: {message}")]
+    Write { path: PathBuf, message: String },
+    #[error("{path}:{line}: field '{field}': {message}")]
+    Csv {
+        path: PathBuf,
+        line: usize,
+        field: String,
+        message: String,
+    },
+    #[error("{path}:{line}:{column}: {message}")]
+    Json {
+        path: PathBuf,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    #[error("{path}: {message}")]
+    File { path: PathBuf, message: String },
+    #[error("setting {name} = {value}: {message}")]
+    Setting {
+        name: &'static str,
+        value: String,
+        message: String,
+    },
+    #[error("DoE: {0}")]
+    Sampling(String),
+    #[error(transparent)]
+    Model(#[from] jc_model::ModelError),
+}
