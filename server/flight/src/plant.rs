@@ -31,6 +31,11 @@ pub const ARM_JOINTS: [&str; NS] = [
 pub const BASE_DAMPING: f64 = 2.0;
 /// Physics step (s).
 pub const PHYSICS_DT_S: f64 = 0.001;
+/// Time constant (s) of the low-pass estimate of each servo's deflection from its target: it cuts
+/// the ≈ 14 Hz arm ringing and damps the ≈ 5–7 Hz body rocking (×0.3) yet follows the sag as it
+/// builds up from trim (10 s hover max CoM error: 15.5 mm at 0.03 s, 17.8 mm at 0.1 s, 22.7 mm at
+/// 0.25 s, the lag of the sag estimate acting as a thrust bias; see [`Plant::operating_point`]).
+pub const SERVO_DEFLECTION_TAU_S: f64 = 0.1;
 
 /// How the jets are driven.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -83,6 +88,8 @@ pub struct Plant {
     jac_chest: DMatrix<f64>,
     /// Joint angles (configuration order) at which the locked-body attitude equals the chest's.
     posture_ref: DVector<f64>,
+    /// Low-passed q − target per joint (configuration order).
+    servo_deflection: DVector<f64>,
 }
 
 /// The MPC's operating point with the measured CoM, momentum (chest axes) and arm angles.
@@ -175,6 +182,7 @@ impl Plant {
             jac_base: DMatrix::zeros(3, nv),
             jac_chest: DMatrix::zeros(6, nv),
             posture_ref: DVector::from_column_slice(joints),
+            servo_deflection: DVector::zeros(n),
             time_s: 0.0,
             kp,
             kv,
@@ -269,6 +277,12 @@ impl Plant {
         self.model
             .integrate_in_place(self.q.as_mut_slice(), self.v.as_slice(), dt)?;
         self.time_s += dt;
+        let blend = dt / (SERVO_DEFLECTION_TAU_S + dt);
+        for k in 0..n {
+            let target = self.joint_targets[k].clamp(self.lower[k], self.upper[k]);
+            let deflection = self.q[JOINT_Q_OFFSET + k] - target;
+            self.servo_deflection[k] += blend * (deflection - self.servo_deflection[k]);
+        }
         Ok(())
     }
 
@@ -314,7 +328,9 @@ impl Plant {
     /// Rᵀg), answers with the arms and throttles, and so pumps the rocking until the flight
     /// diverges. So the operating point is taken on the robot made rigid at its commanded posture
     /// (every joint at its servo target: the MPC's joint increments are added to the commands, so
-    /// this is also the configuration they are increments of) and turned so that its locked-body
+    /// this is also the configuration they are increments of), plus each servo's slowly varying
+    /// sag under load (the deflection low-passed with [`SERVO_DEFLECTION_TAU_S`]; without it the
+    /// ≈ 5 mrad torso sag alone biases the modelled thrust by ≈ 3 N), and turned so that its locked-body
     /// attitude equals the measured one ([`Self::locked_body_turn`]). B is the chest of that rigid
     /// robot: thrust map, Λ and inertia are evaluated in it, momenta are measured (exactly, in the
     /// world) and expressed in its axes, ω is the locked-body rate I⁻¹k and φ (`op.rpy`) is the
@@ -338,8 +354,8 @@ impl Plant {
         }
         self.q_lin.copy_from(&self.q);
         for k in 0..self.model.n_joints {
-            self.q_lin[JOINT_Q_OFFSET + k] =
-                self.joint_targets[k].clamp(self.lower[k], self.upper[k]);
+            let target = self.joint_targets[k].clamp(self.lower[k], self.upper[k]);
+            self.q_lin[JOINT_Q_OFFSET + k] = target + self.servo_deflection[k];
         }
         let q = self.q_lin.as_slice();
         // Each algorithm refreshes the kinematics and marks other results stale: keep this order.

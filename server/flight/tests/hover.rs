@@ -26,9 +26,11 @@ fn mpc_hover_holds_the_com_within_millimetres() {
     eprintln!("{:#?}", r.diagnostics);
     assert!(r.diagnostics.feasible, "{:?}", r.diagnostics.failure_reason);
     assert_eq!(r.diagnostics.qp_failures, 0);
-    // Measured 12.3 mm over 3 s (servo sag under the jet loads is an unmodelled disturbance and
-    // the lab's integral states reset every solve, so a slow drift remains); 2 cm bounds it.
-    // flight.md asks for millimetres: not reached yet, see the Flight issue's note.
+    // Measured 17.8 mm over 3 s, the worst of a 10 s hover too (the servos sag from trim in the
+    // first second; the sag estimate lags it and the lab's integral states reset every solve, so a
+    // slow ≈ 4 s x–z swing of ≤ 2 cm remains); 2 cm bounds it. Before the MPC was linearised on the
+    // locked body (Plant::operating_point) this hover diverged at ≈ 3.5 s. flight.md asks for
+    // millimetres: not reached yet.
     assert!(
         r.diagnostics.max_com_error_m < 0.02,
         "max CoM error {}",
