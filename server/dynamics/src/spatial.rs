@@ -224,11 +224,8 @@ impl SpatialInertia {
     }
 }
 
-/// Skew-symmetric matrix S(v) with S(v) w = v × w.
-#[inline]
-pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
-}
+/// Skew-symmetric matrix S(v) with S(v) w = v × w (the model layer's).
+pub use jc_model::spatial::skew;
 
 /// Rotation vector (axis × angle) of a rotation matrix: the SO(3) logarithm.
 pub fn log3(r: &Matrix3<f64>) -> Vector3<f64> {

@@ -393,7 +393,7 @@ impl Plant {
                 &mut self.jac_rel,
             )?;
             frame_com_offset_jacobian(&self.model, &self.data, f, &mut self.jac_base)?;
-            let s_a = skew(&a);
+            let s_a = jc_dynamics::spatial::skew(&a);
             let t0 = thrust_for_lambda[i];
             for (c, &k) in self.arm_joints.iter().enumerate() {
                 let col = JOINT_V_OFFSET + k;
@@ -477,10 +477,6 @@ impl Plant {
         }
         Ok(chest_turn - inertia_inv * momentum)
     }
-}
-
-fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
 }
 
 /// Roll, pitch, yaw of R = Rz(yaw) Ry(pitch) Rx(roll).

@@ -80,10 +80,6 @@ pub fn rpy_rate_from_body_rate(rpy: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(1.0, sr * tp, cr * tp, 0.0, cr, -sr, 0.0, sr / cp, cr / cp)
 }
 
-fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
-}
-
 /// Fills `out` with the model linearised at `op`, for CoM reference `com_ref_now` and rpy
 /// reference `rpy_ref` (what the integral states accumulate against).
 pub fn linearise(
@@ -98,7 +94,7 @@ pub fn linearise(
     out.b_throttle.fill(0.0);
     out.c.fill(0.0);
     let m = op.mass_kg;
-    let s_omega = skew(&op.omega_body);
+    let s_omega = jc_dynamics::spatial::skew(&op.omega_body);
     // ṗ = R l / m
     out.a
         .fixed_view_mut::<3, 3>(COM, LIN_MOM)
