@@ -6,9 +6,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 use clap::Args;
-use jc_flight::flight::{FlightSettings, fly};
+use jc_flight::evaluate::{QpBackend, fly_with};
+use jc_flight::flight::FlightSettings;
 use jc_flight::mpc::weights::{WEIGHT_NAMES, WeightMultipliers};
-use jc_flight::qp::{ClarabelQp, ClarabelQpSettings};
 use jc_flight::trajectory::{BUILTIN_TRACKS, Track};
 use jc_model::variation::{VariationSpec, apply};
 use serde::Serialize;
@@ -41,6 +41,9 @@ pub struct FlyArgs {
     /// MPC period in milliseconds (must divide 100 ms).
     #[arg(long, default_value_t = 5.0)]
     mpc_period_ms: f64,
+    /// QP backend of the MPC.
+    #[arg(long, default_value = "clarabel")]
+    qp: QpBackend,
     /// Write the replay log (JSON, 50 Hz) to this file.
     #[arg(long)]
     log: Option<PathBuf>,

@@ -1,3 +1,4 @@
+pub mod evaluate;
 pub mod flight;
 pub mod jets;
 pub mod mpc;
