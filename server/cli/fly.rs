@@ -119,11 +119,7 @@ pub fn run(args: FlyArgs) -> anyhow::Result<()> {
         push: None,
         duration_s: None,
     };
-    let result = fly(
-        &robot,
-        &settings,
-        ClarabelQp::new(ClarabelQpSettings::default()),
-    )?;
+    let result = fly_with(&robot, &settings, args.qp)?;
     if let (Some(path), Some(log)) = (&args.log, &result.log) {
         let text = serde_json::to_string(log)?;
         jc_design::io::write_atomic(path, text.as_bytes())
