@@ -5,3 +5,4 @@ pub use jc_dynamics as dynamics;
 pub use jc_flight as flight;
 pub use jc_model as model;
 pub use jc_optimize as optimize;
+pub use jc_store as store;

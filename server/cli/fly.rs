@@ -41,8 +41,8 @@ pub struct FlyArgs {
     /// MPC period in milliseconds (must divide 100 ms).
     #[arg(long, default_value_t = 5.0)]
     mpc_period_ms: f64,
-    /// QP backend of the MPC.
-    #[arg(long, default_value = "clarabel")]
+    /// QP backend of the MPC: `fast` (structure-exploiting) or `clarabel` (reference).
+    #[arg(long, default_value = "fast")]
     qp: QpBackend,
     /// Write the replay log (JSON, 50 Hz) to this file.
     #[arg(long)]

@@ -1,8 +1,12 @@
 //! The `jetcodesign` command line: parses arguments and calls the library.
 
+mod bench;
 mod designs;
+mod evaluate;
 mod fly;
 mod model;
+mod sim;
+mod study;
 
 use clap::{Parser, Subcommand};
 
@@ -22,6 +26,14 @@ enum Command {
     Model(model::ModelArgs),
     /// Fly one design with the MPC along a track and print the objectives.
     Fly(fly::FlyArgs),
+    /// Fly a batch of (design, weights, track, settings) requests on all cores (JSON in and out).
+    Evaluate(evaluate::EvaluateArgs),
+    /// Benchmarks (flight evaluation speed).
+    Bench(bench::BenchArgs),
+    /// Run one design's plant open loop from trim with fixed thrusts and joint targets.
+    Sim(sim::SimArgs),
+    /// Co-design studies: run, list, show, resume, stop, export.
+    Study(study::StudyArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -30,5 +42,9 @@ fn main() -> anyhow::Result<()> {
         Command::Designs(args) => designs::run(args),
         Command::Model(args) => model::run(args),
         Command::Fly(args) => fly::run(args),
+        Command::Evaluate(args) => evaluate::run(args),
+        Command::Bench(args) => bench::run(args),
+        Command::Sim(args) => sim::run(args),
+        Command::Study(args) => study::run(args),
     }
 }

@@ -11,7 +11,7 @@ use jc_model::kinematics::Posture;
 
 use crate::jets::{JetModel, JetState, NUM_JETS};
 use crate::mpc::MpcError;
-use crate::mpc::controller::{Measurement, Mpc, MpcConfig};
+use crate::mpc::controller::{Measurement, Mpc, MpcConfig, TickReport};
 use crate::mpc::model::NS;
 use crate::mpc::weights::WeightMultipliers;
 use crate::objectives::{
@@ -138,7 +138,8 @@ pub fn trimmed_plant(robot: &Robot) -> Result<(Plant, [f64; NUM_JETS]), FlightEr
     Ok((plant, trim.thrusts_n))
 }
 
-fn measurement(
+/// Measures the plant for the controller, with Λ evaluated at `thrusts_for_lambda`.
+pub fn measure(
     plant: &mut Plant,
     thrusts_for_lambda: &[f64; NUM_JETS],
 ) -> Result<Measurement, PlantError> {
@@ -156,6 +157,96 @@ fn measurement(
     })
 }
 
+/// One flight's closed loop, advanced one MPC tick at a time (what [`fly`] runs); every call
+/// after construction is allocation-free.
+pub struct ClosedLoop<S: QpSolver> {
+    pub plant: Plant,
+    pub mpc: Mpc<S>,
+    /// Arm joint limits in MPC order (rad).
+    lower: SVector<f64, NS>,
+    upper: SVector<f64, NS>,
+    steps_per_tick: usize,
+}
+
+impl<S: QpSolver> ClosedLoop<S> {
+    /// The robot at its airborne trim, throttles at the trim thrusts, the MPC configured on
+    /// `solver` with `weights` and period `mpc_period_s`.
+    pub fn new(
+        robot: &Robot,
+        weights: WeightMultipliers,
+        mpc_period_s: f64,
+        solver: S,
+    ) -> Result<Self, FlightError> {
+        let (mut plant, trim_thrusts) = trimmed_plant(robot)?;
+        let jet_model = JetModel::lab();
+        let mut throttle = [0.0; NUM_JETS];
+        for j in 0..NUM_JETS {
+            throttle[j] = jet_model
+                .steady_throttle_pct(trim_thrusts[j])
+                .map_err(|e| FlightError::Settings(format!("trim thrust of jet {j}: {e}")))?;
+        }
+        plant.drive = JetDrive::Throttle(throttle);
+        let mut lower = SVector::<f64, NS>::zeros();
+        let mut upper = SVector::<f64, NS>::zeros();
+        for (c, name) in ARM_JOINTS.iter().enumerate() {
+            let j = &robot.joints[robot
+                .joint_index(name)
+                .map_err(|e| FlightError::Settings(e.to_string()))?];
+            let l = j
+                .limits
+                .ok_or_else(|| FlightError::Settings(format!("arm joint {name} has no limits")))?;
+            lower[c] = l.lower_rad;
+            upper[c] = l.upper_rad;
+        }
+        let config = MpcConfig {
+            period_s: mpc_period_s,
+            weights,
+            arm_lower_rad: lower,
+            arm_upper_rad: upper,
+        };
+        let start = measure(&mut plant, &trim_thrusts)?;
+        let mpc = Mpc::new(config, solver, &start, throttle)?;
+        Ok(Self {
+            plant,
+            mpc,
+            lower,
+            upper,
+            steps_per_tick: (mpc_period_s / PHYSICS_DT_S).round() as usize,
+        })
+    }
+
+    /// Measures the plant (Λ at the current thrusts).
+    pub fn measure(&mut self) -> Result<Measurement, PlantError> {
+        let thrusts = self.plant.thrusts_n();
+        measure(&mut self.plant, &thrusts)
+    }
+
+    /// Runs the MPC on `m` and hands its commands to the plant; also returns how many arm
+    /// joints are commanded to a limit.
+    pub fn control(&mut self, m: &Measurement, track: &Track) -> (TickReport, u64) {
+        let report = self.mpc.tick(m, track);
+        let cmd = *self.mpc.commands();
+        let mut at_limit = 0;
+        for (c, &k) in self.plant.arm_joint_indices().clone().iter().enumerate() {
+            let target = cmd.arm_joint_targets_rad[c];
+            self.plant.joint_targets[k] = target;
+            if target <= self.lower[c] + 1e-9 || target >= self.upper[c] - 1e-9 {
+                at_limit += 1;
+            }
+        }
+        self.plant.drive = JetDrive::Throttle(cmd.throttle_pct);
+        (report, at_limit)
+    }
+
+    /// Advances the physics by one MPC period.
+    pub fn advance(&mut self) -> Result<(), PlantError> {
+        for _ in 0..self.steps_per_tick {
+            self.plant.step()?;
+        }
+        Ok(())
+    }
+}
+
 /// Flies `robot` along the track with the MPC on `solver`.
 pub fn fly<S: QpSolver>(
     robot: &Robot,
@@ -163,36 +254,7 @@ pub fn fly<S: QpSolver>(
     solver: S,
 ) -> Result<FlightResult, FlightError> {
     let started = Instant::now();
-    let (mut plant, trim_thrusts) = trimmed_plant(robot)?;
-    let jet_model = JetModel::lab();
-    let mut throttle = [0.0; NUM_JETS];
-    for j in 0..NUM_JETS {
-        throttle[j] = jet_model
-            .steady_throttle_pct(trim_thrusts[j])
-            .map_err(|e| FlightError::Settings(format!("trim thrust of jet {j}: {e}")))?;
-    }
-    plant.drive = JetDrive::Throttle(throttle);
-    let mut lower = SVector::<f64, NS>::zeros();
-    let mut upper = SVector::<f64, NS>::zeros();
-    for (c, name) in ARM_JOINTS.iter().enumerate() {
-        let j = &robot.joints[robot
-            .joint_index(name)
-            .map_err(|e| FlightError::Settings(e.to_string()))?];
-        let l = j
-            .limits
-            .ok_or_else(|| FlightError::Settings(format!("arm joint {name} has no limits")))?;
-        lower[c] = l.lower_rad;
-        upper[c] = l.upper_rad;
-    }
-    let config = MpcConfig {
-        period_s: settings.mpc_period_s,
-        weights: settings.weights,
-        arm_lower_rad: lower,
-        arm_upper_rad: upper,
-    };
-    let start = measurement(&mut plant, &trim_thrusts)?;
-    let mut mpc = Mpc::new(config, solver, &start, throttle)?;
-    let steps_per_tick = (settings.mpc_period_s / PHYSICS_DT_S).round() as usize;
+    let mut cl = ClosedLoop::new(robot, settings.weights, settings.mpc_period_s, solver)?;
     let duration = settings.duration_s.unwrap_or(settings.track.end_time_s());
     if !(duration.is_finite() && duration > 0.0) {
         return Err(FlightError::Settings(format!(
@@ -204,7 +266,7 @@ pub fn fly<S: QpSolver>(
     let log_every = settings
         .log_rate_hz
         .map(|hz| ((1.0 / hz) / settings.mpc_period_s).floor().max(1.0) as u64);
-    let joint_names = plant.model.joint_names.clone();
+    let joint_names = cl.plant.model.joint_names.clone();
     let mut log = log_every.map(|_| FlightLog {
         joint_names: joint_names.clone(),
         samples: Vec::with_capacity((duration * settings.log_rate_hz.unwrap_or(0.0)) as usize + 2),
@@ -220,12 +282,12 @@ pub fn fly<S: QpSolver>(
     let mut ticks_done = 0u64;
     for tick in 0..total_ticks {
         let t0 = Instant::now();
-        let thrusts = plant.thrusts_n();
-        let m = measurement(&mut plant, &thrusts)?;
-        let com_ref = mpc.com_reference(&settings.track, m.time_s);
+        let thrusts = cl.plant.thrusts_n();
+        let m = cl.measure()?;
+        let com_ref = cl.mpc.com_reference(&settings.track, m.time_s);
         let err = (m.com_m - com_ref).norm();
         d.max_com_error_m = d.max_com_error_m.max(err);
-        if !err.is_finite() || !plant.q.iter().all(|x| x.is_finite()) {
+        if !err.is_finite() || !cl.plant.q.iter().all(|x| x.is_finite()) {
             failure = Some(format!("non-finite state at t = {:.2} s", m.time_s));
             break;
         }
@@ -237,7 +299,7 @@ pub fn fly<S: QpSolver>(
             break;
         }
         if tick % objective_every == 0 {
-            let s = plant.state()?;
+            let s = cl.plant.state()?;
             let power = thrust_power_w(
                 &thrusts,
                 &s.jet_positions_m,
@@ -264,16 +326,16 @@ pub fn fly<S: QpSolver>(
         if let (Some(every), Some(log)) = (log_every, log.as_mut()) {
             if tick % every == 0 {
                 log.samples.push(log_sample(
-                    &plant,
+                    &cl.plant,
                     m.com_m,
                     com_ref,
-                    mpc.commands().throttle_pct,
+                    cl.mpc.commands().throttle_pct,
                 ));
             }
         }
         let t1 = Instant::now();
         t_lin += (t1 - t0).as_secs_f64();
-        let report = mpc.tick(&m, &settings.track);
+        let (report, at_limit) = cl.control(&m, &settings.track);
         let t2 = Instant::now();
         t_qp += (t2 - t1).as_secs_f64();
         d.qp_solves += 1;
@@ -282,18 +344,8 @@ pub fn fly<S: QpSolver>(
         if report.status != QpStatus::Solved {
             d.qp_failures += 1;
         }
-        let cmd = *mpc.commands();
-        for (c, &k) in plant.arm_joint_indices().clone().iter().enumerate() {
-            let target = cmd.arm_joint_targets_rad[c];
-            plant.joint_targets[k] = target;
-            let j = &robot.joints[robot.joint_index(ARM_JOINTS[c]).expect("checked above")];
-            if let Some(l) = j.limits {
-                if target <= l.lower_rad + 1e-9 || target >= l.upper_rad - 1e-9 {
-                    d.joint_limit_hits += 1;
-                }
-            }
-        }
-        plant.drive = JetDrive::Throttle(cmd.throttle_pct);
+        d.joint_limit_hits += at_limit;
+        let cmd = *cl.mpc.commands();
         if cmd
             .throttle_pct
             .iter()
@@ -303,16 +355,14 @@ pub fn fly<S: QpSolver>(
         }
         if let Some(p) = settings.push {
             let active = m.time_s >= p.start_s && m.time_s < p.start_s + p.duration_s;
-            plant.push_force_world = if active {
+            cl.plant.push_force_world = if active {
                 Vector3::from(p.force_world_n)
             } else {
                 Vector3::zeros()
             };
         }
-        for _ in 0..steps_per_tick {
-            plant.step()?;
-        }
-        for t in plant.thrusts_n() {
+        cl.advance()?;
+        for t in cl.plant.thrusts_n() {
             d.peak_thrust_n = d.peak_thrust_n.max(t);
             thrust_sum += t;
             thrust_samples += 1;
@@ -331,7 +381,7 @@ pub fn fly<S: QpSolver>(
     } else {
         0.0
     };
-    d.qp_failures = d.qp_failures.max(mpc.qp_failures);
+    d.qp_failures = d.qp_failures.max(cl.mpc.qp_failures);
     if failure.is_none() && d.qp_failures > 0 {
         failure = Some(format!("{} QP solves failed", d.qp_failures));
     }
@@ -357,7 +407,8 @@ pub fn fly<S: QpSolver>(
     })
 }
 
-fn log_sample(
+/// One replay sample of the plant's current state.
+pub(crate) fn log_sample(
     plant: &Plant,
     com: Vector3<f64>,
     com_ref: Vector3<f64>,

@@ -5,5 +5,7 @@ pub mod mpc;
 pub mod objectives;
 pub mod plant;
 pub mod qp;
+pub mod qp_fast;
+pub mod sim;
 pub mod trajectory;
 pub mod trim;

@@ -29,9 +29,11 @@ fn linear_model_predicts_a_throttle_step() {
     linearise(&op, &m.com_m, &op.rpy, &mut model);
     let mut x = StateVector::zeros();
     x.fixed_rows_mut::<3>(idx::COM).copy_from(&m.com_m);
-    x.fixed_rows_mut::<3>(idx::LIN_MOM).copy_from(&m.linear_momentum_body);
+    x.fixed_rows_mut::<3>(idx::LIN_MOM)
+        .copy_from(&m.linear_momentum_body);
     x.fixed_rows_mut::<3>(idx::RPY).copy_from(&op.rpy);
-    x.fixed_rows_mut::<3>(idx::ANG_MOM).copy_from(&m.angular_momentum_body);
+    x.fixed_rows_mut::<3>(idx::ANG_MOM)
+        .copy_from(&m.angular_momentum_body);
     for j in 0..4 {
         x[idx::THRUST + j] = plant.jets[j].thrust_n;
         x[idx::THRUST_RATE + j] = plant.jets[j].rate_n_per_s;
@@ -52,12 +54,21 @@ fn linear_model_predicts_a_throttle_step() {
             let p = plant.operating_point(&plant.thrusts_n()).unwrap();
             let dp_plant = p.com_m - c0;
             let dp_model = Vector3::from(x.fixed_rows::<3>(idx::COM)) - c0;
-            assert!((dp_plant - dp_model).norm() < 0.1 * dp_plant.norm(), "{dp_plant} vs {dp_model}");
+            assert!(
+                (dp_plant - dp_model).norm() < 0.1 * dp_plant.norm(),
+                "{dp_plant} vs {dp_model}"
+            );
             let drpy_plant = p.op.rpy - op.rpy;
             let drpy_model = x.fixed_rows::<3>(idx::RPY) - x_start.fixed_rows::<3>(idx::RPY);
-            assert!((drpy_plant - drpy_model).norm() < 0.1 * drpy_plant.norm(), "{drpy_plant} vs {drpy_model}");
+            assert!(
+                (drpy_plant - drpy_model).norm() < 0.1 * drpy_plant.norm(),
+                "{drpy_plant} vs {drpy_model}"
+            );
             assert!((plant.jets[0].thrust_n - x[idx::THRUST]).abs() < 0.05);
-            assert!((plant.jets[0].thrust_n - trim[0]).abs() > 0.5, "the step moved the thrust");
+            assert!(
+                (plant.jets[0].thrust_n - trim[0]).abs() > 0.5,
+                "the step moved the thrust"
+            );
         }
         if step % 100 == 0 {
             let p = plant.operating_point(&plant.thrusts_n()).unwrap();
@@ -66,10 +77,14 @@ fn linear_model_predicts_a_throttle_step() {
             eprintln!(
                 "t {:.1}: dCoM plant {:.5?} model {:.5?} | L {:.4?} vs {:.4?} | rpy {:.5?} vs {:.5?} | T0 {:.3} vs {:.3}",
                 step as f64 * 1e-3,
-                dp_plant.as_slice(), dp_model.as_slice(),
-                (p.angular_momentum_body).as_slice(), x.fixed_rows::<3>(idx::ANG_MOM).as_slice(),
-                (p.op.rpy - op.rpy).as_slice(), (x.fixed_rows::<3>(idx::RPY) - x_start.fixed_rows::<3>(idx::RPY)).as_slice(),
-                plant.jets[0].thrust_n, x[idx::THRUST],
+                dp_plant.as_slice(),
+                dp_model.as_slice(),
+                (p.angular_momentum_body).as_slice(),
+                x.fixed_rows::<3>(idx::ANG_MOM).as_slice(),
+                (p.op.rpy - op.rpy).as_slice(),
+                (x.fixed_rows::<3>(idx::RPY) - x_start.fixed_rows::<3>(idx::RPY)).as_slice(),
+                plant.jets[0].thrust_n,
+                x[idx::THRUST],
             );
         }
     }

@@ -1,5 +1,6 @@
 //! NSGA-II multi-objective optimisation for co-design studies: Pareto utilities,
-//! quality indicators, a deterministic ask/tell NSGA-II, and ZDT benchmark problems.
+//! quality indicators, a deterministic ask/tell NSGA-II, ZDT benchmark problems, and the
+//! persisted, resumable co-design studies built on them.
 
 pub mod error;
 pub mod hypervolume;
@@ -9,6 +10,7 @@ pub mod pareto;
 pub mod problems;
 pub mod runner;
 pub mod space;
+pub mod study;
 
 pub use error::OptimizeError;
 pub use hypervolume::{hypervolume_2d, igd};

@@ -1,0 +1,324 @@
+//! `jetcodesign bench flight`: the flight evaluation benchmark — the nominal design flown with
+//! both QP backends in the same run (wall time, real-time factor, per-component split, answers and
+//! their differences), and the 100 cluster representatives × default weights on all cores.
+
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use clap::{Args, Subcommand};
+use jc_design::screening::Screener;
+use jc_design::{ClusterSettings, DoeSettings, cluster, generate};
+use jc_flight::evaluate::{
+    EvaluationSettings, PreparedEvaluation, QpBackend, evaluate_batch, fly_with,
+};
+use jc_flight::flight::{FlightResult, FlightSettings};
+use jc_flight::mpc::weights::WeightMultipliers;
+use jc_flight::trajectory::{BUILTIN_TRACKS, Track};
+use jc_model::DesignParams;
+use jc_model::variation::{VariationSpec, apply};
+use serde::Serialize;
+
+/// Benchmarks.
+#[derive(Args)]
+pub struct BenchArgs {
+    #[command(subcommand)]
+    command: BenchCommand,
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// Flight evaluation speed: nominal with both QP backends, then a batch of representatives.
+    Flight(FlightBenchArgs),
+}
+
+#[derive(Args)]
+struct FlightBenchArgs {
+    /// `gates`, `short`, or a track file.
+    #[arg(long, default_value = "gates")]
+    track: String,
+    /// Flights of the nominal design with the fast backend (the fastest and the median are shown).
+    #[arg(long, default_value_t = 3)]
+    reps: usize,
+    /// Skip the clarabel reference flight.
+    #[arg(long)]
+    no_clarabel: bool,
+    /// Skip the batch of cluster representatives.
+    #[arg(long)]
+    no_batch: bool,
+    /// Designs sampled for the batch.
+    #[arg(long, default_value_t = 5000)]
+    count: usize,
+    /// Clusters (= representatives flown) of the batch.
+    #[arg(long, default_value_t = 100)]
+    k: usize,
+    /// Seed of the sampling and the clustering.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Threads of the batch (default: one per core).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Print the figures as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Serialize)]
+struct FlightFigures {
+    backend: String,
+    wall_s: f64,
+    realtime_factor: f64,
+    flown_s: f64,
+    physics_s: f64,
+    linearisation_s: f64,
+    qp_s: f64,
+    mean_solve_us: f64,
+    feasible: bool,
+    failure_reason: Option<String>,
+    mse_total_m2: Option<f64>,
+    energy_j: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct BatchFigures {
+    designs: usize,
+    representatives: usize,
+    threads: usize,
+    wall_s: f64,
+    mean_flight_wall_s: f64,
+    feasible: usize,
+    could_not_start: usize,
+}
+
+#[derive(Serialize)]
+struct Report {
+    track: String,
+    track_duration_s: f64,
+    fast: Vec<FlightFigures>,
+    clarabel: Option<FlightFigures>,
+    speedup: Option<f64>,
+    mse_total_rel_diff: Option<f64>,
+    energy_rel_diff: Option<f64>,
+    batch: Option<BatchFigures>,
+}
+
+/// Runs a `bench` subcommand.
+pub fn run(args: BenchArgs) -> anyhow::Result<()> {
+    match args.command {
+        BenchCommand::Flight(a) => flight(&a),
+    }
+}
+
+fn figures(backend: QpBackend, r: &FlightResult) -> FlightFigures {
+    let d = &r.diagnostics;
+    FlightFigures {
+        backend: backend.to_string(),
+        wall_s: d.wall_s,
+        realtime_factor: d.realtime_factor,
+        flown_s: d.flown_s,
+        physics_s: d.physics_s,
+        linearisation_s: d.linearisation_s,
+        qp_s: d.qp_s,
+        mean_solve_us: d.mean_solve_s * 1e6,
+        feasible: d.feasible,
+        failure_reason: d.failure_reason.clone(),
+        mse_total_m2: r.objectives.map(|o| o.mse_total_m2),
+        energy_j: r.objectives.map(|o| o.energy_j),
+    }
+}
+
+fn print_flight(f: &FlightFigures) {
+    let opt = |v: Option<f64>, p: usize| v.map_or("-".into(), |v| format!("{v:.p$}"));
+    println!(
+        "{:<9} {:>8.2} {:>7.1} {:>8.2} {:>8.2} {:>8.2} {:>9.1} {:>13} {:>12}  {}",
+        f.backend,
+        f.wall_s,
+        f.realtime_factor,
+        f.physics_s,
+        f.linearisation_s,
+        f.qp_s,
+        f.mean_solve_us,
+        opt(f.mse_total_m2, 9),
+        opt(f.energy_j, 4),
+        match &f.failure_reason {
+            None => format!("feasible, {:.1} s flown", f.flown_s),
+            Some(r) => format!("infeasible ({r}), {:.2} s flown", f.flown_s),
+        }
+    );
+}
+
+fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
+    if a.reps == 0 {
+        bail!("--reps must be at least 1");
+    }
+    let track = if BUILTIN_TRACKS.contains(&a.track.as_str()) {
+        Track::builtin(&a.track)?
+    } else {
+        Track::load(&a.track)?
+    };
+    let robot = apply(
+        &jc_model::builtin::ironcub_mk3(),
+        &VariationSpec::ironcub_mk3(),
+        &DesignParams::nominal(),
+    )?;
+    let settings = FlightSettings {
+        track: track.clone(),
+        weights: WeightMultipliers::default(),
+        mpc_period_s: 0.005,
+        log_rate_hz: None,
+        push: None,
+        duration_s: None,
+    };
+    if !a.json {
+        println!(
+            "nominal design on {} ({:.1} s), MPC at 200 Hz, one thread",
+            track.name(),
+            track.end_time_s()
+        );
+        println!(
+            "{:<9} {:>8} {:>7} {:>8} {:>8} {:>8} {:>9} {:>13} {:>12}",
+            "backend", "wall s", "RT", "physics", "lin.", "QP", "solve µs", "MSE_total m²", "E J"
+        );
+    }
+    let mut fast = Vec::new();
+    for _ in 0..a.reps {
+        let r = fly_with(&robot, &settings, QpBackend::Fast)?;
+        let f = figures(QpBackend::Fast, &r);
+        if !a.json {
+            print_flight(&f);
+        }
+        fast.push((f, r));
+    }
+    fast.sort_by(|x, y| x.0.wall_s.total_cmp(&y.0.wall_s));
+    let clarabel = if a.no_clarabel {
+        None
+    } else {
+        let r = fly_with(&robot, &settings, QpBackend::Clarabel)?;
+        let f = figures(QpBackend::Clarabel, &r);
+        if !a.json {
+            print_flight(&f);
+        }
+        Some((f, r))
+    };
+    let best = &fast[0];
+    let median = &fast[fast.len() / 2];
+    let rel = |x: Option<f64>, y: Option<f64>| match (x, y) {
+        (Some(x), Some(y)) if y != 0.0 => Some((x - y).abs() / y.abs()),
+        _ => None,
+    };
+    let (speedup, mse_diff, e_diff) = match &clarabel {
+        Some((c, _)) => (
+            Some(c.wall_s / median.0.wall_s),
+            rel(median.0.mse_total_m2, c.mse_total_m2),
+            rel(median.0.energy_j, c.energy_j),
+        ),
+        None => (None, None, None),
+    };
+    if !a.json {
+        println!(
+            "fast: best {:.2} s, median {:.2} s of {} flights",
+            best.0.wall_s,
+            median.0.wall_s,
+            fast.len()
+        );
+        if let (Some(s), Some((c, _))) = (speedup, &clarabel) {
+            println!(
+                "clarabel / fast (median) wall time: {s:.1}× ({:.2} s / {:.2} s)",
+                c.wall_s, median.0.wall_s
+            );
+            let pct = |v: Option<f64>| v.map_or("-".into(), |v| format!("{:.2e} %", 100.0 * v));
+            println!(
+                "relative difference fast vs clarabel: MSE_total {}, E {}",
+                pct(mse_diff),
+                pct(e_diff)
+            );
+        }
+    }
+
+    let batch = if a.no_batch {
+        None
+    } else {
+        Some(representatives_batch(a, &track)?)
+    };
+    let fast_figures = fast.into_iter().map(|(f, _)| f).collect();
+    if a.json {
+        let report = Report {
+            track: track.name().to_string(),
+            track_duration_s: track.end_time_s(),
+            fast: fast_figures,
+            clarabel: clarabel.map(|(f, _)| f),
+            speedup,
+            mse_total_rel_diff: mse_diff,
+            energy_rel_diff: e_diff,
+            batch,
+        };
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    }
+    Ok(())
+}
+
+/// The cluster representatives of a seeded DoE (as `designs run`) × default weights on `track`.
+fn representatives_batch(a: &FlightBenchArgs, track: &Track) -> anyhow::Result<BatchFigures> {
+    let base = jc_model::builtin::ironcub_mk3();
+    let spec = VariationSpec::ironcub_mk3();
+    let screener =
+        Screener::new(&base, &spec).context("cannot set up the screening of the iRonCub-Mk3")?;
+    let feasible = |p: &DesignParams| screener.feasibility(p);
+    let mass = |p: &DesignParams| {
+        screener
+            .variation()
+            .total_mass_kg(p)
+            .map_err(|e| e.to_string())
+    };
+    let (designs, _) = generate(&DoeSettings::new(a.count, a.seed), &feasible, Some(&mass))?;
+    let clustering = cluster(&designs, &ClusterSettings::new(a.k, a.seed))?;
+    let requests: Vec<PreparedEvaluation> = clustering
+        .clusters
+        .iter()
+        .map(|c| PreparedEvaluation {
+            label: Some(format!("cluster {}", c.index)),
+            design_id: Some(c.representative_id),
+            params: c.representative,
+            weights: WeightMultipliers::default(),
+            track: track.clone(),
+            settings: EvaluationSettings::default(),
+        })
+        .collect();
+    let threads = a
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let started = Instant::now();
+    let results = evaluate_batch(&base, &spec, &requests, Some(threads))?;
+    let wall = started.elapsed().as_secs_f64();
+    let flights: f64 = results
+        .iter()
+        .filter_map(|r| r.diagnostics.as_ref().map(|d| d.wall_s))
+        .sum();
+    let figures = BatchFigures {
+        designs: designs.len(),
+        representatives: requests.len(),
+        threads,
+        wall_s: wall,
+        mean_flight_wall_s: flights / results.len().max(1) as f64,
+        feasible: results
+            .iter()
+            .filter(|r| r.diagnostics.as_ref().is_some_and(|d| d.feasible))
+            .count(),
+        could_not_start: results.iter().filter(|r| r.error.is_some()).count(),
+    };
+    if !a.json {
+        println!(
+            "batch: {} representatives of {} designs (seed {}, K = {}) × default weights on {}, {} threads: {:.1} s ({:.2} s per flight on average, {} feasible, {} could not start)",
+            figures.representatives,
+            figures.designs,
+            a.seed,
+            a.k,
+            track.name(),
+            figures.threads,
+            figures.wall_s,
+            figures.mean_flight_wall_s,
+            figures.feasible,
+            figures.could_not_start
+        );
+    }
+    Ok(figures)
+}

@@ -1,0 +1,75 @@
+//! `jetcodesign evaluate`: flies a batch of (design, weights, track, settings) requests on all
+//! cores and writes objectives and diagnostics in input order — the worker a cluster job calls.
+//! File formats: `jc_flight::evaluate`.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use clap::Args;
+use jc_flight::evaluate::{EvaluationOutput, evaluate_batch, parse_batch};
+use jc_model::variation::VariationSpec;
+
+use crate::model::base_robot;
+
+#[derive(Args)]
+pub struct EvaluateArgs {
+    /// Batch of requests (JSON: an array, or {"requests": [...]}).
+    #[arg(long)]
+    batch: PathBuf,
+    /// Results file (JSON, written atomically).
+    #[arg(long)]
+    out: PathBuf,
+    /// Worker threads (default: one per core).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Base robot: `builtin` (iRonCub-Mk3) or a URDF path.
+    #[arg(long, default_value = "builtin")]
+    model: String,
+    /// Root that `package://` mesh URIs of a URDF resolve against.
+    #[arg(long)]
+    package_root: Option<PathBuf>,
+}
+
+/// Runs `evaluate`.
+pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
+    if args.threads == Some(0) {
+        bail!("--threads must be at least 1");
+    }
+    let text = std::fs::read_to_string(&args.batch)
+        .with_context(|| format!("cannot read {}", args.batch.display()))?;
+    let base_dir = args
+        .batch
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let requests = parse_batch(&text, &args.batch.display().to_string(), base_dir)?;
+    let base = base_robot(&args.model, args.package_root.as_deref())?;
+    let started = Instant::now();
+    let results = evaluate_batch(
+        &base,
+        &VariationSpec::ironcub_mk3(),
+        &requests,
+        args.threads,
+    )?;
+    let wall = started.elapsed().as_secs_f64();
+    let text = serde_json::to_string_pretty(&EvaluationOutput {
+        results: results.clone(),
+    })?;
+    jc_design::io::write_atomic(&args.out, text.as_bytes())
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    let feasible = results
+        .iter()
+        .filter(|r| r.diagnostics.as_ref().is_some_and(|d| d.feasible))
+        .count();
+    let errors = results.iter().filter(|r| r.error.is_some()).count();
+    println!(
+        "evaluated {} requests in {wall:.2} s on {} threads: {feasible} feasible, {} infeasible, {errors} could not start",
+        results.len(),
+        args.threads
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+        results.len() - feasible - errors
+    );
+    println!("wrote {}", args.out.display());
+    Ok(())
+}

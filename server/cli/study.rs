@@ -1,0 +1,682 @@
+//! `jetcodesign study …`: run, list, show, resume, stop and export co-design studies kept in
+//! the study database (SQLite; default in the user's data folder, see `--db`).
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::{Args, Subcommand, ValueEnum};
+use jc_flight::evaluate::QpBackend;
+use jc_flight::mpc::weights::WEIGHT_NAMES;
+use jc_optimize::study::report::{
+    EvaluationView, StudySummary, evaluation_views, summary, write_csv,
+};
+use jc_optimize::study::runner::study_config;
+use jc_optimize::study::{
+    Event, FlightEvaluator, Overrides, Preset, RunOutcome, StudyConfig, create_study, run_study,
+};
+use jc_store::{LockHolder, RunnerLock, Store, StoreOptions, StudyState};
+use serde::Serialize;
+
+/// Co-design studies: NSGA-II over (representative design, 8 MPC weights), persisted.
+#[derive(Args)]
+pub struct StudyArgs {
+    #[command(subcommand)]
+    command: StudyCommand,
+}
+
+#[derive(Subcommand)]
+enum StudyCommand {
+    /// Create a study from a preset (with overrides) and run it.
+    Run(RunArgs),
+    /// List the studies of a database.
+    List(ListArgs),
+    /// Show a study: configuration, state, hypervolume per generation and its Pareto front.
+    Show(ShowArgs),
+    /// Resume a stopped, failed or interrupted study where it left off.
+    Resume(IdArgs),
+    /// Ask a running study to stop (from another terminal); it stops after its running evaluations.
+    Stop(IdArgs),
+    /// Export every evaluation of a study as CSV or JSON.
+    Export(ExportArgs),
+    /// Write the replay log of one evaluation (flown again and stored on first request).
+    Log(LogArgs),
+}
+
+#[derive(Args)]
+struct Db {
+    /// Study database [default: $XDG_DATA_HOME/jetcodesign/jetcodesign.db, else
+    /// ~/.local/share/jetcodesign/jetcodesign.db].
+    #[arg(long, value_name = "FILE")]
+    db: Option<PathBuf>,
+}
+
+impl Db {
+    fn path(&self) -> PathBuf {
+        self.db
+            .clone()
+            .unwrap_or_else(jc_store::default_database_path)
+    }
+}
+
+#[derive(Args)]
+struct RunArgs {
+    /// paper-50 (K 50, population 26 = the paper's 25 made even), paper-100 (K 100, 40) or
+    /// paper-250 (K 250, 100); 60 generations each.
+    #[arg(long)]
+    preset: String,
+    /// Number of clusters (representative designs).
+    #[arg(long)]
+    k: Option<usize>,
+    /// Population size (even, >= 4).
+    #[arg(long)]
+    population: Option<usize>,
+    /// Generations after the initial population.
+    #[arg(long)]
+    generations: Option<usize>,
+    /// Number of DoE designs clustered [default: 5000].
+    #[arg(long)]
+    design_count: Option<usize>,
+    /// `gates`, `short` or a track file (TOML or JSON) [default: gates].
+    #[arg(long)]
+    track: Option<String>,
+    /// Seed of the DoE, the clustering and NSGA-II [default: 1].
+    #[arg(long)]
+    seed: Option<u64>,
+    /// MPC period in milliseconds (must divide 100 ms) [default: 5].
+    #[arg(long)]
+    mpc_period_ms: Option<f64>,
+    /// QP backend of the MPC [default: the library's default].
+    #[arg(long)]
+    qp: Option<QpBackend>,
+    /// Study name [default: "<preset> seed <seed> on <track>"].
+    #[arg(long)]
+    name: Option<String>,
+    #[command(flatten)]
+    db: Db,
+}
+
+#[derive(Args)]
+struct ListArgs {
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    db: Db,
+}
+
+#[derive(Args)]
+struct ShowArgs {
+    /// Study id.
+    id: i64,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    db: Db,
+}
+
+#[derive(Args)]
+struct IdArgs {
+    /// Study id.
+    id: i64,
+    #[command(flatten)]
+    db: Db,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ExportFormat {
+    Csv,
+    Json,
+}
+
+#[derive(Args)]
+struct ExportArgs {
+    /// Study id.
+    id: i64,
+    /// Output format.
+    #[arg(long, value_enum)]
+    format: ExportFormat,
+    /// Output file [default: stdout].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    db: Db,
+}
+
+#[derive(Args)]
+struct LogArgs {
+    /// Study id.
+    id: i64,
+    /// Evaluation id (see `study export`).
+    #[arg(long)]
+    evaluation: i64,
+    /// Output file [default: stdout].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    db: Db,
+}
+
+/// Runs a `study` subcommand.
+pub fn run(args: StudyArgs) -> anyhow::Result<()> {
+    match args.command {
+        StudyCommand::Run(a) => run_new(a),
+        StudyCommand::List(a) => list(a),
+        StudyCommand::Show(a) => show(a),
+        StudyCommand::Resume(a) => resume(a),
+        StudyCommand::Stop(a) => stop(a),
+        StudyCommand::Export(a) => export(a),
+        StudyCommand::Log(a) => log(a),
+    }
+}
+
+fn run_new(a: RunArgs) -> anyhow::Result<()> {
+    // Everything is validated before the database is touched: bad input writes nothing.
+    let preset: Preset = a.preset.parse()?;
+    let overrides = Overrides {
+        name: a.name,
+        k: a.k,
+        population: a.population,
+        generations: a.generations,
+        design_count: a.design_count,
+        track: a.track,
+        seed: a.seed,
+        mpc_period_s: a.mpc_period_ms.map(|ms| ms / 1000.0),
+        qp_backend: a.qp,
+    };
+    let config = StudyConfig::from_preset(preset, &overrides)?;
+    let path = a.db.path();
+    let mut store = Store::open(&path)?;
+    let lock = RunnerLock::acquire(&path)?;
+    println!(
+        "sampling {} designs and clustering them into {} (seed {})",
+        config.doe.count, config.clustering.k, config.seed
+    );
+    let id = create_study(&mut store, &config)?;
+    println!(
+        "created study {id} '{}' in {}: {} evaluations (population {}, the initial one and {} generation{} of offspring)",
+        config.name,
+        path.display(),
+        config.total_evaluations(),
+        config.nsga2.population_size,
+        config.nsga2.generations,
+        if config.nsga2.generations == 1 {
+            ""
+        } else {
+            "s"
+        }
+    );
+    execute(&mut store, &lock, id, &config)
+}
+
+fn resume(a: IdArgs) -> anyhow::Result<()> {
+    let path = a.db.path();
+    let mut store = Store::open_writable(&path, false, StoreOptions::default())?;
+    let lock = RunnerLock::acquire(&path)?;
+    let study = store.study(a.id)?;
+    if study.state == StudyState::Finished {
+        println!("study {} is already finished", a.id);
+        return Ok(());
+    }
+    let config = study_config(&study)?;
+    println!(
+        "resuming study {} '{}' ({}) from {}",
+        a.id,
+        study.name,
+        study.state,
+        path.display()
+    );
+    execute(&mut store, &lock, a.id, &config)
+}
+
+/// Set by the first Ctrl-C; the runner stops at the next evaluation boundary.
+static INTERRUPT: AtomicBool = AtomicBool::new(false);
+
+fn execute(
+    store: &mut Store,
+    lock: &RunnerLock,
+    id: i64,
+    config: &StudyConfig,
+) -> anyhow::Result<()> {
+    ctrlc::set_handler(|| {
+        if INTERRUPT.swap(true, Ordering::SeqCst) {
+            eprintln!("\ninterrupted again: quitting now (running evaluations are lost and re-run on resume)");
+            std::process::exit(130);
+        }
+        eprintln!("\nstopping after the running evaluations finish (Ctrl-C again to quit now)");
+    })
+    .context("cannot install the Ctrl-C handler")?;
+    let evaluator = FlightEvaluator::new(config)?;
+    let mut progress = Progress::new(std::io::stdout().is_terminal());
+    let mut observer = |e: &Event| progress.event(e);
+    let outcome = run_study(store, lock, id, &evaluator, &INTERRUPT, &mut observer);
+    progress.finish();
+    let db = store.path().display().to_string();
+    match outcome? {
+        RunOutcome::Finished => {
+            let s = summary(store, id)?;
+            println!(
+                "study {id} finished: {} evaluations, front of {} points, hypervolume {}",
+                s.progress.evaluations,
+                s.front.len(),
+                s.progress
+                    .hypervolume
+                    .map(|h| format!("{h:.6e}"))
+                    .unwrap_or("-".into())
+            );
+            print_front(&s.front);
+            println!("(details: jetcodesign study show {id} --db {db})");
+        }
+        RunOutcome::Stopped => {
+            let p = store.progress(id)?;
+            println!(
+                "study {id} stopped after {} of {} evaluations; resume with: jetcodesign study resume {id} --db {db}",
+                p.evaluations,
+                config.total_evaluations()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// The progress display: one redrawn line on a terminal, plain lines otherwise.
+struct Progress {
+    tty: bool,
+    started: Instant,
+    session_done: usize,
+    hypervolume: Option<f64>,
+    generations: usize,
+    drawn: bool,
+    stopping: bool,
+}
+
+impl Progress {
+    fn new(tty: bool) -> Self {
+        Self {
+            tty,
+            started: Instant::now(),
+            session_done: 0,
+            hypervolume: None,
+            generations: 0,
+            drawn: false,
+            stopping: false,
+        }
+    }
+
+    fn line(&mut self, text: &str, transient: bool) {
+        let mut out = std::io::stdout().lock();
+        if self.tty {
+            let _ = write!(out, "\r\x1b[2K{text}");
+            if !transient {
+                let _ = writeln!(out);
+            }
+            self.drawn = transient;
+        } else {
+            let _ = writeln!(out, "{text}");
+        }
+        let _ = out.flush();
+    }
+
+    fn event(&mut self, e: &Event) {
+        match *e {
+            Event::Started {
+                evaluations_done,
+                evaluations_total,
+                generations,
+                ..
+            } => {
+                self.generations = generations;
+                self.line(
+                    &format!("{evaluations_done} of {evaluations_total} evaluations stored"),
+                    false,
+                );
+            }
+            Event::Evaluated {
+                generation,
+                index,
+                feasible,
+                wall_s,
+                evaluations_done,
+                evaluations_total,
+            } => {
+                self.session_done += 1;
+                let remaining = evaluations_total.saturating_sub(evaluations_done);
+                let per_eval = self.started.elapsed().as_secs_f64() / self.session_done as f64;
+                let eta = duration(per_eval * remaining as f64);
+                let hv = self
+                    .hypervolume
+                    .map(|h| format!("{h:.4e}"))
+                    .unwrap_or("-".into());
+                let text = if self.tty {
+                    format!(
+                        "generation {generation}/{} | evaluations {evaluations_done}/{evaluations_total} | ETA {eta} | hypervolume {hv}",
+                        self.generations
+                    )
+                } else {
+                    format!(
+                        "generation {generation}/{} evaluation {evaluations_done}/{evaluations_total} (index {index}, {}, {wall_s:.1} s) ETA {eta} hypervolume {hv}",
+                        self.generations,
+                        if feasible { "feasible" } else { "infeasible" }
+                    )
+                };
+                self.line(&text, true);
+            }
+            Event::GenerationClosed {
+                generation,
+                generations,
+                hypervolume,
+                front_size,
+            } => {
+                self.hypervolume = Some(hypervolume);
+                self.line(
+                    &format!(
+                        "generation {generation}/{generations} closed: hypervolume {hypervolume:.6e}, {front_size} on the front"
+                    ),
+                    false,
+                );
+            }
+            Event::Stopping => {
+                if !self.stopping {
+                    self.stopping = true;
+                    self.line(
+                        "stop requested: the running evaluations finish first",
+                        false,
+                    );
+                }
+            }
+        }
+    }
+
+    fn finish(&mut self) {
+        if self.tty && self.drawn {
+            println!();
+            self.drawn = false;
+        }
+    }
+}
+
+/// `h:mm:ss`.
+fn duration(seconds: f64) -> String {
+    if !seconds.is_finite() {
+        return "-".into();
+    }
+    let s = seconds.round() as u64;
+    format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
+}
+
+#[derive(Serialize)]
+struct ListRow {
+    id: i64,
+    name: String,
+    preset: String,
+    state: StudyState,
+    seed: u64,
+    evaluations: usize,
+    evaluations_total: usize,
+    generations_closed: usize,
+    generations: usize,
+    hypervolume: Option<f64>,
+    created_at: String,
+    updated_at: String,
+    error: Option<String>,
+}
+
+fn list(a: ListArgs) -> anyhow::Result<()> {
+    let path = a.db.path();
+    if !path.exists() {
+        if a.json {
+            println!("[]");
+        } else {
+            println!("no studies (no database at {})", path.display());
+        }
+        return Ok(());
+    }
+    let store = Store::open_read_only(&path)?;
+    let mut rows = Vec::new();
+    for s in store.studies()? {
+        let p = store.progress(s.id)?;
+        rows.push(ListRow {
+            id: s.id,
+            evaluations_total: s.total_evaluations(),
+            name: s.name,
+            preset: s.preset,
+            state: s.state,
+            seed: s.seed,
+            evaluations: p.evaluations,
+            generations_closed: p.generations_closed,
+            // The initial population counts as a generation to close.
+            generations: s.generations + 1,
+            hypervolume: p.hypervolume,
+            created_at: s.created_at,
+            updated_at: s.updated_at,
+            error: s.error,
+        });
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(());
+    }
+    if rows.is_empty() {
+        println!("no studies in {}", path.display());
+        return Ok(());
+    }
+    println!(
+        "{:>4}  {:<10} {:<9} {:>13} {:>11} {:>12}  {:<24} name",
+        "id", "preset", "state", "evaluations", "generations", "hypervolume", "created"
+    );
+    for r in rows {
+        println!(
+            "{:>4}  {:<10} {:<9} {:>13} {:>11} {:>12}  {:<24} {}",
+            r.id,
+            r.preset,
+            r.state.as_str(),
+            format!("{}/{}", r.evaluations, r.evaluations_total),
+            format!("{}/{}", r.generations_closed, r.generations),
+            r.hypervolume
+                .map(|h| format!("{h:.4e}"))
+                .unwrap_or("-".into()),
+            r.created_at,
+            r.name
+        );
+    }
+    Ok(())
+}
+
+fn show(a: ShowArgs) -> anyhow::Result<()> {
+    let store = Store::open_read_only(a.db.path())?;
+    let s = summary(&store, a.id)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&s)?);
+        return Ok(());
+    }
+    print_summary(&s);
+    Ok(())
+}
+
+fn print_summary(s: &StudySummary) {
+    let c = &s.config;
+    let st = &s.study;
+    println!("study {} '{}'", st.id, st.name);
+    println!(
+        "state        {}{}",
+        st.state,
+        st.error
+            .as_deref()
+            .map(|e| format!(" ({e})"))
+            .unwrap_or_default()
+    );
+    println!(
+        "preset       {} (K {}, population {}, generations {}, designs {}, seed {})",
+        c.preset, c.clustering.k, c.nsga2.population_size, c.nsga2.generations, c.doe.count, c.seed
+    );
+    println!(
+        "track        {} ({}; {:.1} s), MPC period {} ms, QP {:?}",
+        c.track.name(),
+        c.track_source,
+        c.track.duration_s(),
+        c.mpc_period_s * 1e3,
+        c.qp_backend
+    );
+    println!(
+        "search       gene 0 {} over {} representatives, genes 1-8 log10 weight multipliers in [{}, {}]",
+        c.search.representative_gene,
+        c.clustering.k,
+        c.search.log10_weight_bounds[0],
+        c.search.log10_weight_bounds[1]
+    );
+    println!(
+        "progress     {}/{} evaluations, {}/{} generations closed",
+        s.progress.evaluations,
+        s.evaluations_total,
+        s.progress.generations_closed,
+        c.nsga2.generations + 1
+    );
+    match st.reference_point {
+        Some(r) => println!(
+            "reference    MSE_total {:.6e} m², E {:.6e} J ({} × worst feasible of the first population with any)",
+            r[0], r[1], c.reference_scale
+        ),
+        None => {
+            println!("reference    not fixed yet (no feasible evaluation in a closed generation)")
+        }
+    }
+    println!("designs      sha256 {}", s.design_set_hash);
+    println!("clustering   sha256 {}", s.clustering_hash);
+    println!("created      {} (updated {})", st.created_at, st.updated_at);
+    if !s.generations.is_empty() {
+        println!();
+        println!(
+            "{:>10}  {:>14}  {:>5}",
+            "generation", "hypervolume", "front"
+        );
+        for g in &s.generations {
+            println!(
+                "{:>10}  {:>14.6e}  {:>5}",
+                g.generation, g.hypervolume, g.front_size
+            );
+        }
+    }
+    println!();
+    print_front(&s.front);
+}
+
+fn print_front(front: &[EvaluationView]) {
+    if front.is_empty() {
+        println!("front: no feasible evaluation yet");
+        return;
+    }
+    println!("front ({} points, by MSE_total):", front.len());
+    print!(
+        "{:>6} {:>4} {:>4} {:>6} {:>7}",
+        "eval", "gen", "idx", "design", "cluster"
+    );
+    for n in WEIGHT_NAMES {
+        print!(" {n:>7}");
+    }
+    println!(" {:>13} {:>11}", "MSE_total_m2", "E_J");
+    for v in front {
+        print!(
+            "{:>6} {:>4} {:>4} {:>6} {:>7}",
+            v.evaluation_id, v.generation, v.index, v.design_id, v.cluster
+        );
+        for n in WEIGHT_NAMES {
+            print!(" {:>7.3}", v.weights[n]);
+        }
+        println!(
+            " {:>13.6e} {:>11.4}",
+            v.mse_total_m2.unwrap_or(f64::NAN),
+            v.energy_j.unwrap_or(f64::NAN)
+        );
+    }
+}
+
+fn stop(a: IdArgs) -> anyhow::Result<()> {
+    let path = a.db.path();
+    let store = Store::open_writable(&path, false, StoreOptions::default())?;
+    let study = store.study(a.id)?;
+    match study.state {
+        StudyState::Finished | StudyState::Failed | StudyState::Stopped => {
+            println!("study {} is not running (state {})", a.id, study.state);
+        }
+        StudyState::Queued | StudyState::Running => match RunnerLock::holder(&path)? {
+            LockHolder::Held(pid)
+                if study.state == StudyState::Running
+                    && (pid.is_none() || pid == study.runner_pid) =>
+            {
+                store.request_stop(a.id)?;
+                println!(
+                    "stop requested: study {} stops after its running evaluations finish (runner process {})",
+                    a.id,
+                    pid.map(|p| p.to_string()).unwrap_or("?".into())
+                );
+            }
+            _ => {
+                // No live runner works on it (its process was killed, or it never started).
+                store.set_state(a.id, StudyState::Stopped, None)?;
+                println!(
+                    "study {} was not being run by any process ({}); marked stopped",
+                    a.id,
+                    if study.state == StudyState::Queued {
+                        "queued"
+                    } else {
+                        "interrupted"
+                    }
+                );
+            }
+        },
+    }
+    Ok(())
+}
+
+fn export(a: ExportArgs) -> anyhow::Result<()> {
+    let store = Store::open_read_only(a.db.path())?;
+    let views = evaluation_views(&store.evaluations(a.id)?);
+    let mut bytes = Vec::new();
+    match a.format {
+        ExportFormat::Csv => write_csv(&views, &mut bytes)?,
+        ExportFormat::Json => {
+            serde_json::to_writer_pretty(&mut bytes, &views)?;
+            bytes.push(b'\n');
+        }
+    }
+    emit(a.out.as_deref(), &bytes)?;
+    if let Some(out) = &a.out {
+        eprintln!("wrote {} evaluations to {}", views.len(), out.display());
+    }
+    Ok(())
+}
+
+fn log(a: LogArgs) -> anyhow::Result<()> {
+    let store = Store::open_writable(&a.db.path(), false, StoreOptions::default())?;
+    let (data, fresh) = jc_optimize::study::report::flight_log(&store, a.id, a.evaluation)?;
+    emit(a.out.as_deref(), &data)?;
+    if let Some(out) = &a.out {
+        eprintln!(
+            "wrote the flight log of evaluation {} to {}{}",
+            a.evaluation,
+            out.display(),
+            if fresh {
+                " (flown again and stored)"
+            } else {
+                ""
+            }
+        );
+    }
+    Ok(())
+}
+
+fn emit(out: Option<&Path>, bytes: &[u8]) -> anyhow::Result<()> {
+    match out {
+        Some(path) => jc_design::io::write_atomic(path, bytes)
+            .with_context(|| format!("cannot write {}", path.display()))?,
+        None => {
+            let mut stdout = std::io::stdout().lock();
+            stdout.write_all(bytes)?;
+            stdout.flush()?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,659 @@
+//! The fast QP backend: an exact solver for the MPC's multistage QP that exploits its structure.
+//!
+//! The MPC's QP (mpc/problem.rs) is a linear-quadratic control problem: states linked stage by
+//! stage by the dynamics, costs per knot and over inputs, boxes only on inputs, inputs shared by
+//! several stages (the multi-rate grid). [`FastQp`] recognises that layout in the sparse
+//! [`QpProblem`] it is handed (so it sits behind the same [`QpSolver`] trait as clarabel, and the
+//! two can be compared on the very same problems) and solves it by
+//! - an equality-constrained kernel (riccati.rs): inputs at a bound are fixed, the rest is solved
+//!   exactly by a Riccati-type backward elimination over the live variables of each stage;
+//! - block principal pivoting on the input boxes (primal-dual active-set exchanges with Murty's
+//!   safeguard), warm-started from the previous solve's active set — MPC ticks rarely change it,
+//!   so one kernel solve usually suffices — with the classical primal active-set method as a
+//!   fallback that always terminates.
+//!
+//! Everything is preallocated at the first solve of a given sparsity pattern; later solves of that
+//! pattern allocate nothing.
+
+pub mod layout;
+mod riccati;
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::qp::{QpError, QpProblem, QpSolver, QpStats, QpStatus, QpTermination};
+use layout::{StageLayout, Structure};
+use riccati::Kernel;
+
+/// Tolerances and limits of [`FastQp`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FastQpSettings {
+    /// A free input may exceed its bound by this much (relative to 1 + |bound|) and stay free.
+    pub primal_tol: f64,
+    /// A bound multiplier of the wrong sign up to this times the largest input curvature is
+    /// treated as zero (so bounds that are only weakly active do not flip back and forth).
+    pub dual_tol: f64,
+    /// Block-pivoting iterations before falling back to the primal active-set method.
+    pub max_pivoting_iterations: u32,
+    /// Kernel solves per QP before giving up.
+    pub max_iterations: u32,
+    /// Run the kernel's AVX2 build on processors that have it (bit-identical results: no fused
+    /// multiply-add, same order of operations).
+    pub allow_avx2: bool,
+}
+
+impl Default for FastQpSettings {
+    fn default() -> Self {
+        Self {
+            primal_tol: 1e-10,
+            dual_tol: 1e-12,
+            max_pivoting_iterations: 15,
+            max_iterations: 400,
+            allow_avx2: true,
+        }
+    }
+}
+
+/// How an input component is treated in the active-set iteration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Bound {
+    Free,
+    Lower,
+    Upper,
+    /// lo = hi: fixed by the problem, not by the active set.
+    Pinned,
+}
+
+/// Everything set up for one sparsity pattern.
+struct Setup {
+    structure: Structure,
+    kernel: Kernel,
+    bound: Vec<Bound>,
+    /// What the kernel holds fixed, and at which value.
+    fixed: Vec<bool>,
+    value: Vec<f64>,
+    /// Base point, its gradient, the kernel's step, and the solution of the last kernel solve.
+    zbar: Vec<f64>,
+    grad: Vec<f64>,
+    delta: Vec<f64>,
+    z: Vec<f64>,
+    /// Reduced gradient ∂f/∂u of every input component at z (0 for free ones up to rounding).
+    mu: Vec<f64>,
+    /// Equality multipliers at z.
+    y: Vec<f64>,
+    /// Current inputs of the primal stage; pending exchanges of the pivoting stage.
+    u_cur: Vec<f64>,
+    pending: Vec<Option<Bound>>,
+    /// Position of each input's diagonal in P (for its curvature), if stored.
+    diag_pos: Vec<Option<usize>>,
+}
+
+/// The structure-exploiting QP backend for the MPC (see the module documentation).
+pub struct FastQp {
+    settings: FastQpSettings,
+    layout: StageLayout,
+    setup: Option<Setup>,
+    stats: QpStats,
+    y_eq: Vec<f64>,
+    w_bound: Vec<f64>,
+}
+
+impl FastQp {
+    /// A backend for the MPC's layout.
+    pub fn new(settings: FastQpSettings) -> Self {
+        Self::with_layout(settings, StageLayout::mpc())
+    }
+
+    /// A backend for another multistage layout.
+    pub fn with_layout(settings: FastQpSettings, layout: StageLayout) -> Self {
+        Self {
+            settings,
+            layout,
+            setup: None,
+            stats: QpStats::default(),
+            y_eq: Vec::new(),
+            w_bound: Vec::new(),
+        }
+    }
+}
+
+impl Default for FastQp {
+    fn default() -> Self {
+        Self::new(FastQpSettings::default())
+    }
+}
+
+impl Setup {
+    fn new(structure: Structure, problem: &QpProblem, allow_avx2: bool) -> Self {
+        let (n, m, nu, sv) = (structure.n, structure.m, structure.nu, structure.sv);
+        let diag_pos = (0..nu)
+            .map(|u| problem.p_upper.index_of(sv + u, sv + u))
+            .collect();
+        Self {
+            kernel: Kernel::new(&structure, allow_avx2),
+            bound: vec![Bound::Free; nu],
+            fixed: vec![false; nu],
+            value: vec![0.0; nu],
+            zbar: vec![0.0; n],
+            grad: vec![0.0; n],
+            delta: vec![0.0; n],
+            z: vec![0.0; n],
+            mu: vec![0.0; nu],
+            y: vec![0.0; m],
+            u_cur: vec![0.0; nu],
+            pending: vec![None; nu],
+            diag_pos,
+            structure,
+        }
+    }
+
+    /// Holds the inputs that are not `Free` at their bound.
+    fn fix_at_bounds(&mut self, problem: &QpProblem) {
+        let sv = self.structure.sv;
+        for (u, bound) in self.bound.iter().enumerate() {
+            let (fixed, value) = match bound {
+                Bound::Free => (false, 0.0),
+                Bound::Lower | Bound::Pinned => (true, problem.lo[sv + u]),
+                Bound::Upper => (true, problem.hi[sv + u]),
+            };
+            self.fixed[u] = fixed;
+            self.value[u] = value;
+        }
+    }
+
+    /// Solves with the `fixed` inputs at `value`: fills z, grad, mu and y.
+    fn solve_fixed(&mut self, problem: &QpProblem) -> Result<(), ()> {
+        let s = &self.structure;
+        let sv = s.sv;
+        for u in 0..s.nu {
+            self.zbar[sv + u] = if self.fixed[u] { self.value[u] } else { 0.0 };
+        }
+        simulate(s, problem, &mut self.zbar);
+        gradient(problem, &self.zbar, &mut self.grad);
+        self.kernel
+            .solve(
+                s,
+                &self.fixed,
+                &problem.p_upper.nzval,
+                &problem.a_eq.nzval,
+                &self.grad,
+                &mut self.delta,
+            )
+            .map_err(|_| ())?;
+        for ((z, zb), d) in self.z.iter_mut().zip(&self.zbar).zip(&self.delta) {
+            *z = zb + d;
+        }
+        gradient(problem, &self.z, &mut self.grad);
+        adjoint(s, problem, &self.grad, &mut self.y, &mut self.mu);
+        Ok(())
+    }
+}
+
+/// Fills the states of `z` from x_0 = b_0 and x_{k+1} = c_k + A_k x_k + B_k u (−A, −B stored),
+/// with the inputs already in `z`.
+fn simulate(s: &Structure, problem: &QpProblem, z: &mut [f64]) {
+    let (nx, sv) = (s.nx, s.sv);
+    let a_nz = &problem.a_eq.nzval;
+    let b = &problem.b_eq;
+    z[..nx].copy_from_slice(&b[..nx]);
+    for k in 0..s.stages {
+        let (now, next) = z.split_at_mut((k + 1) * nx);
+        let (next_x, inputs) = next.split_at_mut(sv - (k + 1) * nx);
+        let next_x = &mut next_x[..nx];
+        next_x.copy_from_slice(&b[(k + 1) * nx..(k + 2) * nx]);
+        for e in &s.a[k] {
+            next_x[e.row as usize] -= a_nz[e.pos as usize] * now[k * nx + e.col as usize];
+        }
+        for e in &s.b[k] {
+            next_x[e.row as usize] -= a_nz[e.pos as usize] * inputs[e.col as usize];
+        }
+    }
+}
+
+/// Costates from the states' stationarity, backwards (y_k = −∇_{x_k} f − (−A_k)ᵀ y_{k+1}), and
+/// the reduced gradient of every input: mu = ∇_u f + (−B)ᵀ y.
+fn adjoint(s: &Structure, problem: &QpProblem, grad: &[f64], y: &mut [f64], mu: &mut [f64]) {
+    let (nx, sv) = (s.nx, s.sv);
+    let a_nz = &problem.a_eq.nzval;
+    let big_n = s.stages;
+    for r in 0..nx {
+        y[big_n * nx + r] = -grad[big_n * nx + r];
+    }
+    for k in (0..big_n).rev() {
+        let (now, next) = y.split_at_mut((k + 1) * nx);
+        let now = &mut now[k * nx..];
+        for r in 0..nx {
+            now[r] = -grad[k * nx + r];
+        }
+        for e in &s.a[k] {
+            now[e.col as usize] -= a_nz[e.pos as usize] * next[e.row as usize];
+        }
+    }
+    mu.copy_from_slice(&grad[sv..]);
+    for k in 0..big_n {
+        for e in &s.b[k] {
+            mu[e.col as usize] += a_nz[e.pos as usize] * y[(k + 1) * nx + e.row as usize];
+        }
+    }
+}
+
+/// grad = P z + q.
+fn gradient(problem: &QpProblem, z: &[f64], grad: &mut [f64]) {
+    grad.copy_from_slice(&problem.q);
+    problem.p_upper.sym_upper_mul_add(z, grad);
+}
+
+/// ½ zᵀPz + qᵀz = ½ zᵀ(grad + q) with grad = Pz + q.
+fn objective(problem: &QpProblem, z: &[f64], grad: &[f64]) -> f64 {
+    0.5 * z
+        .iter()
+        .zip(grad)
+        .zip(&problem.q)
+        .map(|((z, g), q)| z * (g + q))
+        .sum::<f64>()
+}
+
+/// Lengths, finiteness and bound order of a problem whose sparsity pattern is known to be valid.
+fn validate_values(problem: &QpProblem) -> Result<(), QpError> {
+    let n = problem.num_vars();
+    let m = problem.num_eq();
+    for (field, got, expected) in [
+        ("q", problem.q.len(), n),
+        ("b_eq", problem.b_eq.len(), m),
+        ("lo", problem.lo.len(), n),
+        ("hi", problem.hi.len(), n),
+        (
+            "p_upper nzval",
+            problem.p_upper.nzval.len(),
+            problem.p_upper.rowval.len(),
+        ),
+        (
+            "a_eq nzval",
+            problem.a_eq.nzval.len(),
+            problem.a_eq.rowval.len(),
+        ),
+    ] {
+        if got != expected {
+            return Err(QpError::Dimension {
+                field,
+                got,
+                expected,
+            });
+        }
+    }
+    for (field, v) in [
+        ("p_upper", &problem.p_upper.nzval),
+        ("a_eq", &problem.a_eq.nzval),
+        ("q", &problem.q),
+        ("b_eq", &problem.b_eq),
+    ] {
+        if let Some(index) = v.iter().position(|x| !x.is_finite()) {
+            return Err(QpError::NonFinite {
+                field,
+                index,
+                value: v[index],
+            });
+        }
+    }
+    for i in 0..n {
+        let (lo, hi) = (problem.lo[i], problem.hi[i]);
+        if lo.is_nan() || lo == f64::INFINITY {
+            return Err(QpError::NonFinite {
+                field: "lo",
+                index: i,
+                value: lo,
+            });
+        }
+        if hi.is_nan() || hi == f64::NEG_INFINITY {
+            return Err(QpError::NonFinite {
+                field: "hi",
+                index: i,
+                value: hi,
+            });
+        }
+        if lo > hi {
+            return Err(QpError::Bounds { index: i, lo, hi });
+        }
+    }
+    Ok(())
+}
+
+/// Checks the values the structure relies on: unit identities and free states.
+fn check_values(s: &Structure, problem: &QpProblem) -> Result<(), QpError> {
+    for (c, &pos) in s.ident.iter().enumerate() {
+        let v = problem.a_eq.nzval[pos as usize];
+        if v != 1.0 {
+            return Err(QpError::Structure {
+                field: "a_eq",
+                message: format!("FastQp needs coefficient 1 for state variable {c}, got {v}"),
+            });
+        }
+    }
+    for c in 0..s.sv {
+        if problem.lo[c] != f64::NEG_INFINITY || problem.hi[c] != f64::INFINITY {
+            return Err(QpError::Structure {
+                field: "lo/hi",
+                message: format!(
+                    "FastQp supports bounds on inputs only; state variable {c} has some"
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Outcome of an active-set stage.
+enum Stage {
+    Converged,
+    NotConverged,
+    Failed,
+}
+
+/// Tolerances of one solve.
+#[derive(Clone, Copy)]
+struct Tolerances {
+    primal: f64,
+    dual: f64,
+}
+
+impl Tolerances {
+    fn primal_at(&self, bound: f64) -> f64 {
+        self.primal * (1.0 + bound.abs())
+    }
+}
+
+impl Setup {
+    /// Block principal pivoting (Júdice & Pires 1994) from the active set in `bound`: solve with
+    /// that set fixed, collect the infeasible components V (free ones beyond a bound, fixed ones
+    /// whose multiplier has the wrong sign) and exchange them all — the primal-dual active-set
+    /// step — while |V| keeps falling (allowing `patience` non-improving steps), otherwise
+    /// exchange only the last one (Murty's rule, which cannot cycle on the positive definite
+    /// reduced Hessian). Converged when V is empty.
+    fn pivoting(
+        &mut self,
+        problem: &QpProblem,
+        tol: Tolerances,
+        max: u32,
+        solves: &mut u32,
+        budget: u32,
+    ) -> Stage {
+        let sv = self.structure.sv;
+        let nu = self.structure.nu;
+        let patience = 3;
+        let mut best = usize::MAX;
+        let mut left = patience;
+        for _ in 0..max {
+            if *solves >= budget {
+                return Stage::NotConverged;
+            }
+            *solves += 1;
+            self.fix_at_bounds(problem);
+            if self.solve_fixed(problem).is_err() {
+                return Stage::Failed;
+            }
+            // The exchange each infeasible component wants.
+            let mut count = 0;
+            let mut last = None;
+            for u in 0..nu {
+                let (lo, hi) = (problem.lo[sv + u], problem.hi[sv + u]);
+                let (zu, mu) = (self.z[sv + u], self.mu[u]);
+                let next = match self.bound[u] {
+                    Bound::Lower if mu < -tol.dual => Bound::Free,
+                    Bound::Upper if mu > tol.dual => Bound::Free,
+                    Bound::Free if zu < lo - tol.primal_at(lo) => Bound::Lower,
+                    Bound::Free if zu > hi + tol.primal_at(hi) => Bound::Upper,
+                    _ => continue,
+                };
+                self.pending[u] = Some(next);
+                count += 1;
+                last = Some(u);
+            }
+            let Some(last) = last else {
+                return Stage::Converged;
+            };
+            let all = if count < best {
+                best = count;
+                left = patience;
+                true
+            } else if left > 0 {
+                left -= 1;
+                true
+            } else {
+                false
+            };
+            for u in 0..nu {
+                if let Some(next) = self.pending[u].take() {
+                    if all || u == last {
+                        self.bound[u] = next;
+                    }
+                }
+            }
+        }
+        Stage::NotConverged
+    }
+
+    /// The classical primal active-set method from the projection of the last kernel solution:
+    /// every step stays feasible and lowers the objective, so it terminates.
+    fn primal_active_set(
+        &mut self,
+        problem: &QpProblem,
+        tol: Tolerances,
+        solves: &mut u32,
+        budget: u32,
+    ) -> Stage {
+        let nu = self.structure.nu;
+        let sv = self.structure.sv;
+        for u in 0..nu {
+            let (lo, hi) = (problem.lo[sv + u], problem.hi[sv + u]);
+            let v = self.z[sv + u].clamp(lo, hi);
+            self.u_cur[u] = v;
+            if self.bound[u] != Bound::Pinned {
+                self.bound[u] = if v == lo {
+                    Bound::Lower
+                } else if v == hi {
+                    Bound::Upper
+                } else {
+                    Bound::Free
+                };
+            }
+        }
+        loop {
+            if *solves >= budget {
+                return Stage::NotConverged;
+            }
+            *solves += 1;
+            self.fix_at_bounds(problem);
+            if self.solve_fixed(problem).is_err() {
+                return Stage::Failed;
+            }
+            let mut alpha = 1.0;
+            let mut blocking = None;
+            for u in 0..nu {
+                if self.bound[u] != Bound::Free {
+                    continue;
+                }
+                let (lo, hi) = (problem.lo[sv + u], problem.hi[sv + u]);
+                let p = self.z[sv + u] - self.u_cur[u];
+                if p < 0.0 && lo.is_finite() {
+                    let a = (lo - self.u_cur[u]) / p;
+                    if a < alpha {
+                        alpha = a;
+                        blocking = Some((u, Bound::Lower));
+                    }
+                } else if p > 0.0 && hi.is_finite() {
+                    let a = (hi - self.u_cur[u]) / p;
+                    if a < alpha {
+                        alpha = a;
+                        blocking = Some((u, Bound::Upper));
+                    }
+                }
+            }
+            if let Some((ub, which)) = blocking {
+                let alpha = alpha.max(0.0);
+                for u in 0..nu {
+                    if self.bound[u] == Bound::Free {
+                        let p = self.z[sv + u] - self.u_cur[u];
+                        self.u_cur[u] += alpha * p;
+                    }
+                }
+                self.bound[ub] = which;
+                continue;
+            }
+            // Full step: z is optimal for this working set; drop the worst wrong-signed bound.
+            for u in 0..nu {
+                self.u_cur[u] = self.z[sv + u];
+            }
+            let mut worst = None;
+            let mut worst_mu = tol.dual;
+            for u in 0..nu {
+                let wrong = match self.bound[u] {
+                    Bound::Lower => -self.mu[u],
+                    Bound::Upper => self.mu[u],
+                    _ => continue,
+                };
+                if wrong > worst_mu {
+                    worst_mu = wrong;
+                    worst = Some(u);
+                }
+            }
+            match worst {
+                Some(u) => self.bound[u] = Bound::Free,
+                None => return Stage::Converged,
+            }
+        }
+    }
+}
+
+impl FastQp {
+    /// The active-set stages, cheapest first; returns the status and the kernel solves used.
+    fn run(&mut self, problem: &QpProblem) -> (QpStatus, u32) {
+        let settings = self.settings;
+        let setup = self.setup.as_mut().expect("set up before run");
+        let sv = setup.structure.sv;
+        let nu = setup.structure.nu;
+        let mut curvature: f64 = 0.0;
+        for u in 0..nu {
+            let (lo, hi) = (problem.lo[sv + u], problem.hi[sv + u]);
+            let b = &mut setup.bound[u];
+            *b = if lo == hi {
+                Bound::Pinned
+            } else {
+                match *b {
+                    Bound::Pinned => Bound::Free,
+                    Bound::Lower if !lo.is_finite() => Bound::Free,
+                    Bound::Upper if !hi.is_finite() => Bound::Free,
+                    other => other,
+                }
+            };
+            if let Some(k) = setup.diag_pos[u] {
+                curvature = curvature.max(problem.p_upper.nzval[k].abs());
+            }
+        }
+        let tol = Tolerances {
+            primal: settings.primal_tol,
+            dual: settings.dual_tol * curvature.max(1.0),
+        };
+        let budget = settings.max_iterations;
+        let mut solves = 0u32;
+        let status = |stage: Stage| match stage {
+            Stage::Converged => Some(QpStatus::Solved),
+            Stage::Failed => Some(QpStatus::Failed),
+            Stage::NotConverged => None,
+        };
+
+        // 1. Block pivoting from the previous active set: one kernel solve when it still holds.
+        let first = setup.pivoting(
+            problem,
+            tol,
+            settings.max_pivoting_iterations,
+            &mut solves,
+            budget,
+        );
+        if let Some(s) = status(first) {
+            return (s, solves);
+        }
+        // 2. The primal active-set method, which always terminates.
+        let last = setup.primal_active_set(problem, tol, &mut solves, budget);
+        (status(last).unwrap_or(QpStatus::Failed), solves)
+    }
+}
+
+impl QpSolver for FastQp {
+    fn solve(&mut self, problem: &QpProblem, z_out: &mut [f64]) -> Result<QpStatus, QpError> {
+        let known = matches!(&self.setup, Some(s) if s.structure.matches(problem));
+        if known {
+            // The pattern is the one validated at setup: only the values need checking.
+            validate_values(problem)?;
+        } else {
+            problem.validate()?;
+        }
+        let n = problem.num_vars();
+        if z_out.len() != n {
+            return Err(QpError::Dimension {
+                field: "z_out",
+                got: z_out.len(),
+                expected: n,
+            });
+        }
+        let fresh = !known;
+        if fresh {
+            let structure = Structure::recognise(&self.layout, problem)?;
+            self.setup = Some(Setup::new(structure, problem, self.settings.allow_avx2));
+            self.stats.setups_total += 1;
+            self.y_eq = vec![0.0; problem.num_eq()];
+            self.w_bound = vec![0.0; n];
+        }
+        let setup = self.setup.as_ref().expect("set up above");
+        check_values(&setup.structure, problem)?;
+        let started = Instant::now();
+        let (status, solves) = self.run(problem);
+        let solve_time_s = started.elapsed().as_secs_f64();
+        let setup = self.setup.as_ref().expect("set up above");
+        let ok = status == QpStatus::Solved && setup.z.iter().all(|v| v.is_finite());
+        let status = if ok { status } else { QpStatus::Failed };
+        let termination = match (ok, solves >= self.settings.max_iterations) {
+            (true, _) => QpTermination::Optimal,
+            (false, true) => QpTermination::MaxIterations,
+            (false, false) => QpTermination::Numerical,
+        };
+        let mut objective = f64::NAN;
+        if ok {
+            z_out.copy_from_slice(&setup.z);
+            objective = self::objective(problem, &setup.z, &setup.grad);
+            self.y_eq.copy_from_slice(&setup.y);
+            let sv = setup.structure.sv;
+            self.w_bound.fill(0.0);
+            for (u, b) in setup.bound.iter().enumerate() {
+                if *b != Bound::Free {
+                    self.w_bound[sv + u] = -setup.mu[u];
+                }
+            }
+        }
+        self.stats = QpStats {
+            status,
+            termination,
+            iterations: solves,
+            solve_time_s,
+            objective,
+            setup: fresh,
+            setups_total: self.stats.setups_total,
+        };
+        Ok(status)
+    }
+
+    fn stats(&self) -> &QpStats {
+        &self.stats
+    }
+
+    fn eq_multipliers(&self) -> &[f64] {
+        &self.y_eq
+    }
+
+    fn bound_multipliers(&self) -> &[f64] {
+        &self.w_bound
+    }
+}
+
+#[cfg(test)]
+mod tests;

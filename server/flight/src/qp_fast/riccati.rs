@@ -1,0 +1,805 @@
+//! The equality-constrained kernel: with some input components fixed, solve the multistage QP
+//! exactly by a Riccati-type backward elimination and a forward sweep.
+//!
+//! Written around a base point z̄ (fixed inputs at their values, free inputs 0, states simulated
+//! from x_0), the problem in δ = z − z̄ has homogeneous dynamics δx_{k+1} = A_k δx_k + B_k δu,
+//! δx_0 = 0, and the cost ½ δᵀPδ + ∇f(z̄)ᵀδ. At stage k the cost-to-go is a dense quadratic over
+//! the *live* variables only: the components of δx_k that some free input can reach (the others
+//! are identically 0 — e.g. all of x_0, α_g, and the thrusts before the first free throttle) and
+//! the free inputs decided earlier that are still needed (held inputs such as Δs_11 over the tail,
+//! or v_j until v_{j+1}, to which its rate cost ties it). Each backward step substitutes the
+//! dynamics (a sparse map T from this stage's variables to the next stage's live ones), adds the
+//! stage cost and eliminates the inputs decided at that stage by a Cholesky factorisation (a Schur
+//! complement): the Riccati recursion, on the multi-rate input structure.
+//!
+//! Dense blocks are column-major with leading dimensions padded to a multiple of 4 (padding kept
+//! at zero), so every inner loop runs over whole 4-wide blocks. The same code is compiled a second
+//! time with AVX2 enabled and chosen at run time; it uses no fused multiply-add and keeps the order
+//! of every sum, so both builds give bit-identical results.
+
+use super::layout::Structure;
+
+const NONE: u32 = u32::MAX;
+
+/// Marks a map entry whose value is the identity (a held input carried to the next stage).
+const IDENTITY: u32 = u32::MAX;
+
+/// Fixed sets whose analysis is kept (the MPC alternates between a pinned and a free first throttle).
+const SYMBOLIC_CACHE: usize = 3;
+
+/// Rounds up to a multiple of 4.
+fn pad4(n: usize) -> usize {
+    (n + 3) & !3
+}
+
+/// The sparse map from stage k's variables y_k to stage k+1's live variables, by column of y_k.
+#[derive(Debug, Clone, Default)]
+struct StageMap {
+    /// Column starts (ny + 1).
+    colptr: Vec<u32>,
+    /// (value, row in the live variables of stage k+1) per entry.
+    terms: Vec<(f64, u32)>,
+    /// Where each entry's value comes from: a position in `a_eq.nzval` (negated) or IDENTITY.
+    source: Vec<u32>,
+}
+
+/// The analysis of one fixed set: live variables per knot and the maps' sparsity.
+#[derive(Debug, Clone)]
+struct Symbolic {
+    fixed: Vec<bool>,
+    /// Which state components are live, per knot (k·nx + s).
+    live_state: Vec<bool>,
+    /// Position in y_k of a live state (k·nx + s) or input component (k·nu + u), else NONE.
+    pos_state: Vec<u32>,
+    pos_input: Vec<u32>,
+    /// Per knot: live states, then live earlier-decided inputs, then inputs decided here.
+    states: Vec<Vec<u16>>,
+    alive: Vec<Vec<u16>>,
+    born: Vec<Vec<u16>>,
+    maps: Vec<StageMap>,
+    /// Solves since this entry was last used (for eviction).
+    age: u64,
+}
+
+/// Preallocated buffers of the kernel; sized once from the all-free structure (the largest).
+pub(crate) struct Kernel {
+    nx: usize,
+    stages: usize,
+    nu: usize,
+    symbolic: Vec<Symbolic>,
+    /// Scratch for building the maps: (column, order, row, source).
+    scratch: Vec<(u32, u32, u32, u32)>,
+    /// Cost-to-go per knot: Hessian (padded column-major, full symmetric) and linear term.
+    p: Vec<Vec<f64>>,
+    pv: Vec<Vec<f64>>,
+    /// Per stage: Cholesky factor of the eliminated block, KT = M_ξu L⁻ᵀ, kk = L⁻¹ m_u, 1 / L_jj.
+    chol: Vec<Vec<f64>>,
+    kt: Vec<Vec<f64>>,
+    kk: Vec<Vec<f64>>,
+    inv_diag: Vec<Vec<f64>>,
+    x: Vec<f64>,
+    xt: Vec<f64>,
+    mm: Vec<f64>,
+    mv: Vec<f64>,
+    xi: Vec<f64>,
+    w: Vec<f64>,
+    terms: Vec<(f64, u32)>,
+    xnext: Vec<f64>,
+    clock: u64,
+    /// Use the AVX2 build when the processor has it.
+    allow_avx2: bool,
+}
+
+/// Reasons the kernel cannot produce a solution.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum KernelFailure {
+    /// An eliminated block was not positive definite (or not finite).
+    NotPositiveDefinite,
+}
+
+impl Symbolic {
+    /// Empty storage with room for the all-free analysis of `s`.
+    fn with_capacity(s: &Structure) -> Self {
+        let (nx, stages, nu) = (s.nx, s.stages, s.nu);
+        let maps = (0..stages)
+            .map(|i| {
+                let entries = s.a[i].len() + s.b[i].len() + nu;
+                StageMap {
+                    colptr: Vec::with_capacity(nx + nu + 1),
+                    terms: Vec::with_capacity(entries),
+                    source: Vec::with_capacity(entries),
+                }
+            })
+            .collect();
+        Self {
+            fixed: vec![false; nu],
+            live_state: vec![false; (stages + 1) * nx],
+            pos_state: vec![NONE; (stages + 1) * nx],
+            pos_input: vec![NONE; (stages + 1) * nu],
+            states: vec![Vec::with_capacity(nx); stages + 1],
+            alive: vec![Vec::with_capacity(nu); stages + 1],
+            born: vec![Vec::with_capacity(nu); stages + 1],
+            maps,
+            age: 0,
+        }
+    }
+
+    /// Number of live variables at knot k.
+    fn live(&self, k: usize) -> usize {
+        self.states[k].len() + self.alive[k].len()
+    }
+
+    /// Analyses the inputs not `fixed` (no allocation: every list fits its capacity).
+    fn build(&mut self, s: &Structure, fixed: &[bool], scratch: &mut Vec<(u32, u32, u32, u32)>) {
+        let (nx, nu, stages) = (s.nx, s.nu, s.stages);
+        self.fixed.copy_from_slice(fixed);
+        self.live_state.fill(false);
+        for i in 0..stages {
+            let (now, next) = self.live_state.split_at_mut((i + 1) * nx);
+            let now = &now[i * nx..];
+            for e in &s.a[i] {
+                if now[e.col as usize] {
+                    next[e.row as usize] = true;
+                }
+            }
+            for e in &s.b[i] {
+                if !fixed[e.col as usize] {
+                    next[e.row as usize] = true;
+                }
+            }
+        }
+        self.pos_state.fill(NONE);
+        self.pos_input.fill(NONE);
+        for k in 0..=stages {
+            let states = &mut self.states[k];
+            let alive = &mut self.alive[k];
+            let born = &mut self.born[k];
+            states.clear();
+            alive.clear();
+            born.clear();
+            for st in 0..nx {
+                if self.live_state[k * nx + st] {
+                    self.pos_state[k * nx + st] = states.len() as u32;
+                    states.push(st as u16);
+                }
+            }
+            for u in 0..nu {
+                if !fixed[u] && s.alive(u, k) {
+                    self.pos_input[k * nu + u] = (states.len() + alive.len()) as u32;
+                    alive.push(u as u16);
+                }
+            }
+            if k < stages {
+                for u in 0..nu {
+                    if !fixed[u] && s.born(u, k) {
+                        self.pos_input[k * nu + u] =
+                            (states.len() + alive.len() + born.len()) as u32;
+                        born.push(u as u16);
+                    }
+                }
+            }
+        }
+        for i in 0..stages {
+            scratch.clear();
+            let mut push = |col: u32, row: u32, src: u32| {
+                let order = scratch.len() as u32;
+                scratch.push((col, order, row, src));
+            };
+            for e in &s.a[i] {
+                let row = self.pos_state[(i + 1) * nx + e.row as usize];
+                let col = self.pos_state[i * nx + e.col as usize];
+                if row != NONE && col != NONE {
+                    push(col, row, e.pos);
+                }
+            }
+            for e in &s.b[i] {
+                let u = e.col as usize;
+                let row = self.pos_state[(i + 1) * nx + e.row as usize];
+                if !fixed[u] && row != NONE {
+                    push(self.pos_input[i * nu + u], row, e.pos);
+                }
+            }
+            for &u in &self.alive[i + 1] {
+                let u = u as usize;
+                push(
+                    self.pos_input[i * nu + u],
+                    self.pos_input[(i + 1) * nu + u],
+                    IDENTITY,
+                );
+            }
+            // (column, order) keys are unique, so the unstable (allocation-free) sort is exact.
+            scratch.sort_unstable_by_key(|&(col, order, _, _)| (col, order));
+            let ny = self.live(i) + self.born[i].len();
+            let map = &mut self.maps[i];
+            map.colptr.clear();
+            map.terms.clear();
+            map.source.clear();
+            let mut next = 0;
+            for col in 0..ny as u32 {
+                map.colptr.push(map.terms.len() as u32);
+                while next < scratch.len() && scratch[next].0 == col {
+                    map.terms.push((0.0, scratch[next].2));
+                    map.source.push(scratch[next].3);
+                    next += 1;
+                }
+            }
+            map.colptr.push(map.terms.len() as u32);
+        }
+    }
+}
+
+impl Kernel {
+    /// Buffers for `s`, sized for every input free.
+    pub fn new(s: &Structure, allow_avx2: bool) -> Self {
+        let (nx, stages, nu) = (s.nx, s.stages, s.nu);
+        let max_entries = (0..stages)
+            .map(|i| s.a[i].len() + s.b[i].len() + nu)
+            .max()
+            .unwrap_or(0);
+        let mut scratch = Vec::with_capacity(max_entries);
+        // Sizes with all inputs free bound every other case (live sets only shrink).
+        let mut all = Symbolic::with_capacity(s);
+        all.build(s, &vec![false; nu], &mut scratch);
+        let ymax = (0..=stages)
+            .map(|i| pad4(all.live(i) + all.born[i].len()))
+            .max()
+            .unwrap_or(0);
+        let mmax = (0..=stages).map(|i| all.born[i].len()).max().unwrap_or(0);
+        let mut k = Self {
+            nx,
+            stages,
+            nu,
+            symbolic: Vec::with_capacity(SYMBOLIC_CACHE),
+            scratch,
+            p: Vec::new(),
+            pv: Vec::new(),
+            chol: Vec::new(),
+            kt: Vec::new(),
+            kk: Vec::new(),
+            inv_diag: Vec::new(),
+            x: vec![0.0; ymax * ymax],
+            xt: vec![0.0; ymax * ymax],
+            mm: vec![0.0; ymax * ymax],
+            mv: vec![0.0; ymax],
+            xi: vec![0.0; ymax],
+            w: vec![0.0; mmax],
+            terms: Vec::with_capacity(mmax),
+            xnext: vec![0.0; nx],
+            clock: 0,
+            allow_avx2,
+        };
+        for i in 0..=stages {
+            let ld = pad4(all.live(i));
+            let m = all.born[i].len();
+            k.p.push(vec![0.0; ld * ld]);
+            k.pv.push(vec![0.0; ld]);
+            k.chol.push(vec![0.0; m * m]);
+            k.kt.push(vec![0.0; ld * m]);
+            k.kk.push(vec![0.0; m]);
+            k.inv_diag.push(vec![0.0; m]);
+        }
+        k.symbolic.push(all);
+        for _ in 1..SYMBOLIC_CACHE {
+            let mut spare = Symbolic::with_capacity(s);
+            spare.build(s, &vec![false; nu], &mut k.scratch);
+            k.symbolic.push(spare);
+        }
+        k
+    }
+
+    /// The cached analysis of `fixed`, building it over the least recently used entry if needed.
+    fn analysis(&mut self, s: &Structure, fixed: &[bool]) -> usize {
+        self.clock += 1;
+        let idx = match self.symbolic.iter().position(|sym| sym.fixed == fixed) {
+            Some(i) => i,
+            None => {
+                let oldest = (0..self.symbolic.len())
+                    .min_by_key(|&i| self.symbolic[i].age)
+                    .expect("cache is not empty");
+                self.symbolic[oldest].build(s, fixed, &mut self.scratch);
+                oldest
+            }
+        };
+        self.symbolic[idx].age = self.clock;
+        idx
+    }
+
+    /// Solves for δ given the base point's gradient `grad` (length n) and the problem values;
+    /// writes δ of every variable into `delta` (fixed inputs get 0).
+    pub fn solve(
+        &mut self,
+        s: &Structure,
+        fixed: &[bool],
+        p_nz: &[f64],
+        a_nz: &[f64],
+        grad: &[f64],
+        delta: &mut [f64],
+    ) -> Result<(), KernelFailure> {
+        let idx = self.analysis(s, fixed);
+        let mut sym = std::mem::replace(&mut self.symbolic[idx], Symbolic::empty());
+        for map in &mut sym.maps {
+            for (t, &src) in map.terms.iter_mut().zip(&map.source) {
+                t.0 = if src == IDENTITY {
+                    1.0
+                } else {
+                    -a_nz[src as usize]
+                };
+            }
+        }
+        let result = self.numeric_dispatch(&sym, s, p_nz, a_nz, grad, delta);
+        self.symbolic[idx] = sym;
+        result
+    }
+
+    fn numeric_dispatch(
+        &mut self,
+        sym: &Symbolic,
+        s: &Structure,
+        p_nz: &[f64],
+        a_nz: &[f64],
+        grad: &[f64],
+        delta: &mut [f64],
+    ) -> Result<(), KernelFailure> {
+        #[cfg(target_arch = "x86_64")]
+        if self.allow_avx2 && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above).
+            return unsafe { self.numeric_avx2(sym, s, p_nz, a_nz, grad, delta) };
+        }
+        self.numeric(sym, s, p_nz, a_nz, grad, delta)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn numeric_avx2(
+        &mut self,
+        sym: &Symbolic,
+        s: &Structure,
+        p_nz: &[f64],
+        a_nz: &[f64],
+        grad: &[f64],
+        delta: &mut [f64],
+    ) -> Result<(), KernelFailure> {
+        self.numeric(sym, s, p_nz, a_nz, grad, delta)
+    }
+
+    /// Backward elimination and forward sweep with the maps' values in place.
+    #[inline(always)]
+    fn numeric(
+        &mut self,
+        sym: &Symbolic,
+        s: &Structure,
+        p_nz: &[f64],
+        a_nz: &[f64],
+        grad: &[f64],
+        delta: &mut [f64],
+    ) -> Result<(), KernelFailure> {
+        let (nx, sv, nu) = (self.nx, s.sv, self.nu);
+        let big_n = self.stages;
+
+        // Terminal cost-to-go: the cost of x_N over its live states.
+        {
+            let n_end = sym.states[big_n].len();
+            let ld = pad4(n_end);
+            let p = &mut self.p[big_n][..ld * ld];
+            p.fill(0.0);
+            let pv = &mut self.pv[big_n][..ld];
+            pv.fill(0.0);
+            for (j, &st) in sym.states[big_n].iter().enumerate() {
+                pv[j] = grad[big_n * nx + st as usize];
+            }
+            add_state_cost(
+                &s.q[big_n],
+                &sym.pos_state[big_n * nx..(big_n + 1) * nx],
+                p_nz,
+                p,
+                ld,
+            );
+            mirror_lower(p, n_end, ld);
+        }
+
+        for i in (0..big_n).rev() {
+            let n1 = sym.live(i + 1);
+            let ld1 = pad4(n1);
+            let n = sym.live(i);
+            let ny = n + sym.born[i].len();
+            let ldy = pad4(ny);
+            let (p_now, p_next) = self.p.split_at_mut(i + 1);
+            let p1 = &p_next[0][..ld1 * ld1];
+            let (pv_now, pv_next) = self.pv.split_at_mut(i + 1);
+            let pv1 = &pv_next[0][..ld1];
+            let map = &sym.maps[i];
+
+            // X = P T (ld1 × ldy, columns past ny zero), XT = Xᵀ.
+            let x = &mut self.x[..ld1 * ldy];
+            for c in 0..ny {
+                let terms = &map.terms[map.colptr[c] as usize..map.colptr[c + 1] as usize];
+                combine4::<false>(&mut x[c * ld1..(c + 1) * ld1], terms, p1, ld1, 0);
+            }
+            x[ny * ld1..].fill(0.0);
+            let xt = &mut self.xt[..ldy * ld1];
+            transpose4(x, ld1, ldy, xt);
+
+            // M = Tᵀ X (lower triangle, from each column's 4-block) and m = Tᵀ p.
+            let mm = &mut self.mm[..ldy * ldy];
+            let mv = &mut self.mv[..ldy];
+            for a in 0..ny {
+                let start = a & !3;
+                let terms = &map.terms[map.colptr[a] as usize..map.colptr[a + 1] as usize];
+                combine4::<false>(
+                    &mut mm[a * ldy + start..(a + 1) * ldy],
+                    terms,
+                    xt,
+                    ldy,
+                    start,
+                );
+                let mut acc = 0.0;
+                for &(t, r) in terms {
+                    acc += t * pv1[r as usize];
+                }
+                mv[a] = acc;
+            }
+
+            // Stage cost: x_i's own block, the inputs decided here and their couplings.
+            add_state_cost(&s.q[i], &sym.pos_state[i * nx..(i + 1) * nx], p_nz, mm, ldy);
+            for (j, &st) in sym.states[i].iter().enumerate() {
+                mv[j] += grad[i * nx + st as usize];
+            }
+            let pos_in = &sym.pos_input[i * nu..(i + 1) * nu];
+            for &u in &sym.born[i] {
+                let u = u as usize;
+                mv[pos_in[u] as usize] += grad[sv + u];
+            }
+            for e in &s.r[i] {
+                let (ua, ub) = (e.row as usize, e.col as usize);
+                if sym.fixed[ua] || sym.fixed[ub] {
+                    continue;
+                }
+                let (pa, pb) = (pos_in[ua] as usize, pos_in[ub] as usize);
+                let (hi, lo) = (pa.max(pb), pa.min(pb));
+                mm[lo * ldy + hi] += p_nz[e.pos as usize];
+            }
+
+            eliminate(
+                mm,
+                ldy,
+                ny,
+                n,
+                mv,
+                Elimination {
+                    chol: &mut self.chol[i],
+                    kt: &mut self.kt[i],
+                    kk: &mut self.kk[i],
+                    inv_diag: &mut self.inv_diag[i],
+                    p: &mut p_now[i],
+                    pv: &mut pv_now[i],
+                },
+                &mut self.terms,
+            )?;
+        }
+
+        // Forward sweep.
+        delta.fill(0.0);
+        for i in 0..big_n {
+            let ns = sym.states[i].len();
+            let n = sym.live(i);
+            let ld = pad4(n);
+            let m = sym.born[i].len();
+            let xi = &mut self.xi[..n];
+            for (j, &st) in sym.states[i].iter().enumerate() {
+                xi[j] = delta[i * nx + st as usize];
+            }
+            for (j, &u) in sym.alive[i].iter().enumerate() {
+                xi[ns + j] = delta[sv + u as usize];
+            }
+            if m > 0 {
+                let w = &mut self.w[..m];
+                let kt = &self.kt[i];
+                let chol = &self.chol[i];
+                for j in 0..m {
+                    w[j] = self.kk[i][j] + dot4(&kt[j * ld..j * ld + n], xi);
+                }
+                // Lᵀ u = −w.
+                let inv = &self.inv_diag[i];
+                for j in (0..m).rev() {
+                    let mut v = -w[j];
+                    for k in j + 1..m {
+                        v -= chol[j * m + k] * w[k];
+                    }
+                    w[j] = v * inv[j];
+                }
+                for (j, &u) in sym.born[i].iter().enumerate() {
+                    delta[sv + u as usize] = w[j];
+                }
+            }
+            // δx_{i+1} = A_i δx_i + B_i δu (entries stored negated).
+            let next = &mut self.xnext[..nx];
+            next.fill(0.0);
+            for e in &s.a[i] {
+                next[e.row as usize] -= a_nz[e.pos as usize] * delta[i * nx + e.col as usize];
+            }
+            for e in &s.b[i] {
+                next[e.row as usize] -= a_nz[e.pos as usize] * delta[sv + e.col as usize];
+            }
+            delta[(i + 1) * nx..(i + 2) * nx].copy_from_slice(next);
+        }
+        Ok(())
+    }
+}
+
+impl Symbolic {
+    /// A placeholder while an entry is lent out (no allocation).
+    fn empty() -> Self {
+        Self {
+            fixed: Vec::new(),
+            live_state: Vec::new(),
+            pos_state: Vec::new(),
+            pos_input: Vec::new(),
+            states: Vec::new(),
+            alive: Vec::new(),
+            born: Vec::new(),
+            maps: Vec::new(),
+            age: 0,
+        }
+    }
+}
+
+/// Where one stage's elimination writes its results.
+struct Elimination<'a> {
+    chol: &'a mut [f64],
+    kt: &'a mut [f64],
+    kk: &'a mut [f64],
+    inv_diag: &'a mut [f64],
+    p: &'a mut [f64],
+    pv: &'a mut [f64],
+}
+
+/// dst[b] (+)= Σ_(c, r) c · src[r·stride + start + b] over whole 4-blocks of `dst` (added to
+/// dst when ACC, else overwriting it), the terms accumulated in order so that the rounding is the
+/// same whatever the vector width. Up to four 4-blocks are carried at once so that the additions
+/// do not wait on each other.
+#[inline(always)]
+fn combine4<const ACC: bool>(
+    dst: &mut [f64],
+    terms: &[(f64, u32)],
+    src: &[f64],
+    stride: usize,
+    start: usize,
+) {
+    let mut done = 0;
+    let len = dst.len();
+    while len - done >= 16 {
+        combine_blocks::<4, ACC>(&mut dst[done..done + 16], terms, src, stride, start + done);
+        done += 16;
+    }
+    let rest = &mut dst[done..];
+    match rest.len() / 4 {
+        3 => combine_blocks::<3, ACC>(rest, terms, src, stride, start + done),
+        2 => combine_blocks::<2, ACC>(rest, terms, src, stride, start + done),
+        1 => combine_blocks::<1, ACC>(rest, terms, src, stride, start + done),
+        _ => {}
+    }
+}
+
+/// `combine4` on exactly B 4-blocks; even and odd terms go to separate partial sums (added at
+/// the end) so that two chains of additions run side by side.
+#[inline(always)]
+fn combine_blocks<const B: usize, const ACC: bool>(
+    dst: &mut [f64],
+    terms: &[(f64, u32)],
+    src: &[f64],
+    stride: usize,
+    off: usize,
+) {
+    let mut even = [[0.0f64; 4]; B];
+    let mut odd = [[0.0f64; 4]; B];
+    let add = |acc: &mut [[f64; 4]; B], c: f64, r: u32| {
+        let base = r as usize * stride + off;
+        let s = &src[base..base + 4 * B];
+        for (b, a) in acc.iter_mut().enumerate() {
+            for l in 0..4 {
+                a[l] += c * s[4 * b + l];
+            }
+        }
+    };
+    let mut pairs = terms.chunks_exact(2);
+    for pair in &mut pairs {
+        add(&mut even, pair[0].0, pair[0].1);
+        add(&mut odd, pair[1].0, pair[1].1);
+    }
+    if let [(c, r)] = pairs.remainder() {
+        add(&mut even, *c, *r);
+    }
+    for b in 0..B {
+        let out = &mut dst[4 * b..4 * b + 4];
+        for l in 0..4 {
+            let sum = even[b][l] + odd[b][l];
+            out[l] = if ACC { out[l] + sum } else { sum };
+        }
+    }
+}
+
+/// xt (cols × rows, both multiples of 4) = xᵀ for x rows × cols, in 4×4 tiles.
+#[inline(always)]
+fn transpose4(x: &[f64], rows: usize, cols: usize, xt: &mut [f64]) {
+    for cb in 0..cols / 4 {
+        for rb in 0..rows / 4 {
+            let tile = load_tile(x, rows, 4 * rb, 4 * cb);
+            store_tile_transposed(xt, cols, 4 * cb, 4 * rb, &tile);
+        }
+    }
+}
+
+/// The 4 columns c0… of rows r0… of a column-major matrix with leading dimension ld.
+#[inline(always)]
+fn load_tile(a: &[f64], ld: usize, r0: usize, c0: usize) -> [[f64; 4]; 4] {
+    let mut t = [[0.0; 4]; 4];
+    for (c, col) in t.iter_mut().enumerate() {
+        let at = (c0 + c) * ld + r0;
+        col.copy_from_slice(&a[at..at + 4]);
+    }
+    t
+}
+
+/// Writes the transpose of `t` (4 columns) at rows r0…, columns c0… (leading dimension ld).
+#[inline(always)]
+fn store_tile_transposed(a: &mut [f64], ld: usize, r0: usize, c0: usize, t: &[[f64; 4]; 4]) {
+    for r in 0..4 {
+        let at = (c0 + r) * ld + r0;
+        a[at..at + 4].copy_from_slice(&[t[0][r], t[1][r], t[2][r], t[3][r]]);
+    }
+}
+
+/// Adds a knot's state cost block (upper-triangle entries) over its live states to the lower
+/// triangle of `mm` (leading dimension `ld`).
+#[inline(always)]
+fn add_state_cost(
+    entries: &[super::layout::Entry],
+    pos: &[u32],
+    p_nz: &[f64],
+    mm: &mut [f64],
+    ld: usize,
+) {
+    for e in entries {
+        let (pr, pc) = (pos[e.row as usize], pos[e.col as usize]);
+        if pr == NONE || pc == NONE {
+            continue;
+        }
+        let (hi, lo) = (pr.max(pc) as usize, pr.min(pc) as usize);
+        mm[lo * ld + hi] += p_nz[e.pos as usize];
+    }
+}
+
+/// Copies the lower triangle of the n × n block of `p` (leading dimension ld, a multiple of 4)
+/// onto its upper one, tile by tile.
+#[inline(always)]
+fn mirror_lower(p: &mut [f64], n: usize, ld: usize) {
+    let tiles = n.div_ceil(4);
+    for cb in 0..tiles {
+        let c0 = 4 * cb;
+        let mut diag = load_tile(p, ld, c0, c0);
+        for c in 0..4 {
+            for r in c + 1..4 {
+                diag[r][c] = diag[c][r];
+            }
+        }
+        for (c, col) in diag.iter().enumerate() {
+            let at = (c0 + c) * ld + c0;
+            p[at..at + 4].copy_from_slice(col);
+        }
+        for rb in cb + 1..tiles {
+            let tile = load_tile(p, ld, 4 * rb, c0);
+            store_tile_transposed(p, ld, c0, 4 * rb, &tile);
+        }
+    }
+}
+
+/// Σ a_i b_i in 4 interleaved partial sums added in a fixed order (same result for any build).
+#[inline(always)]
+fn dot4(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let mut ca = a.chunks_exact(4);
+    let mut cb = b.chunks_exact(4);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    for (l, (x, y)) in ca.remainder().iter().zip(cb.remainder()).enumerate() {
+        acc[l] += x * y;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+/// Eliminates the last ny − n variables of ½ yᵀMy + mᵀy (M: lower triangle, leading dimension
+/// ldm): Cholesky L of their block, KT = M_ξu L⁻ᵀ, kk = L⁻¹ m_u, and the Schur complement P
+/// (full symmetric, leading dimension pad4(n), padding zero) with linear term pv.
+#[inline(always)]
+fn eliminate(
+    mm: &[f64],
+    ldm: usize,
+    ny: usize,
+    n: usize,
+    mv: &[f64],
+    out: Elimination,
+    terms: &mut Vec<(f64, u32)>,
+) -> Result<(), KernelFailure> {
+    let Elimination {
+        chol,
+        kt,
+        kk,
+        inv_diag,
+        p,
+        pv,
+    } = out;
+    let m = ny - n;
+    let ld = pad4(n);
+    // Cholesky of the eliminated block (lower, column-major m × m), reciprocal pivots in `w`.
+    for j in 0..m {
+        let mut d = mm[(n + j) * ldm + n + j];
+        for k in 0..j {
+            d -= chol[k * m + j] * chol[k * m + j];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return Err(KernelFailure::NotPositiveDefinite);
+        }
+        let ljj = d.sqrt();
+        let inv = 1.0 / ljj;
+        chol[j * m + j] = ljj;
+        inv_diag[j] = inv;
+        for i in j + 1..m {
+            let mut v = mm[(n + j) * ldm + n + i];
+            for k in 0..j {
+                v -= chol[k * m + i] * chol[k * m + j];
+            }
+            chol[j * m + i] = v * inv;
+        }
+    }
+    for j in 0..m {
+        let (done, rest) = kt.split_at_mut(j * ld);
+        let col = &mut rest[..ld];
+        for (c, v) in col[..n].iter_mut().enumerate() {
+            *v = mm[c * ldm + n + j];
+        }
+        col[n..].fill(0.0);
+        terms.clear();
+        for k in 0..j {
+            terms.push((-chol[k * m + j], k as u32));
+        }
+        combine4::<true>(col, terms, done, ld, 0);
+        let inv = inv_diag[j];
+        for v in col[..n].iter_mut() {
+            *v *= inv;
+        }
+    }
+    for j in 0..m {
+        let mut v = mv[n + j];
+        for k in 0..j {
+            v -= chol[k * m + j] * kk[k];
+        }
+        kk[j] = v * inv_diag[j];
+    }
+    let p = &mut p[..ld * ld];
+    for c in 0..n {
+        let start = c & !3;
+        let col = &mut p[c * ld + start..(c + 1) * ld];
+        col[..n - start].copy_from_slice(&mm[c * ldm + start..c * ldm + n]);
+        col[n - start..].fill(0.0);
+        terms.clear();
+        for j in 0..m {
+            terms.push((-kt[j * ld + c], j as u32));
+        }
+        combine4::<true>(col, terms, kt, ld, start);
+    }
+    p[n * ld..].fill(0.0);
+    mirror_lower(p, n, ld);
+    let pv = &mut pv[..ld];
+    pv[..n].copy_from_slice(&mv[..n]);
+    pv[n..].fill(0.0);
+    for j in 0..m {
+        let f = -kk[j];
+        for (o, k) in pv[..n].iter_mut().zip(&kt[j * ld..j * ld + n]) {
+            *o += f * k;
+        }
+    }
+    Ok(())
+}

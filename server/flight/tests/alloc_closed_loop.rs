@@ -1,0 +1,86 @@
+//! The closed-loop tick — measure, MPC tick on the fast QP backend, the objective snapshot and
+//! the physics steps of one MPC period — allocates nothing once warmed up (counting allocator;
+//! the count is per thread, so parallel tests do not disturb each other).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use jc_flight::flight::ClosedLoop;
+use jc_flight::mpc::weights::WeightMultipliers;
+use jc_flight::qp::QpStatus;
+use jc_flight::qp_fast::FastQp;
+use jc_flight::trajectory::Track;
+
+struct Counting;
+
+thread_local! {
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCS.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_in(f: impl FnOnce()) -> usize {
+    let before = ALLOCS.with(|c| c.get());
+    f();
+    ALLOCS.with(|c| c.get()) - before
+}
+
+/// One tick as `fly` runs it (without the replay log), returning the QP status.
+fn tick(cl: &mut ClosedLoop<FastQp>, track: &Track, k: usize) -> QpStatus {
+    let m = cl.measure().unwrap();
+    if k % 4 == 0 {
+        // fly() takes an objective sample every 20 ms.
+        std::hint::black_box(cl.plant.state().unwrap());
+    }
+    let (report, _) = cl.control(&m, track);
+    cl.advance().unwrap();
+    report.status
+}
+
+#[test]
+fn counting_allocator_sees_allocations() {
+    // Guard against a counter that never counts.
+    assert!(allocations_in(|| drop(std::hint::black_box(vec![1u8; 16]))) >= 1);
+}
+
+#[test]
+fn closed_loop_tick_with_the_fast_backend_allocates_nothing() {
+    let robot = jc_model::builtin::ironcub_mk3();
+    let track = Track::builtin("short").unwrap();
+    let mut cl = ClosedLoop::new(
+        &robot,
+        WeightMultipliers::default(),
+        0.005,
+        FastQp::default(),
+    )
+    .unwrap();
+    // Warm-up: the first solve sets the QP backend up, the first throttle tick after it (tick
+    // 20) builds the second active-set structure.
+    for k in 0..41 {
+        assert_eq!(tick(&mut cl, &track, k), QpStatus::Solved);
+    }
+    let mut statuses = Vec::with_capacity(300);
+    let allocs = allocations_in(|| {
+        for k in 41..341 {
+            statuses.push(tick(&mut cl, &track, k));
+        }
+    });
+    assert!(statuses.iter().all(|s| *s == QpStatus::Solved));
+    // 300 ticks = 1.5 s of flight, 15 of them throttle ticks.
+    assert_eq!(allocs, 0, "allocations in 300 closed-loop ticks");
+}

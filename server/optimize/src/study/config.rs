@@ -1,0 +1,339 @@
+//! Study configuration: the paper's presets (Table II), overrides, validation, and the
+//! 9-gene search space.
+
+use std::fmt;
+use std::path::Path;
+use std::str::FromStr;
+
+use jc_design::{ClusterSettings, DoeSettings};
+use jc_flight::evaluate::QpBackend;
+use jc_flight::mpc::grid::Grid;
+use jc_flight::plant::PHYSICS_DT_S;
+use jc_flight::trajectory::{BUILTIN_TRACKS, Track};
+use serde::{Deserialize, Serialize};
+
+use crate::nsga2::Nsga2Settings;
+use crate::space::{Gene, SearchSpace};
+use crate::study::error::StudyError;
+
+/// Number of designs sampled when not overridden (the paper's 5,000).
+pub const DEFAULT_DESIGN_COUNT: usize = jc_design::doe::DEFAULT_COUNT;
+/// Seed when not overridden.
+pub const DEFAULT_SEED: u64 = 1;
+/// Track when not overridden: the lab's gate loop, the paper's evaluation track.
+pub const DEFAULT_TRACK: &str = "gates";
+/// MPC period when not overridden (the lab's 200 Hz).
+pub const DEFAULT_MPC_PERIOD_S: f64 = 0.005;
+/// The only base model studies use today.
+pub const BASE_MODEL: &str = "builtin:ironcub-mk3";
+/// The hypervolume reference point is this factor times the worst feasible objectives of the
+/// first closed population that has feasible members.
+pub const REFERENCE_SCALE: f64 = 1.1;
+
+/// A preset of the paper's Table II.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Preset {
+    #[serde(rename = "paper-50")]
+    Paper50,
+    #[serde(rename = "paper-100")]
+    Paper100,
+    #[serde(rename = "paper-250")]
+    Paper250,
+}
+
+impl Preset {
+    /// Every preset.
+    pub const ALL: [Preset; 3] = [Preset::Paper50, Preset::Paper100, Preset::Paper250];
+
+    /// Its name (`paper-50`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Paper50 => "paper-50",
+            Self::Paper100 => "paper-100",
+            Self::Paper250 => "paper-250",
+        }
+    }
+
+    /// Number of clusters K.
+    pub fn k(self) -> usize {
+        match self {
+            Self::Paper50 => 50,
+            Self::Paper100 => 100,
+            Self::Paper250 => 250,
+        }
+    }
+
+    /// The population size the paper reports.
+    pub fn paper_population(self) -> usize {
+        match self {
+            Self::Paper50 => 25,
+            Self::Paper100 => 40,
+            Self::Paper250 => 100,
+        }
+    }
+
+    /// The population size used: the paper's, rounded up to even because NSGA-II breeds pairs
+    /// (paper-50's 25 becomes 26, so a study never evaluates fewer candidates than the paper).
+    pub fn population(self) -> usize {
+        self.paper_population().next_multiple_of(2)
+    }
+
+    /// Generations after the initial population.
+    pub fn generations(self) -> usize {
+        60
+    }
+}
+
+impl fmt::Display for Preset {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Preset {
+    type Err = StudyError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| StudyError::Preset(s.to_string()))
+    }
+}
+
+/// Settings a user may change on top of a preset; `None` keeps the preset's value.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Overrides {
+    pub name: Option<String>,
+    pub k: Option<usize>,
+    pub population: Option<usize>,
+    pub generations: Option<usize>,
+    pub design_count: Option<usize>,
+    /// `gates`, `short`, or a track file.
+    pub track: Option<String>,
+    pub seed: Option<u64>,
+    pub mpc_period_s: Option<f64>,
+    pub qp_backend: Option<QpBackend>,
+}
+
+/// How the 9 genes map onto a candidate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SearchSettings {
+    /// Gene 0, the representative's cluster index: `categorical` (uniform swap at crossover,
+    /// random reassignment at mutation; cluster indices carry no order).
+    pub representative_gene: String,
+    /// Bounds of genes 1–8, log10 of each weight-group multiplier (0 = the lab's weights).
+    pub log10_weight_bounds: [f64; 2],
+}
+
+impl Default for SearchSettings {
+    fn default() -> Self {
+        Self {
+            representative_gene: "categorical".into(),
+            log10_weight_bounds: [-1.0, 1.0],
+        }
+    }
+}
+
+/// Everything that defines a study; stored with it as JSON, so a study resumes with exactly
+/// the settings it started with (the track is stored whole, not as a file name).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StudyConfig {
+    pub name: String,
+    pub preset: Preset,
+    /// Seeds the DoE, the clustering and NSGA-II.
+    pub seed: u64,
+    pub base_model: String,
+    pub doe: DoeSettings,
+    pub clustering: ClusterSettings,
+    /// What the user asked for (`gates`, `short` or a file path).
+    pub track_source: String,
+    pub track: Track,
+    pub mpc_period_s: f64,
+    pub qp_backend: QpBackend,
+    pub search: SearchSettings,
+    pub nsga2: Nsga2Settings,
+    /// See [`REFERENCE_SCALE`].
+    pub reference_scale: f64,
+}
+
+fn setting(field: &'static str, value: impl ToString, reason: impl Into<String>) -> StudyError {
+    StudyError::Setting {
+        field,
+        value: value.to_string(),
+        reason: reason.into(),
+    }
+}
+
+/// Loads `gates`, `short` or a track file.
+pub fn load_track(source: &str) -> Result<Track, StudyError> {
+    if BUILTIN_TRACKS.contains(&source) {
+        return Ok(Track::builtin(source)?);
+    }
+    if !Path::new(source).is_file() {
+        return Err(setting(
+            "track",
+            source,
+            format!(
+                "neither a built-in track ({}) nor an existing file",
+                BUILTIN_TRACKS.join(", ")
+            ),
+        ));
+    }
+    Ok(Track::load(source)?)
+}
+
+impl StudyConfig {
+    /// A preset with overrides applied, validated (the track file is read here).
+    pub fn from_preset(preset: Preset, overrides: &Overrides) -> Result<Self, StudyError> {
+        let seed = overrides.seed.unwrap_or(DEFAULT_SEED);
+        let track_source = overrides
+            .track
+            .clone()
+            .unwrap_or_else(|| DEFAULT_TRACK.to_string());
+        let population = overrides.population.unwrap_or_else(|| preset.population());
+        let generations = overrides
+            .generations
+            .unwrap_or_else(|| preset.generations());
+        let k = overrides.k.unwrap_or_else(|| preset.k());
+        let design_count = overrides.design_count.unwrap_or(DEFAULT_DESIGN_COUNT);
+        let mpc_period_s = overrides.mpc_period_s.unwrap_or(DEFAULT_MPC_PERIOD_S);
+        // Cheap checks first, so bad input fails before any file is read.
+        check_counts(population, generations, k, design_count)?;
+        check_mpc_period(mpc_period_s)?;
+        let track = load_track(&track_source)?;
+        let name = overrides
+            .name
+            .clone()
+            .unwrap_or_else(|| format!("{preset} seed {seed} on {}", track.name()));
+        let config = Self {
+            name,
+            preset,
+            seed,
+            base_model: BASE_MODEL.into(),
+            doe: DoeSettings::new(design_count, seed),
+            clustering: ClusterSettings::new(k, seed),
+            track_source,
+            track,
+            mpc_period_s,
+            qp_backend: overrides.qp_backend.unwrap_or_default(),
+            search: SearchSettings::default(),
+            nsga2: Nsga2Settings {
+                population_size: population,
+                generations,
+                seed,
+                // The paper's 1/9: one of the nine genes mutates on average.
+                mutation_probability: Some(1.0 / 9.0),
+                ..Nsga2Settings::default()
+            },
+            reference_scale: REFERENCE_SCALE,
+        };
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Checks every setting (also run on configurations read back from a database).
+    pub fn validate(&self) -> Result<(), StudyError> {
+        check_counts(
+            self.nsga2.population_size,
+            self.nsga2.generations,
+            self.clustering.k,
+            self.doe.count,
+        )?;
+        check_mpc_period(self.mpc_period_s)?;
+        if self.base_model != BASE_MODEL {
+            return Err(setting(
+                "base_model",
+                &self.base_model,
+                format!("only {BASE_MODEL} is supported"),
+            ));
+        }
+        if self.search.representative_gene != "categorical" {
+            return Err(setting(
+                "search.representative_gene",
+                &self.search.representative_gene,
+                "only `categorical` is supported",
+            ));
+        }
+        let [lo, hi] = self.search.log10_weight_bounds;
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(setting(
+                "search.log10_weight_bounds",
+                format!("[{lo}, {hi}]"),
+                "must be finite with low < high",
+            ));
+        }
+        if !(self.reference_scale.is_finite() && self.reference_scale > 1.0) {
+            return Err(setting(
+                "reference_scale",
+                self.reference_scale,
+                "must be finite and > 1",
+            ));
+        }
+        self.nsga2.validate()?;
+        self.space().validate()?;
+        Ok(())
+    }
+
+    /// Gene 0: the representative (categorical over K clusters); genes 1–8: log10 multipliers.
+    pub fn space(&self) -> SearchSpace {
+        let [low, high] = self.search.log10_weight_bounds;
+        let mut genes = vec![Gene::Categorical {
+            choices: self.clustering.k,
+        }];
+        genes.extend(std::iter::repeat_n(Gene::Real { low, high }, 8));
+        SearchSpace::new(genes)
+    }
+
+    /// Evaluations of the complete study.
+    pub fn total_evaluations(&self) -> usize {
+        self.nsga2.population_size * (self.nsga2.generations + 1)
+    }
+}
+
+fn check_counts(
+    population: usize,
+    generations: usize,
+    k: usize,
+    design_count: usize,
+) -> Result<(), StudyError> {
+    if population < 4 || !population.is_multiple_of(2) {
+        return Err(setting(
+            "population",
+            population,
+            "must be even and >= 4 (NSGA-II breeds pairs of parents)",
+        ));
+    }
+    if generations < 1 {
+        return Err(setting("generations", generations, "must be >= 1"));
+    }
+    if design_count < 1 {
+        return Err(setting("design_count", design_count, "must be >= 1"));
+    }
+    if k < 1 || k > design_count {
+        return Err(setting(
+            "k",
+            k,
+            format!("must be between 1 and the number of designs ({design_count})"),
+        ));
+    }
+    Ok(())
+}
+
+fn check_mpc_period(period_s: f64) -> Result<(), StudyError> {
+    let ms = period_s * 1e3;
+    Grid::new(period_s).map_err(|e| setting("mpc_period_ms", ms, e.to_string()))?;
+    let steps = period_s / PHYSICS_DT_S;
+    if (steps - steps.round()).abs() > 1e-9 {
+        return Err(setting(
+            "mpc_period_ms",
+            ms,
+            format!(
+                "must be a whole number of {} ms physics steps",
+                PHYSICS_DT_S * 1e3
+            ),
+        ));
+    }
+    Ok(())
+}

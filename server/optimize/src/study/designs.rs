@@ -1,0 +1,105 @@
+//! The designs a study searches: the DoE sample and its K-means clustering, regenerated
+//! deterministically from (count, seed) and identified by SHA-256 content hashes; only the K
+//! representatives are stored with the study (that is all an evaluation needs).
+
+use jc_design::screening::Screener;
+use jc_design::{Clustering, Design, cluster, generate};
+use jc_model::DesignParams;
+use jc_model::variation::VariationSpec;
+use jc_store::{NewClustering, NewDesignSet};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use crate::study::config::StudyConfig;
+use crate::study::error::StudyError;
+
+/// One representative design: what gene 0 = `cluster` stands for.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Representative {
+    /// Cluster index (clusters are ordered by representative id).
+    pub cluster: usize,
+    /// Id of the design in the DoE sample.
+    pub design_id: u32,
+    pub params: DesignParams,
+    /// Number of designs in the cluster.
+    pub cluster_size: usize,
+}
+
+/// The records a new study stores about its designs, and its representatives.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignBasis {
+    pub design_set: NewDesignSet,
+    pub clustering: NewClustering,
+    pub representatives: Vec<Representative>,
+}
+
+/// Lower-case hex SHA-256 of `bytes`.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// Hash of a design sample (ids and parameters, in order).
+pub fn design_set_hash(designs: &[Design]) -> Result<String, StudyError> {
+    let json = serde_json::to_vec(designs).map_err(StudyError::json("designs"))?;
+    Ok(sha256_hex(&json))
+}
+
+/// Hash of a clustering's outcome: every cluster's representative and members.
+pub fn clustering_hash(clustering: &Clustering) -> Result<String, StudyError> {
+    let assignment: Vec<(usize, u32, &[u32])> = clustering
+        .clusters
+        .iter()
+        .map(|c| (c.index, c.representative_id, c.members.as_slice()))
+        .collect();
+    let json = serde_json::to_vec(&assignment).map_err(StudyError::json("clustering"))?;
+    Ok(sha256_hex(&json))
+}
+
+/// The DoE sample of the built-in iRonCub-Mk3, screened as `jetcodesign designs generate`
+/// screens it (so that command with the same count and seed gives the same designs and hash).
+pub fn sample(config: &StudyConfig) -> Result<Vec<Design>, StudyError> {
+    let base = jc_model::builtin::ironcub_mk3();
+    let screener = Screener::new(&base, &VariationSpec::ironcub_mk3())?;
+    let feasible = |p: &DesignParams| screener.feasibility(p);
+    let (designs, _report) = generate(&config.doe, &feasible, None)?;
+    Ok(designs)
+}
+
+/// Samples and clusters the designs of a new study.
+pub fn prepare(config: &StudyConfig) -> Result<DesignBasis, StudyError> {
+    let designs = sample(config)?;
+    let clustering = cluster(&designs, &config.clustering)?;
+    let representatives: Vec<Representative> = clustering
+        .clusters
+        .iter()
+        .map(|c| Representative {
+            cluster: c.index,
+            design_id: c.representative_id,
+            params: c.representative,
+            cluster_size: c.size,
+        })
+        .collect();
+    let design_settings = serde_json::json!({
+        "base_model": config.base_model,
+        "doe": config.doe,
+    });
+    Ok(DesignBasis {
+        design_set: NewDesignSet {
+            settings_json: design_settings.to_string(),
+            design_count: designs.len(),
+            content_hash: design_set_hash(&designs)?,
+        },
+        clustering: NewClustering {
+            settings_json: serde_json::to_string(&config.clustering)
+                .map_err(StudyError::json("clustering settings"))?,
+            cluster_count: representatives.len(),
+            content_hash: clustering_hash(&clustering)?,
+            representatives_json: serde_json::to_string(&representatives)
+                .map_err(StudyError::json("representatives"))?,
+        },
+        representatives,
+    })
+}

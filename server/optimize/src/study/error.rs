@@ -1,0 +1,65 @@
+//! Error type of studies.
+
+use thiserror::Error;
+
+use crate::error::OptimizeError;
+
+/// Everything that can go wrong configuring, running or reading a study.
+#[derive(Debug, Error)]
+pub enum StudyError {
+    /// Not one of the presets.
+    #[error("unknown preset '{0}' (expected paper-50, paper-100 or paper-250)")]
+    Preset(String),
+    /// A study setting is out of range.
+    #[error("{field} = {value}: {reason}")]
+    Setting {
+        field: &'static str,
+        value: String,
+        reason: String,
+    },
+    /// The track cannot be loaded.
+    #[error(transparent)]
+    Track(#[from] jc_flight::trajectory::TrackError),
+    /// The study database failed.
+    #[error(transparent)]
+    Store(#[from] jc_store::StoreError),
+    /// The optimiser refused its input.
+    #[error(transparent)]
+    Optimize(#[from] OptimizeError),
+    /// Sampling or clustering the designs failed.
+    #[error(transparent)]
+    Design(#[from] jc_design::DesignError),
+    /// The robot model cannot be built.
+    #[error(transparent)]
+    Model(#[from] jc_model::ModelError),
+    /// A flight could not be set up.
+    #[error(transparent)]
+    Flight(#[from] jc_flight::flight::FlightError),
+    /// A stored study does not match what this build regenerates from its configuration.
+    #[error("study {study}: {reason}")]
+    Inconsistent { study: i64, reason: String },
+    /// An evaluator returned something that is neither a clean success nor a clean failure.
+    #[error("study {study}: generation {generation}, index {index}: unusable evaluation: {reason}")]
+    Outcome {
+        study: i64,
+        generation: u64,
+        index: usize,
+        reason: String,
+    },
+    /// An evaluation panicked (a bug; the study is marked failed and can be resumed).
+    #[error("study {study}: an evaluation panicked: {message}")]
+    Panicked { study: i64, message: String },
+    /// JSON (de)serialisation of a study record failed.
+    #[error("{what}: {source}")]
+    Json {
+        what: String,
+        source: serde_json::Error,
+    },
+}
+
+impl StudyError {
+    pub(crate) fn json(what: impl Into<String>) -> impl FnOnce(serde_json::Error) -> Self {
+        let what = what.into();
+        move |source| Self::Json { what, source }
+    }
+}

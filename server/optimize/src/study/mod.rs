@@ -1,0 +1,22 @@
+//! Co-design studies: NSGA-II over (representative design, 8 MPC weight multipliers), every
+//! evaluation persisted in the study database as soon as it finishes; stoppable at any
+//! evaluation boundary, resumable, and deterministic whatever the thread count and stops.
+//!
+//! - [`config`]: presets, overrides, validation, the search space.
+//! - [`designs`]: the DoE and clustering a study searches, with content hashes.
+//! - [`evaluator`]: what one evaluation is (a flight, or any [`Evaluator`]).
+//! - [`runner`]: create, run and resume studies.
+//! - [`report`]: fronts, summaries, export and flight logs.
+
+pub mod config;
+pub mod designs;
+mod error;
+pub mod evaluator;
+pub mod report;
+pub mod runner;
+
+pub use config::{Overrides, Preset, StudyConfig};
+pub use designs::{DesignBasis, Representative};
+pub use error::StudyError;
+pub use evaluator::{Candidate, Evaluator, FlightEvaluator, Outcome};
+pub use runner::{Event, RunOutcome, create_study, run_study};

@@ -1,0 +1,257 @@
+//! Reading studies back: fronts, summaries, the export of every evaluation, flight logs.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+
+use jc_flight::mpc::weights::WEIGHT_NAMES;
+use jc_store::{EvaluationRow, Store, StudyProgress, StudyRow};
+use serde::Serialize;
+
+use crate::pareto::non_dominated;
+use crate::study::config::StudyConfig;
+use crate::study::error::StudyError;
+use crate::study::evaluator::{Candidate, FlightEvaluator};
+use crate::study::runner::study_config;
+
+/// Rate of the replay logs recorded on demand (Hz).
+pub const LOG_RATE_HZ: f64 = 50.0;
+
+/// Positions (into `rows`) of the study's front: its feasible, non-dominated evaluations,
+/// by increasing MSE_total then E.
+pub fn front(rows: &[EvaluationRow]) -> Vec<usize> {
+    let feasible: Vec<usize> = (0..rows.len())
+        .filter(|&i| rows[i].feasible && rows[i].objectives.is_some())
+        .collect();
+    let points: Vec<Vec<f64>> = feasible
+        .iter()
+        .map(|&i| rows[i].objectives.map(|o| o.to_vec()).unwrap_or_default())
+        .collect();
+    let mut out: Vec<usize> = non_dominated(&points)
+        .into_iter()
+        .map(|k| feasible[k])
+        .collect();
+    out.sort_by(|&a, &b| {
+        let (oa, ob) = (
+            rows[a].objectives.unwrap_or_default(),
+            rows[b].objectives.unwrap_or_default(),
+        );
+        oa[0]
+            .total_cmp(&ob[0])
+            .then(oa[1].total_cmp(&ob[1]))
+            .then(a.cmp(&b))
+    });
+    out
+}
+
+/// One evaluation as exported and shown.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EvaluationView {
+    pub evaluation_id: i64,
+    pub generation: u64,
+    pub index: usize,
+    pub design_id: u32,
+    pub cluster: usize,
+    /// Weight multipliers by group name (w_x … w_uth).
+    pub weights: BTreeMap<String, f64>,
+    pub mse_total_m2: Option<f64>,
+    pub energy_j: Option<f64>,
+    pub feasible: bool,
+    pub violation: f64,
+    pub failure_reason: Option<String>,
+    pub on_front: bool,
+    pub wall_s: f64,
+    pub finished_at: String,
+    pub diagnostics: serde_json::Value,
+}
+
+/// Every evaluation of a study as views, flagged with front membership.
+pub fn evaluation_views(rows: &[EvaluationRow]) -> Vec<EvaluationView> {
+    let on_front: std::collections::HashSet<usize> = front(rows).into_iter().collect();
+    rows.iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let diagnostics: serde_json::Value =
+                serde_json::from_str(&r.diagnostics_json).unwrap_or(serde_json::Value::Null);
+            let failure_reason = diagnostics
+                .get("failure_reason")
+                .and_then(|v| v.as_str())
+                .map(str::to_string);
+            EvaluationView {
+                evaluation_id: r.id,
+                generation: r.generation,
+                index: r.index,
+                design_id: r.design_id,
+                cluster: r.cluster,
+                weights: WEIGHT_NAMES
+                    .iter()
+                    .zip(r.weights)
+                    .map(|(n, w)| (n.to_string(), w))
+                    .collect(),
+                mse_total_m2: r.objectives.map(|o| o[0]),
+                energy_j: r.objectives.map(|o| o[1]),
+                feasible: r.feasible,
+                violation: r.violation,
+                failure_reason,
+                on_front: on_front.contains(&i),
+                wall_s: r.wall_s,
+                finished_at: r.finished_at.clone(),
+                diagnostics,
+            }
+        })
+        .collect()
+}
+
+/// A closed generation in a summary.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GenerationSummary {
+    pub generation: u64,
+    pub hypervolume: f64,
+    pub front_size: usize,
+    pub closed_at: String,
+}
+
+/// Everything `study show` prints.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StudySummary {
+    pub study: StudyRow,
+    pub config: StudyConfig,
+    pub progress: StudyProgress,
+    pub evaluations_total: usize,
+    pub design_set_hash: String,
+    pub clustering_hash: String,
+    pub generations: Vec<GenerationSummary>,
+    /// The front of all feasible evaluations so far, by increasing MSE_total.
+    pub front: Vec<EvaluationView>,
+}
+
+/// The summary of one study.
+pub fn summary(store: &Store, id: i64) -> Result<StudySummary, StudyError> {
+    let study = store.study(id)?;
+    let config = study_config(&study)?;
+    let clustering = store.clustering(study.clustering_id)?;
+    let rows = store.evaluations(id)?;
+    let views = evaluation_views(&rows);
+    let front = front(&rows).into_iter().map(|i| views[i].clone()).collect();
+    Ok(StudySummary {
+        progress: store.progress(id)?,
+        evaluations_total: study.total_evaluations(),
+        design_set_hash: clustering.design_hash,
+        clustering_hash: clustering.content_hash,
+        generations: store
+            .generations(id)?
+            .into_iter()
+            .map(|g| GenerationSummary {
+                generation: g.generation,
+                hypervolume: g.hypervolume,
+                front_size: g.front_size,
+                closed_at: g.closed_at,
+            })
+            .collect(),
+        front,
+        study,
+        config,
+    })
+}
+
+/// Header of the CSV export.
+pub fn csv_header() -> String {
+    let mut cols = vec![
+        "evaluation_id",
+        "generation",
+        "index",
+        "design_id",
+        "cluster",
+    ];
+    cols.extend(WEIGHT_NAMES);
+    cols.extend([
+        "mse_total_m2",
+        "energy_j",
+        "feasible",
+        "violation",
+        "on_front",
+        "wall_s",
+        "finished_at",
+        "failure_reason",
+    ]);
+    cols.join(",")
+}
+
+/// Writes every evaluation as CSV (numbers in Rust's shortest round-trip form; empty = none).
+pub fn write_csv(views: &[EvaluationView], out: &mut dyn Write) -> std::io::Result<()> {
+    writeln!(out, "{}", csv_header())?;
+    let opt = |v: Option<f64>| v.map(|x| x.to_string()).unwrap_or_default();
+    for v in views {
+        let mut fields = vec![
+            v.evaluation_id.to_string(),
+            v.generation.to_string(),
+            v.index.to_string(),
+            v.design_id.to_string(),
+            v.cluster.to_string(),
+        ];
+        fields.extend(WEIGHT_NAMES.iter().map(|n| v.weights[*n].to_string()));
+        fields.extend([
+            opt(v.mse_total_m2),
+            opt(v.energy_j),
+            v.feasible.to_string(),
+            v.violation.to_string(),
+            v.on_front.to_string(),
+            v.wall_s.to_string(),
+            v.finished_at.clone(),
+            csv_quote(v.failure_reason.as_deref().unwrap_or("")),
+        ]);
+        writeln!(out, "{}", fields.join(","))?;
+    }
+    Ok(())
+}
+
+/// Quotes a CSV field when it holds a separator, quote or line break (RFC 4180).
+fn csv_quote(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// The replay log of an evaluation (JSON): the stored one, or flown again (flights are
+/// deterministic, so it is the evaluated flight) and stored. Returns (log, freshly flown).
+pub fn flight_log(
+    store: &Store,
+    study: i64,
+    evaluation: i64,
+) -> Result<(Vec<u8>, bool), StudyError> {
+    let row = store.evaluation(evaluation)?;
+    if row.study_id != study {
+        return Err(StudyError::Inconsistent {
+            study,
+            reason: format!("evaluation {evaluation} belongs to study {}", row.study_id),
+        });
+    }
+    if let Some((_, data)) = store.flight_log(evaluation)? {
+        return Ok((data, false));
+    }
+    let study_row = store.study(study)?;
+    let config = study_config(&study_row)?;
+    let reps = crate::study::runner::representatives(store, &study_row)?;
+    let rep = reps
+        .get(row.cluster)
+        .ok_or_else(|| StudyError::Inconsistent {
+            study,
+            reason: format!(
+                "evaluation {evaluation} names cluster {} of {}",
+                row.cluster,
+                reps.len()
+            ),
+        })?;
+    let candidate = Candidate {
+        cluster: row.cluster,
+        design_id: rep.design_id,
+        params: rep.params,
+        weights: jc_flight::mpc::weights::WeightMultipliers(row.weights),
+    };
+    let result = FlightEvaluator::new(&config)?.fly(&candidate, Some(LOG_RATE_HZ))?;
+    let log = result.log.unwrap_or_default();
+    let data = serde_json::to_vec(&log).map_err(StudyError::json("flight log"))?;
+    store.put_flight_log(evaluation, "json", &data)?;
+    Ok((data, true))
+}

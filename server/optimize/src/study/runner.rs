@@ -1,0 +1,551 @@
+//! Creating, running and resuming studies.
+//!
+//! A study is replayed from its database every time it runs: generation 0 is the Latin
+//! hypercube of (seed), generation g + 1 the offspring of generation g's survivors (random
+//! stream g + 1 of the seed), and each genome's evaluation is read from its row when the row
+//! exists and computed (then stored at once) when it does not. The optimiser has no other
+//! state, so a study stopped or killed anywhere resumes to exactly the results of an
+//! uninterrupted run, re-running only the evaluations whose rows are missing.
+
+use std::collections::BTreeMap;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use jc_store::{
+    EvaluationRow, NewEvaluation, NewGeneration, NewStudy, PopulationMember, RunnerLock, Store,
+    StudyRow, StudyState,
+};
+use rayon::prelude::*;
+
+use crate::hypervolume::hypervolume_2d;
+use crate::nsga2::{Individual, Nsga2};
+use crate::pareto::{Evaluation, non_dominated};
+use crate::space::Genome;
+use crate::study::config::StudyConfig;
+use crate::study::designs::{Representative, prepare};
+use crate::study::error::StudyError;
+use crate::study::evaluator::{Candidate, Evaluator, Outcome};
+
+/// How often a running generation looks at the database's stop flag.
+pub const STOP_POLL: Duration = Duration::from_millis(50);
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunOutcome {
+    /// Every generation closed.
+    Finished,
+    /// Stopped on request at an evaluation boundary; resumable.
+    Stopped,
+}
+
+/// Progress reports of a run.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    /// The run starts: what is already stored, what remains.
+    Started {
+        study: i64,
+        evaluations_done: usize,
+        evaluations_total: usize,
+        generations: usize,
+    },
+    /// An evaluation finished and was stored.
+    Evaluated {
+        generation: u64,
+        index: usize,
+        feasible: bool,
+        wall_s: f64,
+        evaluations_done: usize,
+        evaluations_total: usize,
+    },
+    /// A generation closed (0 = the initial population).
+    GenerationClosed {
+        generation: u64,
+        generations: usize,
+        hypervolume: f64,
+        front_size: usize,
+    },
+    /// A stop was requested; the evaluations already running finish and are stored.
+    Stopping,
+}
+
+/// Samples and clusters the designs of `config` and records a `queued` study; returns its id.
+pub fn create_study(store: &mut Store, config: &StudyConfig) -> Result<i64, StudyError> {
+    config.validate()?;
+    let basis = prepare(config)?;
+    let config_json = serde_json::to_string(config).map_err(StudyError::json("study config"))?;
+    let study = NewStudy {
+        name: config.name.clone(),
+        preset: config.preset.name().into(),
+        config_json,
+        seed: config.seed,
+        population_size: config.nsga2.population_size,
+        generations: config.nsga2.generations,
+    };
+    Ok(store.create_study(&basis.design_set, &basis.clustering, &study)?)
+}
+
+/// The configuration a study was created with.
+pub fn study_config(study: &StudyRow) -> Result<StudyConfig, StudyError> {
+    let config: StudyConfig = serde_json::from_str(&study.config_json).map_err(
+        StudyError::json(format!("study {} configuration", study.id)),
+    )?;
+    config.validate()?;
+    Ok(config)
+}
+
+/// The representatives a study searches.
+pub fn representatives(store: &Store, study: &StudyRow) -> Result<Vec<Representative>, StudyError> {
+    let row = store.clustering(study.clustering_id)?;
+    let reps: Vec<Representative> = serde_json::from_str(&row.representatives_json).map_err(
+        StudyError::json(format!("clustering {} representatives", row.id)),
+    )?;
+    if reps.iter().enumerate().any(|(i, r)| r.cluster != i) {
+        return Err(StudyError::Inconsistent {
+            study: study.id,
+            reason: format!("clustering {} representatives are not indexed 0..K", row.id),
+        });
+    }
+    Ok(reps)
+}
+
+/// Runs (or resumes) a study until it finishes or is stopped: by `interrupt`, or by the
+/// database's stop flag (`jetcodesign study stop`). The caller holds the database's runner lock.
+pub fn run_study<E: Evaluator>(
+    store: &mut Store,
+    lock: &RunnerLock,
+    study_id: i64,
+    evaluator: &E,
+    interrupt: &AtomicBool,
+    observer: &mut (dyn FnMut(&Event) + Send),
+) -> Result<RunOutcome, StudyError> {
+    if lock.path() != RunnerLock::path_for(store.path()) {
+        return Err(StudyError::Inconsistent {
+            study: study_id,
+            reason: format!(
+                "the runner lock {} is not the one of database {}",
+                lock.path().display(),
+                store.path().display()
+            ),
+        });
+    }
+    let study = store.study(study_id)?;
+    if study.state == StudyState::Finished {
+        return Ok(RunOutcome::Finished);
+    }
+    let config = study_config(&study)?;
+    let reps = representatives(store, &study)?;
+    if reps.len() != config.clustering.k {
+        return Err(StudyError::Inconsistent {
+            study: study_id,
+            reason: format!(
+                "{} representatives stored, K = {}",
+                reps.len(),
+                config.clustering.k
+            ),
+        });
+    }
+    store.mark_running(study_id, std::process::id())?;
+    let mut run = Run {
+        store,
+        evaluator,
+        study: study_id,
+        config: &config,
+        reps: &reps,
+        nsga2: Nsga2::new(config.space(), config.nsga2.clone())?,
+        interrupt,
+        observer,
+        done: 0,
+    };
+    let result = run.run();
+    // Record how the run ended; a failure to do so must not hide the run's own error.
+    let (state, error) = match &result {
+        Ok(RunOutcome::Finished) => (StudyState::Finished, None),
+        Ok(RunOutcome::Stopped) => (StudyState::Stopped, None),
+        Err(e) => (StudyState::Failed, Some(e.to_string())),
+    };
+    let recorded = run.store.set_state(study_id, state, error.as_deref());
+    let outcome = result?;
+    recorded?;
+    Ok(outcome)
+}
+
+struct Run<'a, E> {
+    store: &'a mut Store,
+    evaluator: &'a E,
+    study: i64,
+    config: &'a StudyConfig,
+    reps: &'a [Representative],
+    nsga2: Nsga2,
+    interrupt: &'a AtomicBool,
+    observer: &'a mut (dyn FnMut(&Event) + Send),
+    done: usize,
+}
+
+/// A population member with the id of its evaluation row.
+#[derive(Clone)]
+struct Member {
+    individual: Individual,
+    evaluation_id: i64,
+}
+
+impl<E: Evaluator> Run<'_, E> {
+    fn run(&mut self) -> Result<RunOutcome, StudyError> {
+        let total = self.config.total_evaluations();
+        self.done = self.store.progress(self.study)?.evaluations;
+        (self.observer)(&Event::Started {
+            study: self.study,
+            evaluations_done: self.done,
+            evaluations_total: total,
+            generations: self.config.nsga2.generations,
+        });
+        let initial = self.nsga2.initial_population();
+        let Some(evaluated) = self.evaluate_generation(0, &initial)? else {
+            return Ok(RunOutcome::Stopped);
+        };
+        let mut population = self.survive(Vec::new(), evaluated)?;
+        let mut stop = self.close_generation(0, &population)?;
+        for g in 0..self.config.nsga2.generations as u64 {
+            if stop {
+                return Ok(RunOutcome::Stopped);
+            }
+            let parents: Vec<Individual> =
+                population.iter().map(|m| m.individual.clone()).collect();
+            let children = self.nsga2.offspring(&parents, g)?;
+            let Some(evaluated) = self.evaluate_generation(g + 1, &children)? else {
+                return Ok(RunOutcome::Stopped);
+            };
+            population = self.survive(population, evaluated)?;
+            stop = self.close_generation(g + 1, &population)?;
+        }
+        Ok(RunOutcome::Finished)
+    }
+
+    fn stop_requested(&self) -> Result<bool, StudyError> {
+        Ok(self.interrupt.load(Ordering::SeqCst) || self.store.stop_requested(self.study)?)
+    }
+
+    /// Elitist survival, keeping track of which row each survivor came from.
+    fn survive(
+        &self,
+        parents: Vec<Member>,
+        offspring: Vec<Member>,
+    ) -> Result<Vec<Member>, StudyError> {
+        let individuals = |ms: &[Member]| ms.iter().map(|m| m.individual.clone()).collect();
+        let survivors = self
+            .nsga2
+            .survive(individuals(&parents), individuals(&offspring))?;
+        let mut pool = parents;
+        pool.extend(offspring);
+        // `survive` moves individuals out of the pool; find each one's first unused match.
+        let mut used = vec![false; pool.len()];
+        survivors
+            .into_iter()
+            .map(|ind| {
+                let k = (0..pool.len())
+                    .find(|&k| !used[k] && pool[k].individual == ind)
+                    .ok_or_else(|| StudyError::Inconsistent {
+                        study: self.study,
+                        reason: "a survivor is not in the pool".into(),
+                    })?;
+                used[k] = true;
+                Ok(pool[k].clone())
+            })
+            .collect()
+    }
+
+    /// Records a closed generation (fixing the reference point first if needed); returns
+    /// whether a stop was requested meanwhile.
+    fn close_generation(
+        &mut self,
+        generation: u64,
+        population: &[Member],
+    ) -> Result<bool, StudyError> {
+        let feasible: Vec<Vec<f64>> = population
+            .iter()
+            .filter(|m| m.individual.evaluation.is_feasible())
+            .map(|m| m.individual.evaluation.objectives.clone())
+            .collect();
+        let mut reference = self.store.study(self.study)?.reference_point;
+        if reference.is_none() && !feasible.is_empty() {
+            let worst = |k: usize| {
+                feasible
+                    .iter()
+                    .map(|p| p[k])
+                    .fold(f64::NEG_INFINITY, f64::max)
+            };
+            let proposal = [
+                worst(0) * self.config.reference_scale,
+                worst(1) * self.config.reference_scale,
+            ];
+            reference = Some(self.store.fix_reference_point(self.study, proposal)?);
+        }
+        let front = non_dominated(&feasible);
+        let hypervolume = match reference {
+            Some(r) => {
+                let points: Vec<Vec<f64>> = front.iter().map(|&i| feasible[i].clone()).collect();
+                hypervolume_2d(&points, r)?
+            }
+            None => 0.0,
+        };
+        let members: Vec<PopulationMember> = population
+            .iter()
+            .map(|m| {
+                Ok(PopulationMember {
+                    evaluation_id: m.evaluation_id,
+                    genes: serde_json::to_value(&m.individual.genome.values)
+                        .map_err(StudyError::json("genes"))?,
+                })
+            })
+            .collect::<Result<_, StudyError>>()?;
+        let record = NewGeneration {
+            study_id: self.study,
+            generation,
+            population: members,
+            rng: serde_json::json!({
+                "generator": "ChaCha8",
+                "seed": self.config.nsga2.seed,
+                "next_offspring_stream": generation + 1,
+            }),
+            hypervolume,
+            front_size: front.len(),
+        };
+        if !self.store.close_generation(&record)? {
+            // Already closed by an earlier run: it must be what this run recomputed.
+            let stored = self
+                .store
+                .generations(self.study)?
+                .into_iter()
+                .find(|g| g.generation == generation);
+            let ids =
+                |p: &[PopulationMember]| p.iter().map(|m| m.evaluation_id).collect::<Vec<_>>();
+            if let Some(stored) = stored
+                && (ids(&stored.population) != ids(&record.population)
+                    || stored.hypervolume.to_bits() != hypervolume.to_bits())
+            {
+                return Err(StudyError::Inconsistent {
+                    study: self.study,
+                    reason: format!(
+                        "generation {generation} as stored differs from its recomputation (was the study created by another version?)"
+                    ),
+                });
+            }
+        }
+        (self.observer)(&Event::GenerationClosed {
+            generation,
+            generations: self.config.nsga2.generations,
+            hypervolume,
+            front_size: front.len(),
+        });
+        self.stop_requested()
+    }
+
+    /// The evaluated members of one generation, in genome order: stored rows are reused,
+    /// missing ones evaluated in parallel and stored as each finishes. `None` when stopped
+    /// before the generation was complete.
+    fn evaluate_generation(
+        &mut self,
+        generation: u64,
+        genomes: &[Genome],
+    ) -> Result<Option<Vec<Member>>, StudyError> {
+        let study = self.study;
+        let mut genes_json = Vec::with_capacity(genomes.len());
+        let mut candidates = Vec::with_capacity(genomes.len());
+        for (index, genome) in genomes.iter().enumerate() {
+            genes_json
+                .push(serde_json::to_string(&genome.values).map_err(StudyError::json("genes"))?);
+            candidates.push(Candidate::from_genome(genome, self.reps).ok_or_else(|| {
+                StudyError::Inconsistent {
+                    study,
+                    reason: format!("generation {generation}, index {index}: genome {genome:?} does not fit the search space"),
+                }
+            })?);
+        }
+        let mut rows: BTreeMap<usize, EvaluationRow> = BTreeMap::new();
+        for row in self.store.generation_evaluations(study, generation)? {
+            let expected = genes_json.get(row.index);
+            if expected != Some(&row.genes_json) {
+                return Err(StudyError::Inconsistent {
+                    study,
+                    reason: format!(
+                        "stored evaluation (generation {generation}, index {}) has genes {} but the study regenerates {} (was it created by another version?)",
+                        row.index,
+                        row.genes_json,
+                        expected.map(String::as_str).unwrap_or("nothing")
+                    ),
+                });
+            }
+            rows.insert(row.index, row);
+        }
+        let missing: Vec<usize> = (0..genomes.len())
+            .filter(|i| !rows.contains_key(i))
+            .collect();
+        if !missing.is_empty() {
+            if self.stop_requested()? {
+                (self.observer)(&Event::Stopping);
+                return Ok(None);
+            }
+            let fresh = self.evaluate_missing(generation, &missing, &candidates, &genes_json)?;
+            rows.extend(fresh);
+        }
+        if rows.len() < genomes.len() {
+            return Ok(None);
+        }
+        let members = genomes
+            .iter()
+            .zip(rows.into_values())
+            .map(|(genome, row)| Member {
+                individual: Individual {
+                    genome: genome.clone(),
+                    evaluation: match row.objectives {
+                        Some(o) if row.feasible => Evaluation::feasible(o.to_vec()),
+                        _ => Evaluation::infeasible(row.violation),
+                    },
+                },
+                evaluation_id: row.id,
+            })
+            .collect();
+        Ok(Some(members))
+    }
+
+    /// Evaluates `missing` in parallel (rayon, on the current pool) while this thread's helper
+    /// stores each result as it arrives and watches for a stop.
+    fn evaluate_missing(
+        &mut self,
+        generation: u64,
+        missing: &[usize],
+        candidates: &[Candidate],
+        genes_json: &[String],
+    ) -> Result<Vec<(usize, EvaluationRow)>, StudyError> {
+        let study = self.study;
+        let halt = AtomicBool::new(false);
+        let (tx, rx) = mpsc::channel::<(usize, Outcome, f64)>();
+        let total = self.config.total_evaluations();
+        let interrupt = self.interrupt;
+        let evaluator = self.evaluator;
+        let store = &mut *self.store;
+        let observer = &mut *self.observer;
+        let done = &mut self.done;
+        let halt_ref = &halt;
+        let (evaluated, written) = std::thread::scope(|s| {
+            let writer = s.spawn(move || -> Result<Vec<(usize, EvaluationRow)>, StudyError> {
+                let mut stored = Vec::new();
+                let mut last_poll = Instant::now();
+                let result = loop {
+                    match rx.recv_timeout(STOP_POLL) {
+                        Ok((index, outcome, wall_s)) => {
+                            match store_outcome(
+                                store,
+                                study,
+                                generation,
+                                index,
+                                &candidates[index],
+                                &genes_json[index],
+                                outcome,
+                                wall_s,
+                            ) {
+                                Ok(row) => {
+                                    *done += 1;
+                                    observer(&Event::Evaluated {
+                                        generation,
+                                        index,
+                                        feasible: row.feasible,
+                                        wall_s,
+                                        evaluations_done: *done,
+                                        evaluations_total: total,
+                                    });
+                                    stored.push((index, row));
+                                }
+                                Err(e) => break Err(e),
+                            }
+                        }
+                        Err(mpsc::RecvTimeoutError::Timeout) => {}
+                        Err(mpsc::RecvTimeoutError::Disconnected) => break Ok(()),
+                    }
+                    if !halt_ref.load(Ordering::SeqCst) {
+                        let mut stop = interrupt.load(Ordering::SeqCst);
+                        if !stop && last_poll.elapsed() >= STOP_POLL {
+                            last_poll = Instant::now();
+                            match store.stop_requested(study) {
+                                Ok(s) => stop = s,
+                                Err(e) => break Err(e.into()),
+                            }
+                        }
+                        if stop {
+                            halt_ref.store(true, Ordering::SeqCst);
+                            observer(&Event::Stopping);
+                        }
+                    }
+                };
+                // On an error, stop starting evaluations; the running ones are dropped.
+                if result.is_err() {
+                    halt_ref.store(true, Ordering::SeqCst);
+                }
+                result.map(|()| stored)
+            });
+            let evaluated = catch_unwind(AssertUnwindSafe(|| {
+                missing.par_iter().for_each_with(tx, |tx, &index| {
+                    if halt_ref.load(Ordering::SeqCst) {
+                        return;
+                    }
+                    let started = Instant::now();
+                    let outcome = evaluator.evaluate(&candidates[index]);
+                    // A closed channel means the writer failed; its error is reported.
+                    let _ = tx.send((index, outcome, started.elapsed().as_secs_f64()));
+                })
+            }));
+            (evaluated, writer.join())
+        });
+        if let Err(panic) = evaluated {
+            let message = panic
+                .downcast_ref::<String>()
+                .cloned()
+                .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                .unwrap_or_else(|| "unknown panic".into());
+            return Err(StudyError::Panicked { study, message });
+        }
+        match written {
+            Ok(result) => result,
+            Err(_) => Err(StudyError::Panicked {
+                study,
+                message: "the result writer panicked".into(),
+            }),
+        }
+    }
+}
+
+/// Checks an outcome and stores it as the evaluation (generation, index) of a study.
+#[allow(clippy::too_many_arguments)]
+fn store_outcome(
+    store: &mut Store,
+    study: i64,
+    generation: u64,
+    index: usize,
+    candidate: &Candidate,
+    genes_json: &str,
+    outcome: Outcome,
+    wall_s: f64,
+) -> Result<EvaluationRow, StudyError> {
+    let record = NewEvaluation {
+        study_id: study,
+        generation,
+        index,
+        genes_json: genes_json.to_string(),
+        design_id: candidate.design_id,
+        cluster: candidate.cluster,
+        weights: candidate.weights.0,
+        objectives: outcome.objectives,
+        violation: outcome.violation,
+        diagnostics_json: outcome.diagnostics.to_string(),
+        wall_s,
+    };
+    record.check().map_err(|reason| StudyError::Outcome {
+        study,
+        generation,
+        index,
+        reason,
+    })?;
+    let id = store.insert_evaluation(&record)?;
+    Ok(store.evaluation(id)?)
+}

@@ -1,0 +1,124 @@
+//! The flight evaluator on a tiny track: a success is exactly `fly_with`'s objectives, a
+//! failed flight is infeasible with the flight's own violation and no objective values.
+
+use jc_flight::evaluate::{QpBackend, fly_with};
+use jc_flight::flight::FlightSettings;
+use jc_flight::mpc::weights::WeightMultipliers;
+use jc_flight::trajectory::Track;
+use jc_model::DesignParams;
+use jc_model::variation::{VariationSpec, apply};
+use jc_optimize::study::{Candidate, Evaluator, FlightEvaluator, Overrides, Preset, StudyConfig};
+
+fn track_file(dir: &std::path::Path, name: &str, rise_m: f64) -> String {
+    let path = dir.join(name);
+    std::fs::write(
+        &path,
+        format!(
+            "name = \"{name}\"\ndescription = \"test\"\n\
+             [[waypoints]]\ntime_s = 0.0\nposition_m = [0.0, 0.0, 0.0]\nhover = true\n\
+             [[waypoints]]\ntime_s = 0.3\nposition_m = [0.0, 0.0, 0.0]\nhover = true\n\
+             [[waypoints]]\ntime_s = 1.0\nposition_m = [0.0, 0.0, {rise_m}]\nhover = true\n"
+        ),
+    )
+    .unwrap();
+    path.display().to_string()
+}
+
+fn config(track: String) -> StudyConfig {
+    StudyConfig::from_preset(
+        Preset::Paper50,
+        &Overrides {
+            track: Some(track),
+            mpc_period_s: Some(0.01),
+            k: Some(5),
+            design_count: Some(50),
+            ..Overrides::default()
+        },
+    )
+    .unwrap()
+}
+
+fn candidate(weights: [f64; 8]) -> Candidate {
+    Candidate {
+        cluster: 0,
+        design_id: 0,
+        params: DesignParams::default(),
+        weights: WeightMultipliers(weights),
+    }
+}
+
+#[test]
+fn a_good_flight_gives_fly_with_objectives() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config(track_file(dir.path(), "step.toml", 0.05));
+    let weights = [1.0, 2.0, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0];
+    let outcome = FlightEvaluator::new(&cfg)
+        .unwrap()
+        .evaluate(&candidate(weights));
+
+    let robot = apply(
+        &jc_model::builtin::ironcub_mk3(),
+        &VariationSpec::ironcub_mk3(),
+        &DesignParams::default(),
+    )
+    .unwrap();
+    let settings = FlightSettings {
+        track: cfg.track.clone(),
+        weights: WeightMultipliers(weights),
+        mpc_period_s: 0.01,
+        log_rate_hz: None,
+        push: None,
+        duration_s: None,
+    };
+    let direct = fly_with(&robot, &settings, QpBackend::default()).unwrap();
+    assert!(
+        direct.diagnostics.feasible,
+        "{:?}",
+        direct.diagnostics.failure_reason
+    );
+    let o = direct.objectives.unwrap();
+    // The same deterministic flight: bit-identical objectives.
+    assert_eq!(outcome.objectives, Some([o.mse_total_m2, o.energy_j]));
+    assert_eq!(outcome.violation, 0.0);
+    assert_eq!(
+        outcome.diagnostics["failure_reason"],
+        serde_json::Value::Null
+    );
+    assert_eq!(
+        outcome.diagnostics["flight"]["qp_solves"].as_u64(),
+        Some(direct.diagnostics.qp_solves)
+    );
+    // A 5 cm step: the tracking error is millimetres to centimetres (MSE well under 1e-2 m²).
+    assert!(
+        o.mse_total_m2 > 0.0 && o.mse_total_m2 < 1e-2,
+        "{}",
+        o.mse_total_m2
+    );
+}
+
+#[test]
+fn a_failed_flight_is_infeasible_with_its_violation() {
+    let dir = tempfile::tempdir().unwrap();
+    // A 20 m jump in 0.7 s is beyond any jet: the CoM error passes the 2.5 m limit and the flight stops.
+    let track = track_file(dir.path(), "jump.toml", 20.0);
+    Track::load(&track).unwrap();
+    let cfg = config(track);
+    let outcome = FlightEvaluator::new(&cfg)
+        .unwrap()
+        .evaluate(&candidate([1.0; 8]));
+    assert_eq!(
+        outcome.objectives, None,
+        "a failed flight has no objective values"
+    );
+    let d = &outcome.diagnostics["flight"];
+    assert_eq!(d["feasible"], serde_json::Value::Bool(false));
+    // The flight stopped early, so its violation (unflown fraction + failed-QP fraction) is > 0.
+    assert_eq!(Some(outcome.violation), d["violation"].as_f64());
+    assert!(
+        outcome.violation > 0.0 && outcome.violation <= 2.0,
+        "{}",
+        outcome.violation
+    );
+    let reason = outcome.diagnostics["failure_reason"].as_str().unwrap();
+    assert!(reason.contains("CoM error"), "{reason}");
+}

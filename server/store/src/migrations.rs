@@ -1,0 +1,7 @@
+//! Versioned schema migrations: `MIGRATIONS[i]` brings a database from version i to i + 1.
+
+/// The schema version this build writes and understands.
+pub const SCHEMA_VERSION: i64 = MIGRATIONS.len() as i64;
+
+/// Migration scripts in order; append, never edit a released one.
+pub(crate) const MIGRATIONS: &[&str] = &[include_str!("migrations/0001_initial.sql")];

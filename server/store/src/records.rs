@@ -1,0 +1,253 @@
+//! Plain records written to and read from the database.
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+/// Life cycle of a study.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StudyState {
+    /// Created, not started yet.
+    Queued,
+    /// A runner is (or was, if it was killed) working on it.
+    Running,
+    /// Stopped on request; resumable.
+    Stopped,
+    /// Every generation closed.
+    Finished,
+    /// The runner hit an error (recorded in the study's `error`); resumable.
+    Failed,
+}
+
+impl StudyState {
+    /// The name stored in the database.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Queued => "queued",
+            Self::Running => "running",
+            Self::Stopped => "stopped",
+            Self::Finished => "finished",
+            Self::Failed => "failed",
+        }
+    }
+}
+
+impl fmt::Display for StudyState {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for StudyState {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "queued" => Ok(Self::Queued),
+            "running" => Ok(Self::Running),
+            "stopped" => Ok(Self::Stopped),
+            "finished" => Ok(Self::Finished),
+            "failed" => Ok(Self::Failed),
+            other => Err(format!("unknown study state '{other}'")),
+        }
+    }
+}
+
+/// A design set to record: its DoE settings (JSON) and content hash.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NewDesignSet {
+    pub settings_json: String,
+    pub design_count: usize,
+    pub content_hash: String,
+}
+
+/// A clustering to record: settings (JSON), content hash and the representatives (JSON).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NewClustering {
+    pub settings_json: String,
+    pub cluster_count: usize,
+    pub content_hash: String,
+    pub representatives_json: String,
+}
+
+/// A stored clustering with the design set it clusters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClusteringRow {
+    pub id: i64,
+    pub design_set_id: i64,
+    pub design_settings_json: String,
+    pub design_count: usize,
+    pub design_hash: String,
+    pub settings_json: String,
+    pub cluster_count: usize,
+    pub content_hash: String,
+    pub representatives_json: String,
+}
+
+/// A study to create (state `queued`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NewStudy {
+    pub name: String,
+    pub preset: String,
+    /// The full study configuration (JSON).
+    pub config_json: String,
+    pub seed: u64,
+    pub population_size: usize,
+    pub generations: usize,
+}
+
+/// A stored study.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StudyRow {
+    pub id: i64,
+    pub name: String,
+    pub preset: String,
+    pub config_json: String,
+    pub seed: u64,
+    pub state: StudyState,
+    pub stop_requested: bool,
+    pub clustering_id: i64,
+    pub population_size: usize,
+    pub generations: usize,
+    /// Hypervolume reference point (MSE_total m², E J), once fixed.
+    pub reference_point: Option<[f64; 2]>,
+    /// Process id of the runner that last set the state to running.
+    pub runner_pid: Option<u32>,
+    pub error: Option<String>,
+    /// UTC, ISO 8601.
+    pub created_at: String,
+    /// UTC, ISO 8601.
+    pub updated_at: String,
+}
+
+impl StudyRow {
+    /// Evaluations of a complete study: the initial population plus one offspring batch per generation.
+    pub fn total_evaluations(&self) -> usize {
+        self.population_size * (self.generations + 1)
+    }
+}
+
+/// A finished evaluation to record.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NewEvaluation {
+    pub study_id: i64,
+    /// 0 = the initial population, g = the offspring bred from generation g − 1.
+    pub generation: u64,
+    /// Position in its generation's genome list.
+    pub index: usize,
+    /// The genome (JSON), exactly as the optimiser produced it.
+    pub genes_json: String,
+    pub design_id: u32,
+    pub cluster: usize,
+    /// The 8 weight multipliers flown.
+    pub weights: [f64; 8],
+    /// (MSE_total m², E J) of a feasible evaluation; `None` for a failed one.
+    pub objectives: Option<[f64; 2]>,
+    /// 0 for a feasible evaluation, > 0 for an infeasible one.
+    pub violation: f64,
+    pub diagnostics_json: String,
+    pub wall_s: f64,
+}
+
+impl NewEvaluation {
+    /// Checks the feasibility, objectives and violation agree; `Err` names the problem.
+    pub fn check(&self) -> Result<(), String> {
+        match self.objectives {
+            Some(o) => {
+                if !o.iter().all(|v| v.is_finite()) {
+                    return Err(format!("feasible objectives {o:?} must be finite"));
+                }
+                if self.violation != 0.0 {
+                    return Err(format!(
+                        "feasible evaluation has violation {} (must be 0)",
+                        self.violation
+                    ));
+                }
+            }
+            None => {
+                if !(self.violation.is_finite() && self.violation > 0.0) {
+                    return Err(format!(
+                        "infeasible evaluation has violation {} (must be finite and > 0)",
+                        self.violation
+                    ));
+                }
+            }
+        }
+        if !self.weights.iter().all(|w| w.is_finite() && *w > 0.0) {
+            return Err(format!("weights {:?} must be finite and > 0", self.weights));
+        }
+        if !(self.wall_s.is_finite() && self.wall_s >= 0.0) {
+            return Err(format!(
+                "wall time {} s must be finite and >= 0",
+                self.wall_s
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A stored evaluation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvaluationRow {
+    pub id: i64,
+    pub study_id: i64,
+    pub generation: u64,
+    pub index: usize,
+    pub genes_json: String,
+    pub design_id: u32,
+    pub cluster: usize,
+    pub weights: [f64; 8],
+    pub objectives: Option<[f64; 2]>,
+    pub feasible: bool,
+    pub violation: f64,
+    pub diagnostics_json: String,
+    pub wall_s: f64,
+    /// UTC, ISO 8601.
+    pub finished_at: String,
+}
+
+/// One member of a closed generation's population.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PopulationMember {
+    pub evaluation_id: i64,
+    pub genes: serde_json::Value,
+}
+
+/// A closed generation to record.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NewGeneration {
+    pub study_id: i64,
+    pub generation: u64,
+    /// The surviving population, best first.
+    pub population: Vec<PopulationMember>,
+    /// Where the next generation's randomness comes from.
+    pub rng: serde_json::Value,
+    pub hypervolume: f64,
+    /// Feasible non-dominated members of the population.
+    pub front_size: usize,
+}
+
+/// A stored generation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GenerationRow {
+    pub study_id: i64,
+    pub generation: u64,
+    pub population: Vec<PopulationMember>,
+    pub rng: serde_json::Value,
+    pub hypervolume: f64,
+    pub front_size: usize,
+    /// UTC, ISO 8601.
+    pub closed_at: String,
+}
+
+/// How far a study has come.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StudyProgress {
+    /// Evaluations stored.
+    pub evaluations: usize,
+    /// Generations closed (0 = none).
+    pub generations_closed: usize,
+    /// Hypervolume of the last closed generation.
+    pub hypervolume: Option<f64>,
+}
