@@ -325,13 +325,13 @@ fn prepare(
     };
     crate::mpc::grid::Grid::new(settings.mpc_period_ms / 1000.0)
         .map_err(|e| err("settings", format!("mpc_period_ms: {e}")))?;
-    if let Some(d) = settings.duration_s {
-        if !(d.is_finite() && d > 0.0) {
-            return Err(err(
-                "settings",
-                format!("duration_s = {d} must be a positive number of seconds"),
-            ));
-        }
+    if let Some(d) = settings.duration_s
+        && !(d.is_finite() && d > 0.0)
+    {
+        return Err(err(
+            "settings",
+            format!("duration_s = {d} must be a positive number of seconds"),
+        ));
     }
     Ok(PreparedEvaluation {
         label,

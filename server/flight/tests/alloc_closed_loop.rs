@@ -43,7 +43,7 @@ fn allocations_in(f: impl FnOnce()) -> usize {
 /// One tick as `fly` runs it (without the replay log), returning the QP status.
 fn tick(cl: &mut ClosedLoop<FastQp>, track: &Track, k: usize) -> QpStatus {
     let m = cl.measure().unwrap();
-    if k % 4 == 0 {
+    if k.is_multiple_of(4) {
         // fly() takes an objective sample every 20 ms.
         std::hint::black_box(cl.plant.state().unwrap());
     }

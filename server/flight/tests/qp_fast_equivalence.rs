@@ -25,7 +25,7 @@ struct Recorder<S> {
 
 impl<S: QpSolver> QpSolver for Recorder<S> {
     fn solve(&mut self, problem: &QpProblem, z: &mut [f64]) -> Result<QpStatus, QpError> {
-        if self.tick % self.every == 0 || self.tick % 20 == 0 {
+        if self.tick.is_multiple_of(self.every) || self.tick.is_multiple_of(20) {
             self.problems.borrow_mut().push(problem.clone());
         }
         self.tick += 1;

@@ -168,6 +168,7 @@ impl Structure {
         let mut a = vec![Vec::new(); stages];
         let mut b = vec![Vec::new(); stages];
         let mut ident = vec![u32::MAX; sv];
+        #[allow(clippy::needless_range_loop)]
         for col in 0..n {
             for pos in a_eq.colptr[col]..a_eq.colptr[col + 1] {
                 let row = a_eq.rowval[pos];

@@ -422,11 +422,11 @@ impl Setup {
             } else {
                 false
             };
-            for u in 0..nu {
-                if let Some(next) = self.pending[u].take() {
-                    if all || u == last {
-                        self.bound[u] = next;
-                    }
+            for (u, pending) in self.pending.iter_mut().enumerate() {
+                if let Some(next) = pending.take()
+                    && (all || u == last)
+                {
+                    self.bound[u] = next;
                 }
             }
         }

@@ -17,6 +17,9 @@
 //! time with AVX2 enabled and chosen at run time; it uses no fused multiply-add and keeps the order
 //! of every sum, so both builds give bit-identical results.
 
+// The dense kernels index several arrays in lockstep; index loops read clearer there.
+#![allow(clippy::needless_range_loop)]
+
 use super::layout::Structure;
 
 const NONE: u32 = u32::MAX;

@@ -41,8 +41,8 @@ fn random_problem(rng: &mut ChaCha8Rng) -> QpProblem {
         a.push((r, r, 1.0));
     }
     let mut b_eq = vec![0.0; sv];
-    for r in 0..NX {
-        b_eq[r] = rng.random_range(-1.0..1.0);
+    for v in b_eq.iter_mut().take(NX) {
+        *v = rng.random_range(-1.0..1.0);
     }
     for k in 0..STAGES {
         let row = (k + 1) * NX;
