@@ -10,25 +10,14 @@ use jc_flight::evaluate::{QpBackend, fly_with};
 use jc_flight::flight::FlightSettings;
 use jc_flight::mpc::weights::{WEIGHT_NAMES, WeightMultipliers};
 use jc_flight::trajectory::{BUILTIN_TRACKS, Track};
-use jc_model::variation::{VariationSpec, apply};
 use serde::Serialize;
 
-use crate::model::{base_robot, design_params};
+use crate::model::{Source, pick};
 
 #[derive(Args)]
 pub struct FlyArgs {
-    /// Design id (from --designs) or `nominal`.
-    #[arg(long, default_value = "nominal")]
-    design: String,
-    /// Design file (JSON or CSV) holding the id.
-    #[arg(long)]
-    designs: Option<PathBuf>,
-    /// Base robot: `builtin` (iRonCub-Mk3) or a URDF path.
-    #[arg(long, default_value = "builtin")]
-    model: String,
-    /// Root that `package://` mesh URIs of a URDF resolve against.
-    #[arg(long)]
-    package_root: Option<PathBuf>,
+    #[command(flatten)]
+    source: Source,
     /// Weight multipliers `NAME=VALUE,...` (names: w_x, w_l, w_phi, w_omega, w_ex, w_ephi, w_ds, w_uth).
     #[arg(long, conflicts_with = "weights_file")]
     weights: Option<String>,
@@ -108,9 +97,9 @@ fn track(name: &str) -> anyhow::Result<Track> {
 pub fn run(args: FlyArgs) -> anyhow::Result<()> {
     let weights = weights(&args)?;
     let track = track(&args.track)?;
-    let (label, params) = design_params(&args.design, args.designs.as_deref())?;
-    let base = base_robot(&args.model, args.package_root.as_deref())?;
-    let robot = apply(&base, &VariationSpec::ironcub_mk3(), &params)?;
+    let picked = pick(&args.source)?;
+    let robot = picked.realise()?;
+    let label = picked.label;
     let settings = FlightSettings {
         track,
         weights,

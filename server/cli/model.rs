@@ -30,11 +30,11 @@ enum ModelCommand {
     Export(ExportArgs),
 }
 
-/// Which design of which base robot.
+/// Which design of which base robot (shared by `model`, `fly` and `sim`).
 #[derive(Args)]
-struct Source {
+pub(crate) struct Source {
     /// Design id (from --designs) or `nominal`.
-    #[arg(long)]
+    #[arg(long, default_value = "nominal")]
     design: String,
     /// Design file (JSON or CSV) holding the id.
     #[arg(long)]
@@ -87,14 +87,25 @@ pub fn run(args: ModelArgs) -> anyhow::Result<()> {
 }
 
 /// A design picked on the command line.
-struct Picked {
-    label: String,
-    params: DesignParams,
-    base: Robot,
-    spec: VariationSpec,
+pub(crate) struct Picked {
+    pub(crate) label: String,
+    pub(crate) params: DesignParams,
+    pub(crate) base: Robot,
+    pub(crate) spec: VariationSpec,
 }
 
-fn pick(source: &Source) -> anyhow::Result<Picked> {
+impl Picked {
+    /// The design's robot: the base with the parameters applied.
+    pub(crate) fn realise(&self) -> anyhow::Result<Robot> {
+        Ok(jc_model::variation::apply(
+            &self.base,
+            &self.spec,
+            &self.params,
+        )?)
+    }
+}
+
+pub(crate) fn pick(source: &Source) -> anyhow::Result<Picked> {
     let (label, params) = design_params(&source.design, source.designs.as_deref())?;
     let base = base_robot(&source.model, source.package_root.as_deref())?;
     let spec = match &source.variation {
@@ -109,10 +120,7 @@ fn pick(source: &Source) -> anyhow::Result<Picked> {
     })
 }
 
-pub(crate) fn design_params(
-    design: &str,
-    designs: Option<&Path>,
-) -> anyhow::Result<(String, DesignParams)> {
+fn design_params(design: &str, designs: Option<&Path>) -> anyhow::Result<(String, DesignParams)> {
     if design == "nominal" {
         return Ok(("nominal".into(), DesignParams::nominal()));
     }

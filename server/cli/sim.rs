@@ -6,24 +6,13 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 use jc_flight::sim::{SimSettings, parse_joint_targets, parse_thrusts, simulate};
-use jc_model::variation::{VariationSpec, apply};
 
-use crate::model::{base_robot, design_params};
+use crate::model::{Source, pick};
 
 #[derive(Args)]
 pub struct SimArgs {
-    /// Design id (from --designs) or `nominal`.
-    #[arg(long, default_value = "nominal")]
-    design: String,
-    /// Design file (JSON or CSV) holding the id.
-    #[arg(long)]
-    designs: Option<PathBuf>,
-    /// Base robot: `builtin` (iRonCub-Mk3) or a URDF path.
-    #[arg(long, default_value = "builtin")]
-    model: String,
-    /// Root that `package://` mesh URIs of a URDF resolve against.
-    #[arg(long)]
-    package_root: Option<PathBuf>,
+    #[command(flatten)]
+    source: Source,
     /// Simulated time (s).
     #[arg(long, allow_negative_numbers = true)]
     duration: f64,
@@ -54,9 +43,9 @@ pub fn run(args: SimArgs) -> anyhow::Result<()> {
             .unwrap_or_default(),
         log_rate_hz: args.log.as_ref().map(|_| 50.0),
     };
-    let (label, params) = design_params(&args.design, args.designs.as_deref())?;
-    let base = base_robot(&args.model, args.package_root.as_deref())?;
-    let robot = apply(&base, &VariationSpec::ironcub_mk3(), &params)?;
+    let picked = pick(&args.source)?;
+    let robot = picked.realise()?;
+    let label = picked.label;
     let result = simulate(&robot, &settings)?;
     if let (Some(path), Some(log)) = (&args.log, &result.log) {
         let text = serde_json::to_string(log)?;

@@ -296,6 +296,31 @@ impl QpProblem {
         }
     }
 
+    /// Checks that no bound is NaN or on the wrong infinity and that lo ≤ hi.
+    pub fn validate_bounds(&self) -> Result<(), QpError> {
+        for i in 0..self.lo.len().min(self.hi.len()) {
+            let (lo, hi) = (self.lo[i], self.hi[i]);
+            if lo.is_nan() || lo == f64::INFINITY {
+                return Err(QpError::NonFinite {
+                    field: "lo",
+                    index: i,
+                    value: lo,
+                });
+            }
+            if hi.is_nan() || hi == f64::NEG_INFINITY {
+                return Err(QpError::NonFinite {
+                    field: "hi",
+                    index: i,
+                    value: hi,
+                });
+            }
+            if lo > hi {
+                return Err(QpError::Bounds { index: i, lo, hi });
+            }
+        }
+        Ok(())
+    }
+
     /// Number of variables n.
     pub fn num_vars(&self) -> usize {
         self.p_upper.ncols
@@ -351,27 +376,7 @@ impl QpProblem {
         };
         finite("q", &self.q)?;
         finite("b_eq", &self.b_eq)?;
-        for i in 0..n {
-            let (lo, hi) = (self.lo[i], self.hi[i]);
-            if lo.is_nan() || lo == f64::INFINITY {
-                return Err(QpError::NonFinite {
-                    field: "lo",
-                    index: i,
-                    value: lo,
-                });
-            }
-            if hi.is_nan() || hi == f64::NEG_INFINITY {
-                return Err(QpError::NonFinite {
-                    field: "hi",
-                    index: i,
-                    value: hi,
-                });
-            }
-            if lo > hi {
-                return Err(QpError::Bounds { index: i, lo, hi });
-            }
-        }
-        Ok(())
+        self.validate_bounds()
     }
 
     /// Objective value ½ zᵀPz + qᵀz.

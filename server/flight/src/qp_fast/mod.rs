@@ -296,27 +296,7 @@ fn validate_values(problem: &QpProblem) -> Result<(), QpError> {
             });
         }
     }
-    for i in 0..n {
-        let (lo, hi) = (problem.lo[i], problem.hi[i]);
-        if lo.is_nan() || lo == f64::INFINITY {
-            return Err(QpError::NonFinite {
-                field: "lo",
-                index: i,
-                value: lo,
-            });
-        }
-        if hi.is_nan() || hi == f64::NEG_INFINITY {
-            return Err(QpError::NonFinite {
-                field: "hi",
-                index: i,
-                value: hi,
-            });
-        }
-        if lo > hi {
-            return Err(QpError::Bounds { index: i, lo, hi });
-        }
-    }
-    Ok(())
+    problem.validate_bounds()
 }
 
 /// Checks the values the structure relies on: unit identities and free states.
