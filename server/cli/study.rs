@@ -341,6 +341,7 @@ impl Progress {
                 wall_s,
                 evaluations_done,
                 evaluations_total,
+                ..
             } => {
                 self.session_done += 1;
                 let remaining = evaluations_total.saturating_sub(evaluations_done);

@@ -54,6 +54,8 @@ pub enum Event {
     Evaluated {
         generation: u64,
         index: usize,
+        /// The id of the stored evaluation row.
+        evaluation_id: i64,
         feasible: bool,
         wall_s: f64,
         evaluations_done: usize,
@@ -450,6 +452,7 @@ impl<E: Evaluator> Run<'_, E> {
                                     observer(&Event::Evaluated {
                                         generation,
                                         index,
+                                        evaluation_id: row.id,
                                         feasible: row.feasible,
                                         wall_s,
                                         evaluations_done: *done,
