@@ -4,4 +4,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 python3 -m pip install --quiet --disable-pip-version-check -r tests/requirements.txt
+./scripts/setup-assets.sh
+node --test tests/browser/pareto.test.mjs
 cargo test --workspace

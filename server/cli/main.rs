@@ -5,6 +5,7 @@ mod designs;
 mod evaluate;
 mod fly;
 mod model;
+mod serve;
 mod sim;
 mod study;
 
@@ -34,6 +35,8 @@ enum Command {
     Sim(sim::SimArgs),
     /// Co-design studies: run, list, show, resume, stop, export.
     Study(study::StudyArgs),
+    /// The dashboard: studies, live Pareto fronts and flight replays in the browser.
+    Serve(serve::ServeArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -52,5 +55,6 @@ fn main() -> anyhow::Result<()> {
         Command::Bench(args) => bench::run(args),
         Command::Sim(args) => sim::run(args),
         Command::Study(args) => study::run(args),
+        Command::Serve(args) => serve::run(args),
     }
 }

@@ -10,14 +10,16 @@ use anyhow::Context;
 use clap::{Args, Subcommand, ValueEnum};
 use jc_flight::evaluate::QpBackend;
 use jc_flight::mpc::weights::WEIGHT_NAMES;
+use jc_optimize::study::executor::slurm::sbatch_available;
 use jc_optimize::study::report::{
     EvaluationView, StudySummary, evaluation_views, summary, write_csv,
 };
 use jc_optimize::study::runner::study_config;
 use jc_optimize::study::{
-    Event, FlightEvaluator, Overrides, Preset, RunOutcome, StudyConfig, create_study, run_study,
+    Event, ExecutorSettings, Overrides, Preset, RunOutcome, SlurmSettings, StudyConfig,
+    create_study, run_stored_study,
 };
-use jc_store::{LockHolder, RunnerLock, Store, StoreOptions, StudyState};
+use jc_store::{LockHolder, RunnerLock, SlurmTaskRow, Store, StoreOptions, StudyState};
 use serde::Serialize;
 
 /// Co-design studies: NSGA-II over (representative design, 8 MPC weights), persisted.
@@ -30,7 +32,7 @@ pub struct StudyArgs {
 #[derive(Subcommand)]
 enum StudyCommand {
     /// Create a study from a preset (with overrides) and run it.
-    Run(RunArgs),
+    Run(Box<RunArgs>),
     /// List the studies of a database.
     List(ListArgs),
     /// Show a study: configuration, state, hypervolume per generation and its Pareto front.
@@ -95,7 +97,108 @@ struct RunArgs {
     #[arg(long)]
     name: Option<String>,
     #[command(flatten)]
+    executor: ExecutorArgs,
+    #[command(flatten)]
     db: Db,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum ExecutorKind {
+    /// This machine's cores.
+    Local,
+    /// Slurm job arrays (`sbatch` on the PATH; work directory and binary shared with the nodes).
+    Slurm,
+}
+
+/// Where the evaluations run; stored with the study, so `study resume` uses it again.
+#[derive(Args)]
+struct ExecutorArgs {
+    /// Where evaluations run. The results are the same either way.
+    #[arg(long, value_enum, default_value = "local")]
+    executor: ExecutorKind,
+    /// Slurm partition [default: the cluster's default].
+    #[arg(long, value_name = "P")]
+    slurm_partition: Option<String>,
+    /// Evaluations per Slurm array task [default: 4].
+    #[arg(long, value_name = "N")]
+    slurm_chunk: Option<usize>,
+    /// CPUs per array task, also the worker's threads [default: 1].
+    #[arg(long, value_name = "C")]
+    slurm_cpus_per_task: Option<usize>,
+    /// More sbatch arguments, split at white space (e.g. "--time=2:00:00 --qos=short").
+    #[arg(long, value_name = "ARGS", allow_hyphen_values = true)]
+    slurm_extra: Option<String>,
+    /// How often a failed or vanished array task is submitted again [default: 3].
+    #[arg(long, value_name = "N")]
+    slurm_retries: Option<u32>,
+    /// The jetcodesign binary as the nodes see it [default: this binary].
+    #[arg(long, value_name = "PATH")]
+    slurm_worker: Option<PathBuf>,
+    /// Shared work directory for batch and results files [default: <db>.slurm next to the database].
+    #[arg(long, value_name = "DIR")]
+    workdir: Option<PathBuf>,
+}
+
+impl ExecutorArgs {
+    /// The executor settings, checked (Slurm options need `--executor slurm`).
+    fn settings(&self) -> anyhow::Result<ExecutorSettings> {
+        let slurm_options = [
+            ("--slurm-partition", self.slurm_partition.is_some()),
+            ("--slurm-chunk", self.slurm_chunk.is_some()),
+            ("--slurm-cpus-per-task", self.slurm_cpus_per_task.is_some()),
+            ("--slurm-extra", self.slurm_extra.is_some()),
+            ("--slurm-retries", self.slurm_retries.is_some()),
+            ("--slurm-worker", self.slurm_worker.is_some()),
+            ("--workdir", self.workdir.is_some()),
+        ];
+        if self.executor == ExecutorKind::Local {
+            if let Some((flag, _)) = slurm_options.iter().find(|(_, given)| *given) {
+                anyhow::bail!("{flag} needs --executor slurm");
+            }
+            return Ok(ExecutorSettings::Local);
+        }
+        let defaults = SlurmSettings::default();
+        let worker = match &self.slurm_worker {
+            Some(w) => Some(
+                std::path::absolute(w)
+                    .with_context(|| format!("--slurm-worker {}", w.display()))?,
+            ),
+            None => None,
+        };
+        let workdir = match &self.workdir {
+            Some(d) => {
+                Some(std::path::absolute(d).with_context(|| format!("--workdir {}", d.display()))?)
+            }
+            None => None,
+        };
+        let settings = SlurmSettings {
+            partition: self.slurm_partition.clone(),
+            chunk: self.slurm_chunk.unwrap_or(defaults.chunk),
+            cpus_per_task: self.slurm_cpus_per_task.unwrap_or(defaults.cpus_per_task),
+            extra_args: self
+                .slurm_extra
+                .as_deref()
+                .map(SlurmSettings::split_extra)
+                .unwrap_or_default(),
+            workdir,
+            worker,
+            retries: self.slurm_retries.unwrap_or(defaults.retries),
+        };
+        settings.validate().map_err(|(field, reason)| {
+            anyhow::anyhow!("--{}: {reason}", field.replace('_', "-"))
+        })?;
+        if let Some(w) = &settings.worker
+            && !w.is_file()
+        {
+            anyhow::bail!("--slurm-worker {}: no such file", w.display());
+        }
+        if !sbatch_available() {
+            anyhow::bail!(
+                "--executor slurm: sbatch is not on the PATH (run on a Slurm submit host, or see scripts/slurm.sh for a one-node test cluster)"
+            );
+        }
+        Ok(ExecutorSettings::Slurm(settings))
+    }
 }
 
 #[derive(Args)]
@@ -163,7 +266,7 @@ struct LogArgs {
 /// Runs a `study` subcommand.
 pub fn run(args: StudyArgs) -> anyhow::Result<()> {
     match args.command {
-        StudyCommand::Run(a) => run_new(a),
+        StudyCommand::Run(a) => run_new(*a),
         StudyCommand::List(a) => list(a),
         StudyCommand::Show(a) => show(a),
         StudyCommand::Resume(a) => resume(a),
@@ -188,6 +291,7 @@ fn run_new(a: RunArgs) -> anyhow::Result<()> {
         qp_backend: a.qp,
     };
     let config = StudyConfig::from_preset(preset, &overrides)?;
+    let executor = a.executor.settings()?;
     let path = a.db.path();
     let mut store = Store::open(&path)?;
     let lock = RunnerLock::acquire(&path)?;
@@ -196,6 +300,7 @@ fn run_new(a: RunArgs) -> anyhow::Result<()> {
         config.doe.count, config.clustering.k, config.seed
     );
     let id = create_study(&mut store, &config)?;
+    executor.save(&store, id)?;
     println!(
         "created study {id} '{}' in {}: {} evaluations (population {}, the initial one and {} generation{} of offspring)",
         config.name,
@@ -246,13 +351,24 @@ fn execute(
             eprintln!("\ninterrupted again: quitting now (running evaluations are lost and re-run on resume)");
             std::process::exit(130);
         }
-        eprintln!("\nstopping after the running evaluations finish (Ctrl-C again to quit now)");
+        eprintln!(
+            "\nstopping after the running evaluations finish (Ctrl-C again to quit now; Slurm tasks keep running and are picked up on resume)"
+        );
     })
     .context("cannot install the Ctrl-C handler")?;
-    let evaluator = FlightEvaluator::new(config)?;
-    let mut progress = Progress::new(std::io::stdout().is_terminal());
+    let executor = ExecutorSettings::load(store, id)?;
+    let tty = std::io::stdout().is_terminal();
+    let mut progress = Progress::new(tty, &executor);
     let mut observer = |e: &Event| progress.event(e);
-    let outcome = run_study(store, lock, id, &evaluator, &INTERRUPT, &mut observer);
+    // Executor notes (submitted jobs, retries) as lines of their own.
+    let log = Box::new(move |text: &str| {
+        if tty {
+            println!("\r\x1b[2K{text}");
+        } else {
+            println!("{text}");
+        }
+    });
+    let outcome = run_stored_study(store, lock, id, &INTERRUPT, &mut observer, log);
     progress.finish();
     let db = store.path().display().to_string();
     match outcome? {
@@ -291,11 +407,18 @@ struct Progress {
     generations: usize,
     drawn: bool,
     stopping: bool,
+    /// What happens to running evaluations on a stop.
+    stop_note: &'static str,
 }
 
 impl Progress {
-    fn new(tty: bool) -> Self {
+    fn new(tty: bool, executor: &ExecutorSettings) -> Self {
         Self {
+            stop_note: match executor {
+                ExecutorSettings::Local => "stop requested: the running evaluations finish first",
+                // The executor says what becomes of its tasks (cancelled, or left running).
+                ExecutorSettings::Slurm(_) => "stop requested",
+            },
             tty,
             started: Instant::now(),
             session_done: 0,
@@ -382,10 +505,7 @@ impl Progress {
             Event::Stopping => {
                 if !self.stopping {
                     self.stopping = true;
-                    self.line(
-                        "stop requested: the running evaluations finish first",
-                        false,
-                    );
+                    self.line(self.stop_note, false);
                 }
             }
         }
@@ -486,15 +606,91 @@ fn list(a: ListArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `study show --json`: the summary with where its evaluations run.
+#[derive(Serialize)]
+struct ShowJson<'a> {
+    #[serde(flatten)]
+    summary: &'a StudySummary,
+    executor: ExecutorSettings,
+    /// Every Slurm array task of the study (empty for a local one).
+    slurm_tasks: Vec<SlurmTaskRow>,
+}
+
 fn show(a: ShowArgs) -> anyhow::Result<()> {
     let store = Store::open_read_only(a.db.path())?;
     let s = summary(&store, a.id)?;
+    let executor = ExecutorSettings::load(&store, a.id)?;
+    let tasks = store.slurm_tasks(a.id, None)?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&s)?);
+        let json = ShowJson {
+            summary: &s,
+            executor,
+            slurm_tasks: tasks,
+        };
+        println!("{}", serde_json::to_string_pretty(&json)?);
         return Ok(());
     }
     print_summary(&s);
+    print_executor(&executor, &tasks);
     Ok(())
+}
+
+fn print_executor(executor: &ExecutorSettings, tasks: &[SlurmTaskRow]) {
+    println!();
+    let ExecutorSettings::Slurm(s) = executor else {
+        println!("executor     local thread pool");
+        return;
+    };
+    println!(
+        "executor     slurm (partition {}, {} evaluations per task, {} CPUs per task, {} retries{}{})",
+        s.partition.as_deref().unwrap_or("default"),
+        s.chunk,
+        s.cpus_per_task,
+        s.retries,
+        s.workdir
+            .as_ref()
+            .map(|d| format!(", work directory {}", d.display()))
+            .unwrap_or_default(),
+        if s.extra_args.is_empty() {
+            String::new()
+        } else {
+            format!(", sbatch {}", s.extra_args.join(" "))
+        }
+    );
+    let Some(last) = tasks.iter().map(|t| t.generation).max() else {
+        println!("slurm        no job submitted yet");
+        return;
+    };
+    let current: Vec<&SlurmTaskRow> = tasks.iter().filter(|t| t.generation == last).collect();
+    let mut jobs: Vec<&str> = current.iter().filter_map(|t| t.job_id.as_deref()).collect();
+    jobs.sort();
+    jobs.dedup();
+    println!(
+        "slurm        generation {last}: job{} {}",
+        if jobs.len() == 1 { "" } else { "s" },
+        if jobs.is_empty() {
+            "-".to_string()
+        } else {
+            jobs.join(", ")
+        }
+    );
+    for t in current {
+        println!(
+            "             task {:>3} (job {}): {}{}, evaluations {:?}, {} submission{}, {} failure{}",
+            t.chunk,
+            t.job_id.as_deref().unwrap_or("-"),
+            t.state,
+            t.slurm_state
+                .as_deref()
+                .map(|s| format!(" (last Slurm state {s})"))
+                .unwrap_or_default(),
+            t.indices,
+            t.submissions,
+            if t.submissions == 1 { "" } else { "s" },
+            t.failures,
+            if t.failures == 1 { "" } else { "s" },
+        );
+    }
 }
 
 fn print_summary(s: &StudySummary) {

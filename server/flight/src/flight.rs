@@ -138,6 +138,48 @@ pub fn trimmed_plant(robot: &Robot) -> Result<(Plant, [f64; NUM_JETS]), FlightEr
     Ok((plant, trim.thrusts_n))
 }
 
+/// Fixed-point passes of [`settled_plant`]; the sag changes the trim by well under 1 % per pass.
+const SAG_PASSES: usize = 4;
+
+/// The trimmed plant started at its loaded servo equilibrium: every joint commanded to the home
+/// posture but deflected by the static torque it carries (gravity and thrusts) over its servo
+/// gain, with attitude and thrusts trimmed for that deflected posture. Started from the rigid
+/// trim instead, the servos sag in the first second and the CoM drops by ≈ 1 cm before the MPC
+/// catches it (the lab lets its robot settle for 2 s on the ground before flying).
+pub fn settled_plant(robot: &Robot) -> Result<(Plant, [f64; NUM_JETS]), FlightError> {
+    let home = robot.home_configuration();
+    let (mut plant, mut thrusts) = trimmed_plant(robot)?;
+    for _ in 0..SAG_PASSES {
+        let torques = plant.static_joint_torques()?;
+        let kp = plant.servo_kp();
+        // A joint without position gain has no servo equilibrium to settle into: keep it home.
+        let joints: Vec<f64> = (0..home.len())
+            .map(|k| {
+                if kp[k] > 0.0 {
+                    home[k] - torques[k] / kp[k]
+                } else {
+                    home[k]
+                }
+            })
+            .collect();
+        let names = &plant.model.joint_names;
+        let posture: Posture = names.iter().cloned().zip(joints.iter().copied()).collect();
+        let trim = solve_trim(robot, &posture, 9.81)?;
+        thrusts = trim.thrusts_n;
+        let jets = thrusts.map(|t| JetState {
+            thrust_n: t,
+            rate_n_per_s: 0.0,
+        });
+        plant = Plant::new(robot, &trim.root_pose(Vector3::zeros()), &joints, jets)?;
+    }
+    let com = plant.state()?.com_m;
+    for k in 0..3 {
+        plant.q[k] -= com[k];
+    }
+    plant.hold_with_current_sag(&home);
+    Ok((plant, thrusts))
+}
+
 /// Measures the plant for the controller, with Λ evaluated at `thrusts_for_lambda`.
 pub fn measure(
     plant: &mut Plant,
@@ -177,7 +219,7 @@ impl<S: QpSolver> ClosedLoop<S> {
         mpc_period_s: f64,
         solver: S,
     ) -> Result<Self, FlightError> {
-        let (mut plant, trim_thrusts) = trimmed_plant(robot)?;
+        let (mut plant, trim_thrusts) = settled_plant(robot)?;
         let jet_model = JetModel::lab();
         let mut throttle = [0.0; NUM_JETS];
         for j in 0..NUM_JETS {
@@ -205,7 +247,9 @@ impl<S: QpSolver> ClosedLoop<S> {
             arm_upper_rad: upper,
         };
         let start = measure(&mut plant, &trim_thrusts)?;
-        let mpc = Mpc::new(config, solver, &start, throttle)?;
+        let arm_targets =
+            SVector::<f64, NS>::from_fn(|c, _| plant.joint_targets[plant.arm_joint_indices()[c]]);
+        let mpc = Mpc::new(config, solver, &start, arm_targets, throttle)?;
         Ok(Self {
             plant,
             mpc,

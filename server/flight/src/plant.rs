@@ -8,7 +8,7 @@ use jc_dynamics::{
     Data, DynamicsError, ExternalForces, JOINT_Q_OFFSET, JOINT_V_OFFSET, Model, ReferenceFrame,
     aba_with_armature, centroidal_momentum, centroidal_momentum_matrix, com_jacobian,
     forward_kinematics, frame_com_offset_jacobian, frame_jacobian, frame_placement, frame_velocity,
-    relative_frame_jacobian,
+    relative_frame_jacobian, rnea,
 };
 use jc_model::Robot;
 
@@ -33,8 +33,10 @@ pub const BASE_DAMPING: f64 = 2.0;
 pub const PHYSICS_DT_S: f64 = 0.001;
 /// Time constant (s) of the low-pass estimate of each servo's deflection from its target: it cuts
 /// the ≈ 14 Hz arm ringing and damps the ≈ 5–7 Hz body rocking (×0.3) yet follows the sag as it
-/// builds up from trim (10 s hover max CoM error: 15.5 mm at 0.03 s, 17.8 mm at 0.1 s, 22.7 mm at
-/// 0.25 s, the lag of the sag estimate acting as a thrust bias; see [`Plant::operating_point`]).
+/// builds up from the rigid trim (10 s hover max CoM error, measured before the MPC's attitude
+/// terms and the settled start of `flight::settled_plant`: 15.5 mm at 0.03 s, 17.8 mm at 0.1 s,
+/// 22.7 mm at 0.25 s, the lag of the sag estimate acting as a thrust bias; see
+/// [`Plant::operating_point`]).
 pub const SERVO_DEFLECTION_TAU_S: f64 = 0.1;
 
 /// How the jets are driven.
@@ -284,6 +286,48 @@ impl Plant {
             self.servo_deflection[k] += blend * (deflection - self.servo_deflection[k]);
         }
         Ok(())
+    }
+
+    /// Joint torques (configuration order) that hold the current configuration at rest against
+    /// gravity and the current thrusts, with the base unaccelerated (consistent at trim, where the
+    /// net wrench vanishes).
+    pub fn static_joint_torques(&mut self) -> Result<DVector<f64>, PlantError> {
+        self.fext.clear();
+        for (k, &frame) in self.jet_frames.iter().enumerate() {
+            self.fext.add_frame_force(
+                &self.model,
+                frame,
+                &Vector3::new(0.0, 0.0, -self.jets[k].thrust_n),
+            )?;
+        }
+        let zeros = DVector::zeros(self.model.nv);
+        rnea(
+            &self.model,
+            &mut self.data,
+            self.q.as_slice(),
+            zeros.as_slice(),
+            zeros.as_slice(),
+            Some(&self.fext),
+        )?;
+        Ok(self
+            .data
+            .tau
+            .rows(JOINT_V_OFFSET, self.model.n_joints)
+            .into_owned())
+    }
+
+    /// Commands every joint to `targets` (configuration order) with the servos already deflected
+    /// to the current configuration, i.e. the plant starts at its loaded servo equilibrium.
+    pub fn hold_with_current_sag(&mut self, targets: &[f64]) {
+        for (k, &target) in targets.iter().enumerate().take(self.model.n_joints) {
+            self.joint_targets[k] = target;
+            self.servo_deflection[k] = self.q[JOINT_Q_OFFSET + k] - target;
+        }
+    }
+
+    /// Position gain of each joint's servo (configuration order).
+    pub fn servo_kp(&self) -> &DVector<f64> {
+        &self.kp
     }
 
     /// Kinematic snapshot (refreshes kinematics, CoM and momentum in `data`).

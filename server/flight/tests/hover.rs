@@ -26,13 +26,13 @@ fn mpc_hover_holds_the_com_within_millimetres() {
     eprintln!("{:#?}", r.diagnostics);
     assert!(r.diagnostics.feasible, "{:?}", r.diagnostics.failure_reason);
     assert_eq!(r.diagnostics.qp_failures, 0);
-    // Measured 17.8 mm over 3 s, the worst of a 10 s hover too (the servos sag from trim in the
-    // first second; the sag estimate lags it and the lab's integral states reset every solve, so a
-    // slow ≈ 4 s x–z swing of ≤ 2 cm remains); 2 cm bounds it. Before the MPC was linearised on the
-    // locked body (Plant::operating_point) this hover diverged at ≈ 3.5 s. flight.md asks for
-    // millimetres: not reached yet.
+    // Measured 0.34 µm over 3 s (< 0.1 mm over 10 s): the plant starts at its loaded servo
+    // equilibrium (flight::settled_plant) and the MPC holds it. From the rigid trim the servos
+    // sag in the first 1.6 s and the error reached 13.1 mm (17.8 mm, without decay, before the
+    // MPC modelled the attitude's effect on gravity); before the MPC was linearised on the
+    // locked body (Plant::operating_point) this hover diverged at ≈ 3.5 s. 1 mm: "millimetres".
     assert!(
-        r.diagnostics.max_com_error_m < 0.02,
+        r.diagnostics.max_com_error_m < 0.001,
         "max CoM error {}",
         r.diagnostics.max_com_error_m
     );

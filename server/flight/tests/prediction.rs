@@ -25,8 +25,6 @@ fn linear_model_predicts_a_throttle_step() {
     for j in 0..4 {
         op.jets[j] = jets.linearise(plant.jets[j], v_trim[j]);
     }
-    let mut model = ContinuousModel::zeros();
-    linearise(&op, &m.com_m, &op.rpy, &mut model);
     let mut x = StateVector::zeros();
     x.fixed_rows_mut::<3>(idx::COM).copy_from(&m.com_m);
     x.fixed_rows_mut::<3>(idx::LIN_MOM)
@@ -39,6 +37,8 @@ fn linear_model_predicts_a_throttle_step() {
         x[idx::THRUST_RATE + j] = plant.jets[j].rate_n_per_s;
     }
     x[idx::ALPHA_G] = 1.0;
+    let mut model = ContinuousModel::zeros();
+    linearise(&op, &x, &m.com_m, &op.rpy, &mut model);
     let mut v = nalgebra::Vector4::from_column_slice(&v_trim);
     v[0] += 0.1;
     plant.drive = JetDrive::Throttle(std::array::from_fn(|j| jets.throttle_pct_from_v(v[j])));
@@ -49,13 +49,15 @@ fn linear_model_predicts_a_throttle_step() {
         let dx = model.a * x + model.b_throttle * v + model.c;
         x += dx * 1e-3;
         if step == 300 {
-            // 0.3 s: the frozen-R, rigid-body model must follow the multibody plant to a few %
-            // (measured 2.3 % on the CoM displacement, 4 % on the pitch change, 0.013 N thrust).
+            // 0.3 s: the rigid-body model, linearised in the attitude, must follow the multibody
+            // plant to a few % (measured 0.5 % on the CoM displacement — 2.3 % with R frozen, as
+            // the lab's model — 4 % on the pitch change, 0.013 N thrust).
             let p = plant.operating_point(&plant.thrusts_n()).unwrap();
             let dp_plant = p.com_m - c0;
             let dp_model = Vector3::from(x.fixed_rows::<3>(idx::COM)) - c0;
+            // 1.5 %: a model without the attitude terms (2.3 %) fails here.
             assert!(
-                (dp_plant - dp_model).norm() < 0.1 * dp_plant.norm(),
+                (dp_plant - dp_model).norm() < 0.015 * dp_plant.norm(),
                 "{dp_plant} vs {dp_model}"
             );
             let drpy_plant = p.op.rpy - op.rpy;

@@ -66,10 +66,9 @@ fn lateral_push_during_hover_is_rejected() {
     assert!(peak > 0.02 && peak_y > 0.02, "peak {peak} m, y {peak_y} m");
     assert!(peak_t > start);
     // Required: within 0.2 m of the reference from at most 5 s after the push ends on. Measured:
-    // the error never reaches 0.2 m (peak 72.5 mm along +y at 2.08 s, 0.58 s after the push), so
-    // the sharper checks below carry the test: back within 5 cm 1.86 s after the push ends
-    // (3 s allowed) and at 23.5 mm at the end (the hover itself swings by up to 2 cm, see
-    // tests/hover.rs; 4 cm allowed).
+    // the error never reaches 0.2 m (peak 76.4 mm along +y at 2.28 s, 0.78 s after the push), so
+    // the sharper checks below carry the test: back within 5 cm 1.26 s after the push ends
+    // (3 s allowed) and at 10.0 mm at the end (4 cm allowed).
     assert!(
         above_20cm < start + duration + 5.0,
         "still 0.2 m off at {above_20cm} s"

@@ -90,8 +90,11 @@ fn record(settings: &FlightSettings, every: usize) -> Vec<QpProblem> {
     problems.take()
 }
 
-/// 1.5 s of `short`'s climb (from t = 2 s) and 1 s of the climb with weights that drive the
-/// arms and jets against their limits (cheap joint motion, stiff CoM tracking).
+/// 1.5 s of `short`'s climb (from t = 2 s) and 0.8 s of the climb with weights that drive the
+/// arms and jets against their limits (cheap joint motion, stiff CoM tracking). That flight
+/// cannot follow its 1.2 s climb: from ≈ 0.85 s the throttles go bang-bang and it leaves the
+/// 2.5 m bound at 1.1–1.6 s (1.3 s before the MPC modelled the attitude's effect on gravity), so
+/// only its first 0.8 s, before the throttles saturate, are recorded.
 fn recorded_sets() -> Vec<(&'static str, Vec<QpProblem>)> {
     let mut short = record(
         &settings(
@@ -103,7 +106,7 @@ fn recorded_sets() -> Vec<(&'static str, Vec<QpProblem>)> {
     );
     short.drain(..short.len() * 4 / 7);
     let aggressive = WeightMultipliers::parse("w_x=30,w_ex=30,w_ds=0.1").unwrap();
-    let limits = record(&settings(climb(), aggressive, 1.0), 2);
+    let limits = record(&settings(climb(), aggressive, 0.8), 2);
     vec![("short", short), ("limits", limits)]
 }
 

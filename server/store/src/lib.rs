@@ -21,4 +21,5 @@ pub use records::{
     ClusteringRow, EvaluationRow, GenerationRow, NewClustering, NewDesignSet, NewEvaluation,
     NewGeneration, NewStudy, PopulationMember, StudyProgress, StudyRow, StudyState,
 };
+pub use store::slurm::{ExecutorRow, SlurmTaskRow, SlurmTaskState};
 pub use store::{DEFAULT_BUSY_TIMEOUT, Store, StoreOptions};

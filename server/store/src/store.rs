@@ -7,6 +7,10 @@ use rusqlite::{Connection, OpenFlags, OptionalExtension, Row, params};
 
 use crate::error::StoreError;
 use crate::migrations::{MIGRATIONS, SCHEMA_VERSION};
+// Executor and Slurm task records (src/slurm.rs): a child module, to share the connection.
+#[path = "slurm.rs"]
+pub mod slurm;
+
 use crate::records::{
     ClusteringRow, EvaluationRow, GenerationRow, NewClustering, NewDesignSet, NewEvaluation,
     NewGeneration, NewStudy, PopulationMember, StudyProgress, StudyRow, StudyState,
@@ -422,6 +426,22 @@ impl Store {
             &format!("UPDATE studies SET state = ?2, error = ?3, updated_at = {NOW} WHERE id = ?1"),
             &[&id, &state.as_str(), &error],
         )
+    }
+
+    /// Deletes a study with its evaluations, generations, flight logs and executor rows (the
+    /// design set and clustering stay: other studies may share them).
+    pub fn delete_study(&self, id: i64) -> Result<(), StoreError> {
+        let n = self
+            .conn
+            .execute("DELETE FROM studies WHERE id = ?1", [id])
+            .map_err(|e| self.err(e))?;
+        if n == 0 {
+            return Err(StoreError::UnknownStudy {
+                path: self.path.clone(),
+                id,
+            });
+        }
+        Ok(())
     }
 
     /// Asks the runner of a study to stop at the next evaluation boundary.

@@ -12,4 +12,34 @@
 //! - `pages`: the askama pages and static asset serving.
 //! - `meshcat`: meshcat's scene protocol (msgpack commands) and the replay scene of a flight.
 
+pub mod api;
+pub mod error;
+pub mod events;
+pub mod manager;
+pub mod meshcat;
+pub mod pages;
+pub mod security;
 pub mod state;
+
+use std::sync::Arc;
+
+use axum::extract::DefaultBodyLimit;
+
+pub use error::ApiError;
+pub use manager::Manager;
+pub use security::Security;
+pub use state::AppState;
+
+/// The whole application: pages, API, replay and static files, behind the security rules.
+pub fn app(state: Arc<AppState>) -> axum::Router {
+    axum::Router::new()
+        .merge(api::router())
+        .merge(api::replay::router())
+        .merge(pages::router())
+        .layer(DefaultBodyLimit::max(security::BODY_LIMIT))
+        .layer(axum::middleware::from_fn_with_state(
+            Arc::clone(&state),
+            security::guard,
+        ))
+        .with_state(state)
+}

@@ -1,1 +1,19 @@
-//! Shared state of the server.
+//! Shared state of the server, handed to every route as `State<Arc<AppState>>`.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use crate::manager::Manager;
+use crate::security::Security;
+
+/// What every request handler can reach.
+pub struct AppState {
+    /// The study database (handlers open their own read-only connections on it).
+    pub db_path: PathBuf,
+    /// Root of the static assets served at `/static/...`.
+    pub static_root: PathBuf,
+    /// Runs, queues, stops and resumes studies; fans out their events.
+    pub manager: Arc<Manager>,
+    /// Loopback/token policy and Origin checks.
+    pub security: Security,
+}

@@ -82,11 +82,13 @@ pub struct Mpc<S: QpSolver> {
 
 impl<S: QpSolver> Mpc<S> {
     /// Configures the controller at the start of a flight: the CoM at which the track's offsets
-    /// start, the attitude reference (trim), the arms' start posture and throttles.
+    /// start, the attitude reference (trim), the arm commands in force (also the posture the
+    /// regularisation pulls back to) and the throttles.
     pub fn new(
         config: MpcConfig,
         solver: S,
         start: &Measurement,
+        start_arm_targets_rad: SVector<f64, NS>,
         start_throttle_pct: [f64; NUM_JETS],
     ) -> Result<Self, MpcError> {
         config.weights.validate()?;
@@ -111,9 +113,9 @@ impl<S: QpSolver> Mpc<S> {
             x0: StateVector::zeros(),
             com_origin: start.com_m,
             rpy_ref: start.rpy,
-            s_init: start.arm_joints_rad,
+            s_init: start_arm_targets_rad,
             commands: Commands {
-                arm_joint_targets_rad: start.arm_joints_rad,
+                arm_joint_targets_rad: start_arm_targets_rad,
                 throttle_pct: start_throttle_pct,
             },
             v_prev,
@@ -165,7 +167,6 @@ impl<S: QpSolver> Mpc<S> {
             );
         }
         let com_ref_now = self.com_reference(track, m.time_s);
-        linearise(&op, &com_ref_now, &self.rpy_ref, &mut self.model);
 
         // Initial state, with the integral states reset to the current error (as the lab).
         let x0 = &mut self.x0;
@@ -184,6 +185,7 @@ impl<S: QpSolver> Mpc<S> {
         x0.fixed_rows_mut::<3>(idx::RPY_ERR)
             .copy_from(&(rpy_unwrapped - self.rpy_ref));
         x0[idx::ALPHA_G] = m.alpha_g;
+        linearise(&op, &self.x0, &com_ref_now, &self.rpy_ref, &mut self.model);
 
         // References sampled at each knot's absolute time.
         let rt = op.rotation.transpose();

@@ -1,5 +1,6 @@
 //! The MPC's prediction model: the 27-state momentum dynamics linearised at the measured state
-//! (lab-mpc-reference §1.2–1.4), continuous time, frozen over the horizon.
+//! (lab-mpc-reference §1.2–1.4), continuous time, frozen over the horizon, plus the first-order
+//! effect of the attitude on gravity and momentum directions that the lab's model omits.
 
 use crate::jets::JetLinearisation;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
@@ -80,10 +81,19 @@ pub fn rpy_rate_from_body_rate(rpy: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(1.0, sr * tp, cr * tp, 0.0, cr, -sr, 0.0, sr / cp, cr / cp)
 }
 
-/// Fills `out` with the model linearised at `op`, for CoM reference `com_ref_now` and rpy
-/// reference `rpy_ref` (what the integral states accumulate against).
+/// W(φ): rpy rates → body angular velocity for R = Rz(yaw) Ry(pitch) Rx(roll).
+pub fn body_rate_from_rpy_rate(rpy: &Vector3<f64>) -> Matrix3<f64> {
+    let (sr, cr) = rpy.x.sin_cos();
+    let (sp, cp) = rpy.y.sin_cos();
+    Matrix3::new(1.0, 0.0, -sp, 0.0, cr, sr * cp, 0.0, -sr, cr * cp)
+}
+
+/// Fills `out` with the model linearised at `op` and the initial state `x0` (its rpy, linear
+/// momentum and α_g are the expansion point of the attitude terms), for CoM reference
+/// `com_ref_now` and rpy reference `rpy_ref` (what the integral states accumulate against).
 pub fn linearise(
     op: &OperatingPoint,
+    x0: &StateVector,
     com_ref_now: &Vector3<f64>,
     rpy_ref: &Vector3<f64>,
     out: &mut ContinuousModel,
@@ -128,6 +138,33 @@ pub fn linearise(
     out.b_joint
         .fixed_view_mut::<3, 8>(ANG_MOM, 0)
         .copy_from(&op.joint_map.fixed_view::<3, 8>(3, 0));
+    // First-order effect of the attitude on translation, which the lab's model leaves out by
+    // freezing R over the horizon. Turning the body by δθ = W δφ (body axes) turns gravity in body
+    // axes by S(Rᵀg) W δφ and the world direction of the momentum by −R S(l) W δφ. Without it the
+    // MPC believes a tilt costs nothing but W_φ, trades attitude for height, and the tilted
+    // ≈ 650 N of thrust (≈ 11 N per degree) then drives the slow x–z oscillation that the lab's
+    // weights cannot damp on this plant. Expanded about x0, so the affine term cancels it there.
+    let rpy0 = Vector3::from(x0.fixed_rows::<3>(RPY));
+    let l0 = Vector3::from(x0.fixed_rows::<3>(LIN_MOM));
+    // φ is the locked body's attitude, R the chest's: rpy rates → locked-body rates (W) → chest
+    // axes (Cᵀ, C = R_lockedᵀ R).
+    let locked = nalgebra::Rotation3::from_euler_angles(op.rpy.x, op.rpy.y, op.rpy.z).into_inner();
+    let w = op.rotation.transpose() * locked * body_rate_from_rpy_rate(&op.rpy);
+    let gravity_turn =
+        jc_dynamics::spatial::skew(&(op.rotation.transpose() * op.gravity)) * w * (m * x0[ALPHA_G]);
+    let momentum_turn = -(op.rotation * jc_dynamics::spatial::skew(&l0) * w) / m;
+    out.a
+        .fixed_view_mut::<3, 3>(LIN_MOM, RPY)
+        .copy_from(&gravity_turn);
+    out.a
+        .fixed_view_mut::<3, 3>(COM, RPY)
+        .copy_from(&momentum_turn);
+    out.c
+        .fixed_rows_mut::<3>(LIN_MOM)
+        .copy_from(&(-(gravity_turn * rpy0)));
+    out.c
+        .fixed_rows_mut::<3>(COM)
+        .copy_from(&(-(momentum_turn * rpy0)));
     // Thrust dynamics, per jet.
     for (i, jet) in op.jets.iter().enumerate() {
         out.a[(THRUST + i, THRUST_RATE + i)] = 1.0;
@@ -158,6 +195,61 @@ mod tests {
         let w = Matrix3::new(1.0, 0.0, -sp, 0.0, cr, sr * cp, 0.0, -sr, cr * cp);
         let prod = rpy_rate_from_body_rate(&rpy) * w;
         assert!((prod - Matrix3::identity()).norm() < 1e-12);
+    }
+
+    /// A hovering operating point with a tilted, turned chest (no thrust needed for these rows).
+    fn tilted_point(rpy: Vector3<f64>) -> OperatingPoint {
+        OperatingPoint {
+            mass_kg: 66.0,
+            rotation: nalgebra::Rotation3::from_euler_angles(rpy.x, rpy.y, rpy.z).into_inner(),
+            omega_body: Vector3::zeros(),
+            inertia_body: Matrix3::from_diagonal(&Vector3::new(7.0, 6.8, 2.2)),
+            rpy,
+            thrust_map: SMatrix::zeros(),
+            joint_map: SMatrix::zeros(),
+            jets: [JetLinearisation {
+                h_thrust: 0.0,
+                h_rate: 0.0,
+                input_gain: 0.0,
+                affine: 0.0,
+            }; NV],
+            gravity: Vector3::new(0.0, 0.0, -9.81),
+        }
+    }
+
+    #[test]
+    fn attitude_terms_are_the_first_order_expansion_of_gravity_and_momentum_directions() {
+        // Nonlinear body-frame terms: l̇ ∋ α_g m R(φ)ᵀ g and ṗ = R(φ) l / m. The linear model at φ0
+        // must reproduce them at φ0 exactly and their change for a small δφ to first order.
+        let rpy0 = Vector3::new(0.1, 0.3, -0.8);
+        let op = tilted_point(rpy0);
+        let l0 = Vector3::new(20.0, -5.0, 8.0);
+        let mut x0 = StateVector::zeros();
+        x0.fixed_rows_mut::<3>(idx::RPY).copy_from(&rpy0);
+        x0.fixed_rows_mut::<3>(idx::LIN_MOM).copy_from(&l0);
+        x0[idx::ALPHA_G] = 1.0;
+        let mut model = ContinuousModel::zeros();
+        linearise(&op, &x0, &Vector3::zeros(), &rpy0, &mut model);
+        let rot =
+            |p: Vector3<f64>| nalgebra::Rotation3::from_euler_angles(p.x, p.y, p.z).into_inner();
+        let exact = |p: Vector3<f64>| {
+            let r = rot(p);
+            (r.transpose() * op.gravity * op.mass_kg, r * l0 / op.mass_kg)
+        };
+        for d in [Vector3::zeros(), Vector3::new(1e-4, -2e-4, 3e-4)] {
+            let mut x = x0;
+            x.fixed_rows_mut::<3>(idx::RPY).copy_from(&(rpy0 + d));
+            let dx = model.a * x + model.c;
+            let (l_dot, p_dot) = exact(rpy0 + d);
+            let l_model = Vector3::from(dx.fixed_rows::<3>(idx::LIN_MOM));
+            let p_model = Vector3::from(dx.fixed_rows::<3>(idx::COM));
+            // Second-order remainder: |δφ|² · |m g| ≈ 1e-7 · 650.
+            assert!((l_model - l_dot).norm() < 1e-4, "{l_model} vs {l_dot}");
+            assert!((p_model - p_dot).norm() < 1e-7, "{p_model} vs {p_dot}");
+        }
+        // The attitude block is not empty: a 1 mrad pitch turns ≈ 0.65 N of gravity into body x.
+        let tilt = model.a[(idx::LIN_MOM, idx::RPY + 1)] * 1e-3;
+        assert!((tilt.abs() - 0.647).abs() < 0.05, "{tilt}");
     }
 
     #[test]

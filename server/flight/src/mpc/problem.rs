@@ -41,6 +41,9 @@ fn a_structure() -> Vec<(usize, usize)> {
     block(&mut e, LIN_MOM, THRUST, 3, 4);
     block(&mut e, LIN_MOM, ALPHA_G, 3, 1);
     block(&mut e, RPY, ANG_MOM, 3, 3);
+    // Attitude → gravity and momentum directions.
+    block(&mut e, LIN_MOM, RPY, 3, 3);
+    block(&mut e, COM, RPY, 3, 3);
     block(&mut e, ANG_MOM, ANG_MOM, 3, 3);
     block(&mut e, ANG_MOM, THRUST, 3, 4);
     for i in 0..4 {

@@ -49,6 +49,9 @@ pub enum StudyError {
     /// An evaluation panicked (a bug; the study is marked failed and can be resumed).
     #[error("study {study}: an evaluation panicked: {message}")]
     Panicked { study: i64, message: String },
+    /// The Slurm executor cannot submit, follow or read back a generation's array tasks.
+    #[error("study {study}: Slurm: {message}")]
+    Slurm { study: i64, message: String },
     /// JSON (de)serialisation of a study record failed.
     #[error("{what}: {source}")]
     Json {

@@ -8,6 +8,7 @@ use jc_flight::trajectory::Track;
 use jc_model::DesignParams;
 use jc_model::variation::{Variation, VariationSpec};
 use serde::{Deserialize, Serialize};
+use serde_json::Value;
 
 use crate::space::Genome;
 use crate::study::config::StudyConfig;
@@ -84,14 +85,6 @@ pub trait Evaluator: Sync {
     fn evaluate(&self, candidate: &Candidate) -> Outcome;
 }
 
-/// Diagnostics stored with a flight evaluation.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct FlightDiagnostics {
-    failure_reason: Option<String>,
-    objectives: Option<jc_flight::objectives::Objectives>,
-    flight: Option<jc_flight::flight::Diagnostics>,
-}
-
 /// The real evaluation: realise the representative design and fly it along the study's track
 /// with the MPC at the candidate's weights.
 pub struct FlightEvaluator {
@@ -120,64 +113,102 @@ impl FlightEvaluator {
         log_rate_hz: Option<f64>,
     ) -> Result<FlightResult, StudyError> {
         let robot = self.variation.realise(&candidate.params)?;
-        let settings = FlightSettings {
+        Ok(fly_with(
+            &robot,
+            &self.settings(candidate, log_rate_hz),
+            self.backend,
+        )?)
+    }
+
+    /// The flight settings of a candidate: the whole track at the study's MPC period.
+    fn settings(&self, candidate: &Candidate, log_rate_hz: Option<f64>) -> FlightSettings {
+        FlightSettings {
             track: self.track.clone(),
             weights: candidate.weights,
             mpc_period_s: self.mpc_period_s,
             log_rate_hz,
             push: None,
             duration_s: None,
-        };
-        Ok(fly_with(&robot, &settings, self.backend)?)
+        }
     }
 }
 
 impl Evaluator for FlightEvaluator {
     fn evaluate(&self, candidate: &Candidate) -> Outcome {
-        let result = match self.fly(candidate, None) {
+        // The messages of a flight that cannot start are the batch worker's
+        // (`jc_flight::evaluate::evaluate_one`), so both executors store the same diagnostics.
+        let robot = match self.variation.realise(&candidate.params) {
             Ok(r) => r,
             Err(e) => {
-                let diag = FlightDiagnostics {
-                    failure_reason: Some(format!("flight did not start: {e}")),
-                    objectives: None,
-                    flight: None,
-                };
-                return Outcome::infeasible(NOT_STARTED_VIOLATION, to_json(&diag));
+                return flight_outcome(Some(&format!("design: {e}")), &Value::Null, &Value::Null);
             }
         };
-        let d = result.diagnostics;
-        let objectives = result.objectives;
-        let finite = objectives
-            .as_ref()
-            .is_some_and(|o| o.mse_total_m2.is_finite() && o.energy_j.is_finite());
-        let failure_reason = if !d.feasible {
-            d.failure_reason.clone().or(Some("flight failed".into()))
-        } else if !finite {
-            Some("flight gave no finite objectives".into())
-        } else {
-            None
-        };
-        let violation = d.violation;
-        let diag = to_json(&FlightDiagnostics {
-            failure_reason: failure_reason.clone(),
-            objectives,
-            flight: Some(d),
-        });
-        match (failure_reason, objectives) {
-            (None, Some(o)) => Outcome::feasible(o.mse_total_m2, o.energy_j, diag),
-            _ => Outcome::infeasible(
-                if violation.is_finite() {
-                    violation.max(MIN_FAILED_VIOLATION)
-                } else {
-                    NOT_STARTED_VIOLATION
-                },
-                diag,
-            ),
+        match fly_with(&robot, &self.settings(candidate, None), self.backend) {
+            Ok(r) => flight_outcome(None, &to_json(&r.objectives), &to_json(&r.diagnostics)),
+            Err(e) => flight_outcome(Some(&e.to_string()), &Value::Null, &Value::Null),
         }
     }
 }
 
-fn to_json<T: Serialize>(value: &T) -> serde_json::Value {
+/// The outcome of a flight given as JSON: `objectives` a serialised
+/// `Option<jc_flight::objectives::Objectives>`, `flight` a serialised
+/// `jc_flight::flight::Diagnostics`, and `not_started` why the flight could not start.
+///
+/// Both executors go through here: the local one with the flight's own values, the Slurm one
+/// with the worker's results file, so a candidate gets the same stored outcome from either.
+/// Working on JSON is what makes that exact: a non-finite number is `null` in both (serde_json
+/// writes it so), and finite ones round-trip bit for bit.
+pub fn flight_outcome(not_started: Option<&str>, objectives: &Value, flight: &Value) -> Outcome {
+    if let Some(e) = not_started {
+        let diag = diagnostics_json(
+            Some(format!("flight did not start: {e}")),
+            Value::Null,
+            Value::Null,
+        );
+        return Outcome::infeasible(NOT_STARTED_VIOLATION, diag);
+    }
+    let number = |v: &Value, key: &str| v.get(key).and_then(Value::as_f64);
+    let mse = number(objectives, "mse_total_m2");
+    let energy = number(objectives, "energy_j");
+    let feasible = flight.get("feasible").and_then(Value::as_bool) == Some(true);
+    let failure_reason = if !feasible {
+        Some(
+            flight
+                .get("failure_reason")
+                .and_then(Value::as_str)
+                .unwrap_or("flight failed")
+                .to_string(),
+        )
+    } else if mse.is_none() || energy.is_none() {
+        Some("flight gave no finite objectives".to_string())
+    } else {
+        None
+    };
+    // A non-finite violation was written as null.
+    let violation = number(flight, "violation");
+    let diag = diagnostics_json(failure_reason.clone(), objectives.clone(), flight.clone());
+    match (failure_reason, mse.zip(energy)) {
+        (None, Some((mse, energy))) => Outcome::feasible(mse, energy, diag),
+        _ => Outcome::infeasible(
+            violation.map_or(NOT_STARTED_VIOLATION, |v| v.max(MIN_FAILED_VIOLATION)),
+            diag,
+        ),
+    }
+}
+
+/// Diagnostics stored with a flight evaluation: `{failure_reason, objectives, flight}`.
+fn diagnostics_json(failure_reason: Option<String>, objectives: Value, flight: Value) -> Value {
+    let mut map = serde_json::Map::new();
+    map.insert(
+        "failure_reason".into(),
+        failure_reason.map_or(Value::Null, Value::String),
+    );
+    map.insert("objectives".into(), objectives);
+    map.insert("flight".into(), flight);
+    Value::Object(map)
+}
+
+fn to_json<T: Serialize>(value: &T) -> Value {
     // Serialising plain structs of numbers and strings cannot fail; NaN becomes null.
-    serde_json::to_value(value).unwrap_or(serde_json::Value::Null)
+    serde_json::to_value(value).unwrap_or(Value::Null)
 }

@@ -5,6 +5,7 @@
 //! - [`config`]: presets, overrides, validation, the search space.
 //! - [`designs`]: the DoE and clustering a study searches, with content hashes.
 //! - [`evaluator`]: what one evaluation is (a flight, or any [`Evaluator`]).
+//! - [`executor`]: where evaluations run (the local thread pool or Slurm job arrays).
 //! - [`runner`]: create, run and resume studies.
 //! - [`report`]: fronts, summaries, export and flight logs.
 
@@ -12,6 +13,7 @@ pub mod config;
 pub mod designs;
 mod error;
 pub mod evaluator;
+pub mod executor;
 pub mod report;
 pub mod runner;
 
@@ -19,4 +21,5 @@ pub use config::{Overrides, Preset, StudyConfig};
 pub use designs::{DesignBasis, Representative};
 pub use error::StudyError;
 pub use evaluator::{Candidate, Evaluator, FlightEvaluator, Outcome};
-pub use runner::{Event, RunOutcome, create_study, run_study};
+pub use executor::{ExecutorSettings, SlurmSettings};
+pub use runner::{Event, RunOutcome, create_study, run_stored_study, run_study, run_study_with};

@@ -7,17 +7,14 @@
 //! state, so a study stopped or killed anywhere resumes to exactly the results of an
 //! uninterrupted run, re-running only the evaluations whose rows are missing.
 
-use std::collections::BTreeMap;
-use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::collections::{BTreeMap, BTreeSet};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use jc_store::{
     EvaluationRow, NewEvaluation, NewGeneration, NewStudy, PopulationMember, RunnerLock, Store,
     StudyRow, StudyState,
 };
-use rayon::prelude::*;
 
 use crate::hypervolume::hypervolume_2d;
 use crate::nsga2::{Individual, Nsga2};
@@ -26,7 +23,10 @@ use crate::space::Genome;
 use crate::study::config::StudyConfig;
 use crate::study::designs::{Representative, prepare};
 use crate::study::error::StudyError;
-use crate::study::evaluator::{Candidate, Evaluator, Outcome};
+use crate::study::evaluator::{Candidate, Evaluator, FlightEvaluator, Outcome};
+use crate::study::executor::{
+    Executor, ExecutorSettings, LocalExecutor, Sink, SlurmExecutor, Work,
+};
 
 /// How often a running generation looks at the database's stop flag.
 pub const STOP_POLL: Duration = Duration::from_millis(50);
@@ -112,13 +112,64 @@ pub fn representatives(store: &Store, study: &StudyRow) -> Result<Vec<Representa
     Ok(reps)
 }
 
-/// Runs (or resumes) a study until it finishes or is stopped: by `interrupt`, or by the
-/// database's stop flag (`jetcodesign study stop`). The caller holds the database's runner lock.
+/// Runs (or resumes) a study on the local thread pool with `evaluator` until it finishes or
+/// is stopped: by `interrupt`, or by the database's stop flag (`jetcodesign study stop`). The
+/// caller holds the database's runner lock.
 pub fn run_study<E: Evaluator>(
     store: &mut Store,
     lock: &RunnerLock,
     study_id: i64,
     evaluator: &E,
+    interrupt: &AtomicBool,
+    observer: &mut (dyn FnMut(&Event) + Send),
+) -> Result<RunOutcome, StudyError> {
+    let mut executor = LocalExecutor::new(evaluator);
+    run_study_with(store, lock, study_id, &mut executor, interrupt, observer)
+}
+
+/// Runs (or resumes) a study on the executor stored with it ([`ExecutorSettings::load`]: the
+/// local pool with the [`FlightEvaluator`] unless it was created for Slurm); `log` receives
+/// the executor's notes (e.g. submitted Slurm jobs).
+pub fn run_stored_study(
+    store: &mut Store,
+    lock: &RunnerLock,
+    study_id: i64,
+    interrupt: &AtomicBool,
+    observer: &mut (dyn FnMut(&Event) + Send),
+    log: Box<dyn FnMut(&str) + Send>,
+) -> Result<RunOutcome, StudyError> {
+    let study = store.study(study_id)?;
+    if study.state == StudyState::Finished {
+        return Ok(RunOutcome::Finished);
+    }
+    let config = study_config(&study)?;
+    match ExecutorSettings::load(store, study_id)? {
+        ExecutorSettings::Local => {
+            let evaluator = FlightEvaluator::new(&config)?;
+            run_study(store, lock, study_id, &evaluator, interrupt, observer)
+        }
+        ExecutorSettings::Slurm(settings) => {
+            let mut executor = match SlurmExecutor::new(&study, &config, settings, store.path()) {
+                Ok(e) => e,
+                Err(e) => {
+                    // Recorded like a run's own failure (a bad work directory, a missing worker).
+                    store.set_state(study_id, StudyState::Failed, Some(&e.to_string()))?;
+                    return Err(e);
+                }
+            };
+            executor.set_log(log);
+            run_study_with(store, lock, study_id, &mut executor, interrupt, observer)
+        }
+    }
+}
+
+/// Runs (or resumes) a study with `executor` computing its evaluations; otherwise like
+/// [`run_study`]. The results do not depend on the executor.
+pub fn run_study_with(
+    store: &mut Store,
+    lock: &RunnerLock,
+    study_id: i64,
+    executor: &mut dyn Executor,
     interrupt: &AtomicBool,
     observer: &mut (dyn FnMut(&Event) + Send),
 ) -> Result<RunOutcome, StudyError> {
@@ -151,7 +202,7 @@ pub fn run_study<E: Evaluator>(
     store.mark_running(study_id, std::process::id())?;
     let mut run = Run {
         store,
-        evaluator,
+        executor,
         study: study_id,
         config: &config,
         reps: &reps,
@@ -173,9 +224,9 @@ pub fn run_study<E: Evaluator>(
     Ok(outcome)
 }
 
-struct Run<'a, E> {
+struct Run<'a> {
     store: &'a mut Store,
-    evaluator: &'a E,
+    executor: &'a mut dyn Executor,
     study: i64,
     config: &'a StudyConfig,
     reps: &'a [Representative],
@@ -192,7 +243,7 @@ struct Member {
     evaluation_id: i64,
 }
 
-impl<E: Evaluator> Run<'_, E> {
+impl Run<'_> {
     fn run(&mut self) -> Result<RunOutcome, StudyError> {
         let total = self.config.total_evaluations();
         self.done = self.store.progress(self.study)?.evaluations;
@@ -344,7 +395,7 @@ impl<E: Evaluator> Run<'_, E> {
     }
 
     /// The evaluated members of one generation, in genome order: stored rows are reused,
-    /// missing ones evaluated in parallel and stored as each finishes. `None` when stopped
+    /// missing ones evaluated by the executor and stored as each finishes. `None` when stopped
     /// before the generation was complete.
     fn evaluate_generation(
         &mut self,
@@ -411,8 +462,8 @@ impl<E: Evaluator> Run<'_, E> {
         Ok(Some(members))
     }
 
-    /// Evaluates `missing` in parallel (rayon, on the current pool) while this thread's helper
-    /// stores each result as it arrives and watches for a stop.
+    /// Hands `missing` to the executor, which delivers each outcome to a [`Collector`] that
+    /// stores it at once.
     fn evaluate_missing(
         &mut self,
         generation: u64,
@@ -420,101 +471,109 @@ impl<E: Evaluator> Run<'_, E> {
         candidates: &[Candidate],
         genes_json: &[String],
     ) -> Result<Vec<(usize, EvaluationRow)>, StudyError> {
-        let study = self.study;
-        let halt = AtomicBool::new(false);
-        let (tx, rx) = mpsc::channel::<(usize, Outcome, f64)>();
-        let total = self.config.total_evaluations();
-        let interrupt = self.interrupt;
-        let evaluator = self.evaluator;
-        let store = &mut *self.store;
-        let observer = &mut *self.observer;
-        let done = &mut self.done;
-        let halt_ref = &halt;
-        let (evaluated, written) = std::thread::scope(|s| {
-            let writer = s.spawn(move || -> Result<Vec<(usize, EvaluationRow)>, StudyError> {
-                let mut stored = Vec::new();
-                let mut last_poll = Instant::now();
-                let result = loop {
-                    match rx.recv_timeout(STOP_POLL) {
-                        Ok((index, outcome, wall_s)) => {
-                            match store_outcome(
-                                store,
-                                study,
-                                generation,
-                                index,
-                                &candidates[index],
-                                &genes_json[index],
-                                outcome,
-                                wall_s,
-                            ) {
-                                Ok(row) => {
-                                    *done += 1;
-                                    observer(&Event::Evaluated {
-                                        generation,
-                                        index,
-                                        evaluation_id: row.id,
-                                        feasible: row.feasible,
-                                        wall_s,
-                                        evaluations_done: *done,
-                                        evaluations_total: total,
-                                    });
-                                    stored.push((index, row));
-                                }
-                                Err(e) => break Err(e),
-                            }
-                        }
-                        Err(mpsc::RecvTimeoutError::Timeout) => {}
-                        Err(mpsc::RecvTimeoutError::Disconnected) => break Ok(()),
-                    }
-                    if !halt_ref.load(Ordering::SeqCst) {
-                        let mut stop = interrupt.load(Ordering::SeqCst);
-                        if !stop && last_poll.elapsed() >= STOP_POLL {
-                            last_poll = Instant::now();
-                            match store.stop_requested(study) {
-                                Ok(s) => stop = s,
-                                Err(e) => break Err(e.into()),
-                            }
-                        }
-                        if stop {
-                            halt_ref.store(true, Ordering::SeqCst);
-                            observer(&Event::Stopping);
-                        }
-                    }
-                };
-                // On an error, stop starting evaluations; the running ones are dropped.
-                if result.is_err() {
-                    halt_ref.store(true, Ordering::SeqCst);
-                }
-                result.map(|()| stored)
-            });
-            let evaluated = catch_unwind(AssertUnwindSafe(|| {
-                missing.par_iter().for_each_with(tx, |tx, &index| {
-                    if halt_ref.load(Ordering::SeqCst) {
-                        return;
-                    }
-                    let started = Instant::now();
-                    let outcome = evaluator.evaluate(&candidates[index]);
-                    // A closed channel means the writer failed; its error is reported.
-                    let _ = tx.send((index, outcome, started.elapsed().as_secs_f64()));
-                })
-            }));
-            (evaluated, writer.join())
+        let mut collector = Collector {
+            store: &mut *self.store,
+            observer: &mut *self.observer,
+            interrupt: self.interrupt,
+            study: self.study,
+            generation,
+            total: self.config.total_evaluations(),
+            done: &mut self.done,
+            candidates,
+            genes_json,
+            missing: missing.iter().copied().collect(),
+            stored: Vec::new(),
+            last_poll: Instant::now(),
+            stopping: false,
+            interrupted: false,
+        };
+        let work = Work {
+            study: self.study,
+            generation,
+            missing,
+            candidates,
+        };
+        self.executor.evaluate(&work, &mut collector)?;
+        Ok(collector.stored)
+    }
+}
+
+/// The runner's [`Sink`]: stores each delivered outcome, reports it, and polls for a stop.
+struct Collector<'a> {
+    store: &'a mut Store,
+    observer: &'a mut (dyn FnMut(&Event) + Send),
+    interrupt: &'a AtomicBool,
+    study: i64,
+    generation: u64,
+    total: usize,
+    done: &'a mut usize,
+    candidates: &'a [Candidate],
+    genes_json: &'a [String],
+    /// Indices not delivered yet.
+    missing: BTreeSet<usize>,
+    stored: Vec<(usize, EvaluationRow)>,
+    last_poll: Instant,
+    stopping: bool,
+    /// The stop came from the interrupt, not the database flag.
+    interrupted: bool,
+}
+
+impl Sink for Collector<'_> {
+    fn deliver(&mut self, index: usize, outcome: Outcome, wall_s: f64) -> Result<(), StudyError> {
+        if !self.missing.remove(&index) {
+            return Ok(());
+        }
+        let row = store_outcome(
+            self.store,
+            self.study,
+            self.generation,
+            index,
+            &self.candidates[index],
+            &self.genes_json[index],
+            outcome,
+            wall_s,
+        )?;
+        *self.done += 1;
+        (self.observer)(&Event::Evaluated {
+            generation: self.generation,
+            index,
+            evaluation_id: row.id,
+            feasible: row.feasible,
+            wall_s,
+            evaluations_done: *self.done,
+            evaluations_total: self.total,
         });
-        if let Err(panic) = evaluated {
-            let message = panic
-                .downcast_ref::<String>()
-                .cloned()
-                .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
-                .unwrap_or_else(|| "unknown panic".into());
-            return Err(StudyError::Panicked { study, message });
+        self.stored.push((index, row));
+        Ok(())
+    }
+
+    fn is_missing(&self, index: usize) -> bool {
+        self.missing.contains(&index)
+    }
+
+    fn stop_requested(&mut self) -> Result<bool, StudyError> {
+        if self.stopping {
+            return Ok(true);
         }
-        match written {
-            Ok(result) => result,
-            Err(_) => Err(StudyError::Panicked {
-                study,
-                message: "the result writer panicked".into(),
-            }),
+        let mut stop = self.interrupt.load(Ordering::SeqCst);
+        self.interrupted = stop;
+        if !stop && self.last_poll.elapsed() >= STOP_POLL {
+            self.last_poll = Instant::now();
+            stop = self.store.stop_requested(self.study)?;
         }
+        if stop {
+            self.stopping = true;
+            (self.observer)(&Event::Stopping);
+        }
+        Ok(stop)
+    }
+
+    fn interrupted(&self) -> bool {
+        self.interrupted
+    }
+
+    fn store(&mut self) -> &mut Store {
+        self.store
     }
 }
 

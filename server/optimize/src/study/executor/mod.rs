@@ -1,0 +1,111 @@
+//! Where a generation's missing evaluations run: the local thread pool ([`local`], the
+//! default) or a Slurm cluster ([`slurm`]). An executor only computes outcomes and hands each
+//! one to the runner's [`Sink`] as soon as it has it; the runner checks and stores them the
+//! same way whichever executor produced them, so the choice never changes a study's results.
+
+pub mod batch;
+pub mod local;
+pub mod slurm;
+
+use jc_store::{ExecutorRow, Store};
+use serde::{Deserialize, Serialize};
+
+use crate::study::error::StudyError;
+use crate::study::evaluator::{Candidate, Outcome};
+
+pub use local::LocalExecutor;
+pub use slurm::{SlurmExecutor, SlurmSettings};
+
+/// The evaluations one generation still needs.
+#[derive(Debug, Clone, Copy)]
+pub struct Work<'a> {
+    pub study: i64,
+    pub generation: u64,
+    /// Indices (within the generation) without a stored evaluation, ascending.
+    pub missing: &'a [usize],
+    /// Every candidate of the generation, by index.
+    pub candidates: &'a [Candidate],
+}
+
+/// The runner's side of an executor: stores outcomes, says when to stop.
+pub trait Sink: Send {
+    /// Checks and stores the outcome of evaluation `index` at once; an index that is not
+    /// missing (stored earlier, or delivered twice) is ignored, so nothing is stored twice.
+    fn deliver(&mut self, index: usize, outcome: Outcome, wall_s: f64) -> Result<(), StudyError>;
+    /// Whether evaluation `index` still has to be delivered.
+    fn is_missing(&self, index: usize) -> bool;
+    /// Whether the study should stop (Ctrl-C or its database stop flag); once true, stays true.
+    fn stop_requested(&mut self) -> Result<bool, StudyError>;
+    /// Whether the stop comes from the interrupt (Ctrl-C, a server shutting down: the runner
+    /// goes away and the study is resumed later) rather than from the stop flag (the user
+    /// stops the study). Remote work may be left running in the first case, to be picked up
+    /// on resume; in the second it is cancelled.
+    fn interrupted(&self) -> bool;
+    /// The study database, for an executor's own records (e.g. Slurm job ids).
+    fn store(&mut self) -> &mut Store;
+}
+
+/// Runs evaluations somewhere.
+pub trait Executor {
+    /// Evaluates `work.missing`, delivering each outcome to `sink` as soon as it is known.
+    /// Returns when all are delivered, or earlier (some undelivered) when the sink asks to stop.
+    fn evaluate(&mut self, work: &Work<'_>, sink: &mut dyn Sink) -> Result<(), StudyError>;
+}
+
+/// The executor a study runs on, stored with the study (not in its configuration: it does
+/// not take part in the results), so that a resume uses the same one.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ExecutorSettings {
+    /// The local thread pool.
+    #[default]
+    Local,
+    /// Job arrays on a Slurm cluster.
+    Slurm(SlurmSettings),
+}
+
+impl ExecutorSettings {
+    /// `local` or `slurm`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::Local => "local",
+            Self::Slurm(_) => "slurm",
+        }
+    }
+
+    /// The executor stored with a study (the local pool when none is).
+    pub fn load(store: &Store, study: i64) -> Result<Self, StudyError> {
+        let Some(row) = store.executor(study)? else {
+            return Ok(Self::Local);
+        };
+        let what = || format!("study {study} executor settings");
+        match row.kind.as_str() {
+            "local" => Ok(Self::Local),
+            "slurm" => Ok(Self::Slurm(
+                serde_json::from_str(&row.settings_json).map_err(StudyError::json(what()))?,
+            )),
+            other => Err(StudyError::Inconsistent {
+                study,
+                reason: format!("unknown executor '{other}'"),
+            }),
+        }
+    }
+
+    /// Stores these settings with a study.
+    pub fn save(&self, store: &Store, study: i64) -> Result<(), StudyError> {
+        let settings_json = match self {
+            Self::Local => "{}".to_string(),
+            Self::Slurm(s) => {
+                serde_json::to_string(s).map_err(StudyError::json("Slurm settings"))?
+            }
+        };
+        store.set_executor(
+            study,
+            &ExecutorRow {
+                kind: self.kind().into(),
+                settings_json,
+            },
+        )?;
+        Ok(())
+    }
+}

@@ -1,0 +1,441 @@
+//! Studies: list, create, show, stop, resume, delete.
+
+use std::sync::Arc;
+
+use axum::Json;
+use axum::extract::{Path, State};
+use axum::http::{StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use jc_flight::evaluate::QpBackend;
+use jc_flight::trajectory::BUILTIN_TRACKS;
+use jc_model::DesignParams;
+use jc_optimize::study::runner::{representatives, study_config};
+use jc_optimize::study::{Overrides, Preset, StudyConfig, create_study};
+use jc_store::{Store, StoreOptions, StudyRow, StudyState};
+use serde::Serialize;
+use serde_json::{Map, Value};
+
+use crate::api::executors::{EXECUTOR_KEYS, ExecutorView, executor_view, parse_executor};
+use crate::api::{JsonObject, parse_id};
+use crate::error::{ApiError, blocking};
+use crate::manager::{Managed, Manager};
+use crate::state::AppState;
+
+/// Most designs a study may sample: the DoE is held in memory while a study is created
+/// (the paper samples 5,000).
+pub const MAX_DESIGN_COUNT: usize = 100_000;
+/// Largest population a study may have (the paper's largest is 100).
+pub const MAX_POPULATION: usize = 1_000;
+/// Most generations a study may have (the paper runs 60).
+pub const MAX_GENERATIONS: usize = 1_000;
+/// Longest study name.
+pub const MAX_NAME_CHARS: usize = 200;
+
+/// The keys `POST /api/studies` accepts.
+pub const CREATE_KEYS: [&str; 10] = [
+    "preset",
+    "k",
+    "population",
+    "generations",
+    "design_count",
+    "track",
+    "seed",
+    "mpc_period_ms",
+    "name",
+    "qp",
+];
+
+/// One study in the list (and the head of its detail).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StudyItem {
+    pub id: i64,
+    pub name: String,
+    pub preset: String,
+    pub state: StudyState,
+    pub created_at: String,
+    pub updated_at: String,
+    pub seed: u64,
+    /// Clusters (representative designs); `None` if the stored configuration is unreadable.
+    pub k: Option<usize>,
+    pub design_count: Option<usize>,
+    /// `gates`, `short` or the track file the study was created with.
+    pub track: Option<String>,
+    pub population: usize,
+    /// Generations after the initial population.
+    pub generations: usize,
+    pub evaluations_done: usize,
+    pub evaluations_total: usize,
+    /// Closed generations, counting the initial population (of `generations + 1`).
+    pub generations_closed: usize,
+    /// The last closed generation (0 = the initial population).
+    pub generation_done: Option<u64>,
+    /// Hypervolume of the last closed generation.
+    pub hypervolume: Option<f64>,
+    pub error: Option<String>,
+    /// Seconds to finish at this run's pace (running studies only).
+    pub eta_s: Option<f64>,
+    pub stop_requested: bool,
+    /// 0 = next to start (queued studies only).
+    pub queue_position: Option<usize>,
+}
+
+/// One study in full: the list item's fields, except that `generations` is the list of closed
+/// generations and the planned number moves to `generations_planned`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StudyDetail {
+    pub item: StudyItem,
+    /// The stored configuration.
+    pub config: Value,
+    pub generations: Vec<GenerationItem>,
+    /// Hypervolume reference point, once fixed.
+    pub reference_point: Option<ReferencePoint>,
+    pub representatives: Vec<RepresentativeItem>,
+    /// Where its evaluations run (with the Slurm job and task states).
+    pub executor: ExecutorView,
+}
+
+impl Serialize for StudyDetail {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::Error;
+        let mut map = match serde_json::to_value(&self.item).map_err(S::Error::custom)? {
+            Value::Object(map) => map,
+            _ => return Err(S::Error::custom("a study item is a JSON object")),
+        };
+        map.insert("generations_planned".into(), self.item.generations.into());
+        let mut put = |key: &str, value: Result<Value, serde_json::Error>| {
+            value
+                .map(|v| map.insert(key.into(), v))
+                .map_err(S::Error::custom)
+        };
+        put("generations", serde_json::to_value(&self.generations))?;
+        put("config", Ok(self.config.clone()))?;
+        put(
+            "reference_point",
+            serde_json::to_value(self.reference_point),
+        )?;
+        put(
+            "representatives",
+            serde_json::to_value(&self.representatives),
+        )?;
+        put("executor", serde_json::to_value(&self.executor))?;
+        Value::Object(map).serialize(serializer)
+    }
+}
+
+/// A closed generation.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GenerationItem {
+    pub generation: u64,
+    pub hypervolume: f64,
+    pub front_size: usize,
+    pub closed_at: String,
+}
+
+/// The hypervolume reference point.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ReferencePoint {
+    pub mse_total_m2: f64,
+    pub energy_j: f64,
+}
+
+/// A representative design (what gene 0 = `cluster` stands for).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RepresentativeItem {
+    pub cluster: usize,
+    pub design_id: u32,
+    /// Designs in the cluster.
+    pub cluster_size: usize,
+    /// The 8 parameters (increments, deg and mm as in the paper's Table III).
+    pub params: DesignParams,
+}
+
+/// Opens the database read-only for a request.
+pub fn read_store(state: &AppState) -> Result<Store, ApiError> {
+    Ok(Store::open_read_only(&state.db_path)?)
+}
+
+/// The list item of a stored study.
+pub fn study_item(
+    store: &Store,
+    study: &StudyRow,
+    managed: &Managed,
+) -> Result<StudyItem, ApiError> {
+    let progress = store.progress(study.id)?;
+    let config: Option<StudyConfig> = serde_json::from_str(&study.config_json).ok();
+    Ok(StudyItem {
+        id: study.id,
+        name: study.name.clone(),
+        preset: study.preset.clone(),
+        state: study.state,
+        created_at: study.created_at.clone(),
+        updated_at: study.updated_at.clone(),
+        seed: study.seed,
+        k: config.as_ref().map(|c| c.clustering.k),
+        design_count: config.as_ref().map(|c| c.doe.count),
+        track: config.as_ref().map(|c| c.track_source.clone()),
+        population: study.population_size,
+        generations: study.generations,
+        evaluations_done: progress.evaluations,
+        evaluations_total: study.total_evaluations(),
+        generations_closed: progress.generations_closed,
+        generation_done: progress.generations_closed.checked_sub(1).map(|g| g as u64),
+        hypervolume: progress.hypervolume,
+        error: study.error.clone(),
+        eta_s: managed.eta_s,
+        stop_requested: managed.stop_requested
+            || (study.stop_requested && study.state == StudyState::Running),
+        queue_position: managed.queue_position,
+    })
+}
+
+/// `GET /api/studies`: every study, oldest first.
+pub async fn list(State(state): State<Arc<AppState>>) -> Result<Json<Vec<StudyItem>>, ApiError> {
+    blocking(move || {
+        let store = read_store(&state)?;
+        let items = store
+            .studies()?
+            .iter()
+            .map(|s| study_item(&store, s, &state.manager.managed(s.id)))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Json(items))
+    })
+    .await
+}
+
+/// `GET /api/studies/{id}`.
+pub async fn detail(
+    State(state): State<Arc<AppState>>,
+    Path(id): Path<String>,
+) -> Result<Json<StudyDetail>, ApiError> {
+    let id = parse_id(&id, "id")?;
+    blocking(move || {
+        let store = read_store(&state)?;
+        let study = store.study(id)?;
+        let item = study_item(&store, &study, &state.manager.managed(id))?;
+        let config = study_config(&study)?;
+        let reps = representatives(&store, &study)?;
+        Ok(Json(StudyDetail {
+            item,
+            config: serde_json::to_value(&config)
+                .map_err(|e| ApiError::internal(format!("study {id} configuration: {e}")))?,
+            generations: store
+                .generations(id)?
+                .into_iter()
+                .map(|g| GenerationItem {
+                    generation: g.generation,
+                    hypervolume: g.hypervolume,
+                    front_size: g.front_size,
+                    closed_at: g.closed_at,
+                })
+                .collect(),
+            reference_point: study.reference_point.map(|[m, e]| ReferencePoint {
+                mse_total_m2: m,
+                energy_j: e,
+            }),
+            representatives: reps
+                .into_iter()
+                .map(|r| RepresentativeItem {
+                    cluster: r.cluster,
+                    design_id: r.design_id,
+                    cluster_size: r.cluster_size,
+                    params: r.params,
+                })
+                .collect(),
+            executor: executor_view(&store, id)?,
+        }))
+    })
+    .await
+}
+
+/// The overrides of a `POST /api/studies` body, each key checked for its type and range.
+pub fn parse_create(body: &Map<String, Value>) -> Result<(Preset, Overrides), ApiError> {
+    if let Some(key) = body
+        .keys()
+        .find(|k| !CREATE_KEYS.contains(&k.as_str()) && !EXECUTOR_KEYS.contains(&k.as_str()))
+    {
+        return Err(ApiError::bad_request(format!(
+            "unknown key '{key}' (expected {}, {})",
+            CREATE_KEYS.join(", "),
+            EXECUTOR_KEYS.join(", ")
+        ))
+        .field(key.clone()));
+    }
+    // JSON null means "not given", like a missing key.
+    let get = |key: &str| body.get(key).filter(|v| !v.is_null());
+    let preset = match get("preset") {
+        None => {
+            return Err(ApiError::invalid(
+                "preset",
+                "preset is required (paper-50, paper-100 or paper-250)",
+            ));
+        }
+        Some(Value::String(s)) => s.parse::<Preset>()?,
+        Some(_) => {
+            return Err(ApiError::invalid(
+                "preset",
+                "preset must be a string (paper-50, paper-100 or paper-250)",
+            ));
+        }
+    };
+    let count = |key: &'static str, max: usize| -> Result<Option<usize>, ApiError> {
+        let Some(v) = get(key) else { return Ok(None) };
+        let n = v.as_u64().ok_or_else(|| {
+            ApiError::invalid(
+                key,
+                format!("{key} must be a non-negative integer, not {v}"),
+            )
+        })?;
+        if n > max as u64 {
+            return Err(ApiError::invalid(
+                key,
+                format!("{key} = {n}: at most {max}"),
+            ));
+        }
+        Ok(Some(n as usize))
+    };
+    let string = |key: &'static str| -> Result<Option<String>, ApiError> {
+        match get(key) {
+            None => Ok(None),
+            Some(Value::String(s)) => Ok(Some(s.clone())),
+            Some(v) => Err(ApiError::invalid(
+                key,
+                format!("{key} must be a string, not {v}"),
+            )),
+        }
+    };
+    let track = string("track")?;
+    if let Some(t) = &track
+        && !BUILTIN_TRACKS.contains(&t.as_str())
+    {
+        // Track files are a command-line feature: the server never reads paths sent to it.
+        return Err(ApiError::invalid(
+            "track",
+            format!(
+                "unknown track '{t}' (expected {})",
+                BUILTIN_TRACKS.join(" or ")
+            ),
+        ));
+    }
+    let name = string("name")?.map(|n| n.trim().to_string());
+    if let Some(n) = &name {
+        if n.is_empty() {
+            return Err(ApiError::invalid("name", "name must not be empty"));
+        }
+        if n.chars().count() > MAX_NAME_CHARS {
+            return Err(ApiError::invalid(
+                "name",
+                format!("name is longer than {MAX_NAME_CHARS} characters"),
+            ));
+        }
+    }
+    let seed = match get("seed") {
+        None => None,
+        Some(v) => Some(v.as_u64().ok_or_else(|| {
+            ApiError::invalid(
+                "seed",
+                format!("seed must be a non-negative integer, not {v}"),
+            )
+        })?),
+    };
+    let mpc_period_s = match get("mpc_period_ms") {
+        None => None,
+        Some(v) => {
+            let ms = v
+                .as_f64()
+                .filter(|ms| ms.is_finite() && *ms > 0.0)
+                .ok_or_else(|| {
+                    ApiError::invalid(
+                        "mpc_period_ms",
+                        format!("mpc_period_ms must be a positive number, not {v}"),
+                    )
+                })?;
+            Some(ms / 1000.0)
+        }
+    };
+    let qp_backend = match string("qp")? {
+        None => None,
+        Some(q) => Some(match q.as_str() {
+            "fast" => QpBackend::Fast,
+            "clarabel" => QpBackend::Clarabel,
+            _ => {
+                return Err(ApiError::invalid(
+                    "qp",
+                    format!("qp = '{q}': unknown QP backend (expected fast or clarabel)"),
+                ));
+            }
+        }),
+    };
+    let overrides = Overrides {
+        name,
+        k: count("k", MAX_DESIGN_COUNT)?,
+        population: count("population", MAX_POPULATION)?,
+        generations: count("generations", MAX_GENERATIONS)?,
+        design_count: count("design_count", MAX_DESIGN_COUNT)?,
+        track,
+        seed,
+        mpc_period_s,
+        qp_backend,
+    };
+    Ok((preset, overrides))
+}
+
+/// `POST /api/studies`: validates, samples and clusters the designs (on a blocking thread:
+/// ~1–2 s for 5,000), records the study and queues it. 201 `{"id", "state"}`.
+pub async fn create(
+    State(state): State<Arc<AppState>>,
+    JsonObject(body): JsonObject,
+) -> Result<Response, ApiError> {
+    let (preset, overrides) = parse_create(&body)?;
+    let executor = parse_executor(&body)?;
+    let id = blocking(move || {
+        let config = StudyConfig::from_preset(preset, &overrides)?;
+        let mut store = Store::open_writable(&state.db_path, false, StoreOptions::default())?;
+        let id = create_study(&mut store, &config)?;
+        executor.save(&store, id)?;
+        state.manager.enqueue(id)?;
+        Ok(id)
+    })
+    .await?;
+    Ok((
+        StatusCode::CREATED,
+        [(header::LOCATION, format!("/api/studies/{id}"))],
+        Json(serde_json::json!({ "id": id, "state": StudyState::Queued })),
+    )
+        .into_response())
+}
+
+fn state_reply(event: crate::manager::StateEvent) -> Response {
+    (StatusCode::ACCEPTED, Json(event)).into_response()
+}
+
+/// `POST /api/studies/{id}/stop`: 202 with the state right after the request (a running
+/// study stays `running` with `stop_requested` until its running evaluations finish).
+pub async fn stop(
+    State(state): State<Arc<AppState>>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let id = parse_id(&id, "id")?;
+    let manager: Arc<Manager> = Arc::clone(&state.manager);
+    Ok(state_reply(blocking(move || manager.stop(id)).await?))
+}
+
+/// `POST /api/studies/{id}/resume`: 202, the study is queued again.
+pub async fn resume(
+    State(state): State<Arc<AppState>>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let id = parse_id(&id, "id")?;
+    let manager: Arc<Manager> = Arc::clone(&state.manager);
+    Ok(state_reply(blocking(move || manager.resume(id)).await?))
+}
+
+/// `DELETE /api/studies/{id}`: 204; a running study is stopped first.
+pub async fn delete(
+    State(state): State<Arc<AppState>>,
+    Path(id): Path<String>,
+) -> Result<StatusCode, ApiError> {
+    let id = parse_id(&id, "id")?;
+    let manager: Arc<Manager> = Arc::clone(&state.manager);
+    blocking(move || manager.delete(id)).await?;
+    Ok(StatusCode::NO_CONTENT)
+}

@@ -1,0 +1,123 @@
+//! The API's error type: every failure becomes `{"error": "...", "field": ...}` with a status.
+
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use jc_optimize::study::StudyError;
+use jc_store::StoreError;
+
+/// An API failure: the HTTP status, a message for people and the offending input, if any.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ApiError {
+    /// HTTP status (4xx for the client's mistakes, 5xx for the server's).
+    pub status: StatusCode,
+    /// What went wrong, in words.
+    pub message: String,
+    /// The request key, query parameter or header at fault.
+    pub field: Option<String>,
+}
+
+impl ApiError {
+    /// An error with a status and a message, no field.
+    pub fn new(status: StatusCode, message: impl Into<String>) -> Self {
+        Self {
+            status,
+            message: message.into(),
+            field: None,
+        }
+    }
+
+    /// Names the input at fault.
+    pub fn field(mut self, field: impl Into<String>) -> Self {
+        self.field = Some(field.into());
+        self
+    }
+
+    /// 400: the request cannot be understood (malformed JSON, unknown key, bad query).
+    pub fn bad_request(message: impl Into<String>) -> Self {
+        Self::new(StatusCode::BAD_REQUEST, message)
+    }
+
+    /// 422: well-formed but invalid input.
+    pub fn invalid(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self::new(StatusCode::UNPROCESSABLE_ENTITY, message).field(field)
+    }
+
+    /// 404.
+    pub fn not_found(message: impl Into<String>) -> Self {
+        Self::new(StatusCode::NOT_FOUND, message)
+    }
+
+    /// 409: the request does not fit the resource's current state.
+    pub fn conflict(message: impl Into<String>) -> Self {
+        Self::new(StatusCode::CONFLICT, message)
+    }
+
+    /// 500: the server failed.
+    pub fn internal(message: impl Into<String>) -> Self {
+        Self::new(StatusCode::INTERNAL_SERVER_ERROR, message)
+    }
+}
+
+impl std::fmt::Display for ApiError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} {}", self.status.as_u16(), self.message)?;
+        if let Some(field) = &self.field {
+            write!(f, " (field {field})")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for ApiError {}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let body = serde_json::json!({ "error": self.message, "field": self.field });
+        (self.status, axum::Json(body)).into_response()
+    }
+}
+
+impl From<StoreError> for ApiError {
+    fn from(e: StoreError) -> Self {
+        match &e {
+            StoreError::UnknownStudy { id, .. } => {
+                Self::not_found(format!("no study with id {id}"))
+            }
+            StoreError::UnknownEvaluation { id, .. } => {
+                Self::not_found(format!("no evaluation with id {id}"))
+            }
+            // Busy database: the client may retry.
+            StoreError::Locked { .. } => Self::new(StatusCode::SERVICE_UNAVAILABLE, e.to_string()),
+            _ => Self::internal(e.to_string()),
+        }
+    }
+}
+
+impl From<StudyError> for ApiError {
+    fn from(e: StudyError) -> Self {
+        match e {
+            StudyError::Preset(_) => Self::invalid("preset", e.to_string()),
+            StudyError::Setting { field, .. } => Self::invalid(field, e.to_string()),
+            StudyError::Track(_) => Self::invalid("track", e.to_string()),
+            StudyError::Store(s) => s.into(),
+            other => Self::internal(other.to_string()),
+        }
+    }
+}
+
+/// A blocking task that panicked or was cancelled.
+impl From<tokio::task::JoinError> for ApiError {
+    fn from(e: tokio::task::JoinError) -> Self {
+        Self::internal(format!("a server task failed: {e}"))
+    }
+}
+
+/// Runs blocking work (SQLite, sampling, flights) on tokio's blocking pool, never on the
+/// async runtime's worker threads.
+pub async fn blocking<T, F>(f: F) -> Result<T, ApiError>
+where
+    F: FnOnce() -> Result<T, ApiError> + Send + 'static,
+    T: Send + 'static,
+{
+    tokio::task::spawn_blocking(f).await?
+}

@@ -1,0 +1,96 @@
+//! The dashboard in a real browser: runs `tests/browser/dashboard.mjs` (Node + playwright-core
+//! driving Debian's Chromium) against this build's `jetcodesign serve`. It needs the assets of
+//! `scripts/setup-assets.sh` and `/usr/bin/chromium`; without them the test fails under CI
+//! (`CI=true`) and says it is skipped elsewhere. Screenshots land in `artifacts/browser/`.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn chromium() -> PathBuf {
+    std::env::var_os("CHROMIUM")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("/usr/bin/chromium"))
+}
+
+/// What the browser test needs that is not there, each with how to get it.
+fn missing_prerequisites() -> Vec<String> {
+    let mut missing = Vec::new();
+    let node = Command::new("node").arg("--version").output();
+    if !node.is_ok_and(|o| o.status.success()) {
+        missing.push("node (apt-get install nodejs npm)".to_string());
+    }
+    if !chromium().is_file() {
+        missing.push(format!(
+            "{} (apt-get install chromium)",
+            chromium().display()
+        ));
+    }
+    let root = repo();
+    for (file, how) in [
+        (
+            "web/node_modules/playwright-core/package.json",
+            "scripts/setup-assets.sh",
+        ),
+        ("static/vendor/plotly.min.js", "scripts/setup-assets.sh"),
+        ("static/vendor/meshcat.min.js", "scripts/setup-assets.sh"),
+    ] {
+        if !root.join(file).is_file() {
+            missing.push(format!("{file} ({how})"));
+        }
+    }
+    missing
+}
+
+/// Page scripts in `static/app/` that differ from their source in `web/src/`: a stale copy
+/// would test old code.
+fn stale_assets(root: &Path) -> Vec<String> {
+    let src = root.join("web/src");
+    let Ok(entries) = std::fs::read_dir(&src) else {
+        return vec!["web/src is unreadable".into()];
+    };
+    entries
+        .flatten()
+        .filter(|e| e.path().is_file())
+        .filter(|e| {
+            let copy = root.join("static/app").join(e.file_name());
+            std::fs::read(e.path()).ok() != std::fs::read(copy).ok()
+        })
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect()
+}
+
+#[test]
+fn dashboard_in_chromium() {
+    let ci = std::env::var("CI").is_ok_and(|v| v == "true" || v == "1");
+    let missing = missing_prerequisites();
+    if !missing.is_empty() {
+        let message = format!("browser test needs: {}", missing.join(", "));
+        if ci {
+            panic!("{message}");
+        }
+        eprintln!("SKIPPED (not under CI) dashboard_in_chromium: {message}");
+        return;
+    }
+    let root = repo();
+    let stale = stale_assets(&root);
+    assert!(
+        stale.is_empty(),
+        "static/app is out of date with web/src ({}): run scripts/setup-assets.sh",
+        stale.join(", ")
+    );
+    let status = Command::new("node")
+        .arg(root.join("tests/browser/dashboard.mjs"))
+        .arg(env!("CARGO_BIN_EXE_jetcodesign"))
+        .current_dir(&root)
+        .env("CHROMIUM", chromium())
+        .status()
+        .expect("node runs");
+    assert!(
+        status.success(),
+        "the browser test failed ({status}); see its output above and artifacts/browser/"
+    );
+}

@@ -1,0 +1,315 @@
+// Browser test of the dashboard: a real `jetcodesign serve` on a fresh database, driven by
+// Debian's Chromium (headless, through playwright-core).
+//
+//   node tests/browser/dashboard.mjs PATH/TO/jetcodesign
+//
+// Run by tests/browser.rs (so `cargo test` covers it). Checks the form's field-level
+// validation, starts a small study from the form, waits for points in the Pareto plot, clicks
+// one, checks the meshcat canvas shows the scene (pixels that change when the robot is
+// hidden), checks the time series, stops a running study and deletes it from the list page.
+// Screenshots go to artifacts/browser/. The last line is "N passed, N failed"; the exit code
+// is non-zero on any failure.
+import { spawn } from 'node:child_process';
+import { mkdirSync, mkdtempSync, rmSync } from 'node:fs';
+import { createRequire } from 'node:module';
+import { tmpdir } from 'node:os';
+import { dirname, join, resolve } from 'node:path';
+import { fileURLToPath } from 'node:url';
+
+const repo = resolve(dirname(fileURLToPath(import.meta.url)), '../..');
+// playwright-core is installed in web/ (web/package-lock.json) by scripts/setup-assets.sh.
+const require = createRequire(join(repo, 'web', 'package.json'));
+const { chromium } = require('playwright-core');
+
+export const CHROMIUM = process.env.CHROMIUM ?? '/usr/bin/chromium';
+const CHROMIUM_ARGS = [
+  '--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+  '--disable-background-networking', '--disable-component-update', '--disable-sync',
+];
+const ARTIFACTS = join(repo, 'artifacts', 'browser');
+const TOTAL_TIMEOUT_MS = 6 * 60 * 1000;
+
+const binary = process.argv[2];
+if (!binary) {
+  console.error('usage: node tests/browser/dashboard.mjs PATH/TO/jetcodesign');
+  process.exit(2);
+}
+
+/** The server process, so a timeout can end it too. */
+let server = null;
+let passed = 0;
+let failed = 0;
+/** One named check: prints ok/FAIL with the detail. */
+function check(name, ok, detail = '') {
+  if (ok) passed += 1;
+  else failed += 1;
+  console.log(`${ok ? 'ok  ' : 'FAIL'} ${name}${detail ? `: ${detail}` : ''}`);
+  return ok;
+}
+
+/** Starts the server on a free port; resolves with {child, url} once it prints its URL. */
+function startServer(db) {
+  return new Promise((resolveStart, reject) => {
+    const child = spawn(binary, ['serve', '--port', '0', '--db', db], {
+      cwd: repo, stdio: ['ignore', 'pipe', 'pipe'], env: { ...process.env, RUST_BACKTRACE: '1' },
+    });
+    let output = '';
+    const timer = setTimeout(() => reject(new Error(`server printed no URL in 60 s:\n${output}`)), 60000);
+    const onData = (chunk) => {
+      output += chunk;
+      process.stdout.write(`[serve] ${chunk}`);
+      const m = output.match(/http:\/\/127\.0\.0\.1:(\d+)\/?/);
+      if (m && Number(m[1]) > 0) {
+        clearTimeout(timer);
+        resolveStart({ child, url: `http://127.0.0.1:${m[1]}` });
+      }
+    };
+    child.stdout.on('data', onData);
+    child.stderr.on('data', onData);
+    child.on('exit', (code) => {
+      clearTimeout(timer);
+      reject(new Error(`server exited with ${code} before serving:\n${output}`));
+    });
+  });
+}
+
+/** Distinct colours and the share of pixels that differ between two PNG screenshots. */
+async function pixelStats(page, pngA, pngB) {
+  return page.evaluate(async ([a, b]) => {
+    const decode = async (b64) => {
+      const img = new Image();
+      img.src = `data:image/png;base64,${b64}`;
+      await img.decode();
+      const c = document.createElement('canvas');
+      c.width = img.width;
+      c.height = img.height;
+      const ctx = c.getContext('2d');
+      ctx.drawImage(img, 0, 0);
+      return ctx.getImageData(0, 0, c.width, c.height).data;
+    };
+    const da = await decode(a);
+    const colours = new Set();
+    for (let i = 0; i < da.length; i += 4) colours.add((da[i] << 16) | (da[i + 1] << 8) | da[i + 2]);
+    let changed = 0;
+    if (b) {
+      const db = await decode(b);
+      for (let i = 0; i < Math.min(da.length, db.length); i += 4) {
+        const d = Math.abs(da[i] - db[i]) + Math.abs(da[i + 1] - db[i + 1]) + Math.abs(da[i + 2] - db[i + 2]);
+        if (d > 24) changed += 1;
+      }
+    }
+    return { pixels: da.length / 4, distinct: colours.size, changed };
+  }, [pngA.toString('base64'), pngB ? pngB.toString('base64') : null]);
+}
+
+/** Fills the new-study form; `values` maps field names to text. */
+async function fillForm(page, values) {
+  await page.selectOption('#f-preset', values.preset);
+  await page.selectOption('#f-track', values.track);
+  for (const [name, value] of Object.entries(values)) {
+    if (name === 'preset' || name === 'track') continue;
+    await page.fill(`#new-study [name="${name}"]`, String(value));
+  }
+}
+
+/** Points drawn in the Pareto plot: feasible (trace 0) and infeasible (trace 2). */
+async function paretoCounts(page) {
+  return page.evaluate(() => {
+    const gd = document.getElementById('pareto-plot');
+    if (!gd?.data) return { feasible: 0, infeasible: 0 };
+    return { feasible: gd.data[0].x.length, infeasible: gd.data[2].x.length };
+  });
+}
+
+async function run() {
+  // Only this run's screenshots: a failed step must not leave an older run's picture in its place.
+  rmSync(ARTIFACTS, { recursive: true, force: true });
+  mkdirSync(ARTIFACTS, { recursive: true });
+  const work = mkdtempSync(join(tmpdir(), 'jc-browser-'));
+  const { child, url } = await startServer(join(work, 'studies.db'));
+  server = child;
+  let context;
+  try {
+    context = await chromium.launchPersistentContext(join(work, 'profile'), {
+      executablePath: CHROMIUM, headless: true, args: CHROMIUM_ARGS,
+      viewport: { width: 1600, height: 1000 },
+    });
+    const page = context.pages()[0] ?? await context.newPage();
+    const errors = [];
+    page.on('pageerror', (e) => errors.push(e.message));
+    // The form's validation step answers 422 on purpose; any other console error counts.
+    page.on('console', (m) => {
+      if (m.type() === 'error' && !/status of 422/.test(m.text())) errors.push(m.text());
+    });
+    page.on('dialog', (d) => d.accept());
+    page.setDefaultTimeout(30000);
+
+    // 1. The list page and the form's field-level validation (population must be even).
+    await page.goto(`${url}/`);
+    await page.waitForSelector('#studies tbody tr');
+    check('studies page lists no study on a fresh database',
+      (await page.textContent('#studies tbody')).includes('No studies yet'));
+    const study = { preset: 'paper-50', k: 3, population: 3, generations: 1, design_count: 50, track: 'short' };
+    await fillForm(page, study);
+    await page.click('#create-study');
+    await page.waitForFunction(() => document.querySelector('.field-error[data-for="population"]').textContent !== '');
+    const popError = await page.textContent('.field-error[data-for="population"]');
+    check('a bad population is reported next to its field', /even/.test(popError), JSON.stringify(popError));
+    await page.screenshot({ path: join(ARTIFACTS, '1-form-error.png'), fullPage: true });
+
+    // 2. Start the small study from the form; the page moves to the study.
+    await page.fill('#new-study [name="population"]', '4');
+    await Promise.all([page.waitForURL(/\/studies\/\d+$/), page.click('#create-study')]);
+    const studyId = Number(page.url().match(/\/studies\/(\d+)$/)[1]);
+    check('the form opens the new study page', studyId > 0, page.url());
+
+    // 3. Points arrive in the Pareto plot over the WebSocket.
+    await page.waitForFunction(() => {
+      const gd = document.getElementById('pareto-plot');
+      return gd?.data && gd.data[0].x.length + gd.data[2].x.length > 0;
+    }, null, { timeout: 120000 });
+    const counts = await paretoCounts(page);
+    check('the Pareto plot shows points', counts.feasible + counts.infeasible > 0, JSON.stringify(counts));
+    // Let the 8 evaluations of the study finish, so every plot has its data.
+    await page.waitForFunction(() => document.getElementById('state-badge').textContent === 'finished', null, { timeout: 180000 });
+    await page.waitForTimeout(800);
+    const final = await paretoCounts(page);
+    check('all 8 evaluations of the finished study are plotted', final.feasible + final.infeasible === 8, JSON.stringify(final));
+    const hv = await page.evaluate(() => document.getElementById('hv-plot').data[0].x.length);
+    check('the hypervolume curve has both generations', hv === 2, `${hv} points`);
+    const views = await page.evaluate(() => ({
+      parcoords: document.getElementById('parcoords-plot').data?.[0]?.dimensions?.length ?? 0,
+      designFronts: document.getElementById('design-fronts-plot').data.length,
+      overlay: document.getElementById('overlay-plot').data.length,
+      frontRows: document.querySelectorAll('#front-table tbody tr[data-eval]').length,
+    }));
+    if (final.feasible > 0) {
+      check('parallel coordinates span 8 parameters, 8 weights and 2 objectives', views.parcoords === 18, `${views.parcoords} axes`);
+      check('the front designs are drawn with the overall front', views.designFronts >= 2, `${views.designFronts} traces`);
+      check('the front table lists the front', views.frontRows >= 1, `${views.frontRows} rows`);
+    }
+    check('the overlay shows this study\'s front', views.overlay === 1, `${views.overlay} series`);
+    // Generation playback: at generation 0 only the initial population (4 flights) is shown.
+    await page.$eval('#gen-slider', (el) => { el.value = '0'; el.dispatchEvent(new Event('input')); });
+    const gen0 = await paretoCounts(page);
+    check('the generation slider shows the initial population alone', gen0.feasible + gen0.infeasible === 4, JSON.stringify(gen0));
+    await page.$eval('#gen-slider', (el) => { el.value = el.max; el.dispatchEvent(new Event('input')); });
+    await page.screenshot({ path: join(ARTIFACTS, '2-study.png'), fullPage: true });
+
+    // 4. Click a point: the detail panel, the replay and its time series.
+    const trace = final.feasible > 0 ? '.subplot.xy .scatterlayer .trace:first-of-type'
+      : '.subplot.x2y2 .scatterlayer .trace';
+    const point = page.locator(`#pareto-plot ${trace} path.point`).first();
+    const box = await point.boundingBox();
+    await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+    await page.waitForTimeout(200);
+    await page.mouse.click(box.x + box.width / 2, box.y + box.height / 2);
+    await page.waitForSelector('#detail-body:not([hidden])');
+    const title = await page.textContent('#detail-title');
+    check('clicking a point opens its detail', /Evaluation \d+ · design \d+/.test(title), title);
+    await page.waitForFunction(() => document.querySelectorAll('#detail-params tr').length >= 8);
+    const paramsText = await page.textContent('#detail-params');
+    check('the detail lists the Table III parameters', paramsText.includes('Angle [°]') && paramsText.includes('Foot [mm]'));
+    await page.waitForFunction(() => /^evaluation \d+/.test(document.getElementById('replay-status').textContent),
+      null, { timeout: 120000 });
+    const tsTraces = await page.evaluate(() => document.getElementById('ts-com').data?.length ?? 0);
+    check('the CoM time series has CoM and reference per axis', tsTraces === 6, `${tsTraces} traces`);
+    const canvas = page.locator('#replay-viewer canvas').first();
+    await canvas.waitFor();
+    await page.waitForTimeout(1500);
+    await page.screenshot({ path: join(ARTIFACTS, '3-detail.png'), fullPage: true });
+    const withRobot = await canvas.screenshot({ path: join(ARTIFACTS, '3-replay-canvas.png') });
+    // Hide the robot (/replay/robot, meshcat's own set_property) and compare: what changes is the robot.
+    const setRobotVisible = (visible) => page.evaluate((v) => {
+      const viewer = window.jcReplay?.viewer;
+      if (!viewer) return false;
+      viewer.set_property(['replay', 'robot'], 'visible', v);
+      viewer.set_dirty();
+      return true;
+    }, visible);
+    const hidden = await setRobotVisible(false);
+    await page.waitForTimeout(500);
+    const without = await canvas.screenshot({ path: join(ARTIFACTS, '3-replay-canvas-robot-hidden.png') });
+    await setRobotVisible(true);
+    const stats = await pixelStats(page, withRobot, without);
+    check('the meshcat canvas is not blank', stats.distinct > 50, `${stats.distinct} distinct colours`);
+    check('the robot covers part of the canvas', hidden && stats.changed > 0.005 * stats.pixels,
+      `${stats.changed} of ${stats.pixels} pixels change when the robot is hidden`);
+
+    // 5. The replay plays on its clock; a pinned point replays with the selected one.
+    await page.click('#replay-controls .replay-play');
+    await page.waitForTimeout(1500);
+    const clock = await page.evaluate(() => ({ t: window.jcReplay.time, d: window.jcReplay.duration }));
+    check('the replay plays its flight', clock.t > 0.3 && clock.d > 10, `t ${clock.t.toFixed(2)} s of ${clock.d.toFixed(2)} s`);
+    const selectedId = await page.evaluate(() => Number(document.getElementById('detail-title').textContent.match(/Evaluation (\d+)/)[1]));
+    await page.click('#pin-point');
+    const other = page.locator('#pareto-plot .subplot.xy .scatterlayer .trace:first-of-type path.point, #pareto-plot .subplot.x2y2 .scatterlayer .trace path.point');
+    let clickedOther = false;
+    for (let i = 0; i < await other.count() && !clickedOther; i += 1) {
+      const b = await other.nth(i).boundingBox();
+      if (!b) continue;
+      await page.mouse.move(b.x + b.width / 2, b.y + b.height / 2);
+      await page.waitForTimeout(150);
+      await page.mouse.click(b.x + b.width / 2, b.y + b.height / 2);
+      await page.waitForTimeout(150);
+      const now = await page.textContent('#detail-title');
+      clickedOther = !now.includes(`Evaluation ${selectedId} `);
+    }
+    check('a second point can be selected while one is pinned', clickedOther);
+    await page.waitForFunction(() => /with pinned \d+/.test(document.getElementById('replay-status').textContent), null, { timeout: 120000 });
+    const pinnedTraces = await page.evaluate(() => document.getElementById('ts-com').data.length);
+    check('the pinned flight is drawn with the selected one', pinnedTraces === 9, `${pinnedTraces} CoM traces`);
+    await page.waitForTimeout(1000);
+    await page.screenshot({ path: join(ARTIFACTS, '4-pinned.png'), fullPage: true });
+
+    // 6. Stop a running study from the list page, check its state, then delete it.
+    await page.goto(`${url}/`);
+    await fillForm(page, { ...study, population: 4, generations: 40 });
+    await Promise.all([page.waitForURL(/\/studies\/\d+$/), page.click('#create-study')]);
+    const longId = Number(page.url().match(/\/studies\/(\d+)$/)[1]);
+    await page.waitForFunction(() => document.getElementById('pareto-plot')?.data?.[0]?.x?.length
+      + document.getElementById('pareto-plot')?.data?.[2]?.x?.length > 0, null, { timeout: 120000 });
+    await page.click('#stop-study');
+    await page.waitForFunction(() => document.getElementById('state-badge').textContent === 'stopped', null, { timeout: 60000 });
+    const api = await (await fetch(`${url}/api/studies/${longId}`)).json();
+    check('stopping a running study leaves it stopped', api.state === 'stopped', `state ${api.state}`);
+    check('the stopped study kept fewer evaluations than its total',
+      api.evaluations_done > 0 && api.evaluations_done < api.evaluations_total,
+      `${api.evaluations_done}/${api.evaluations_total}`);
+    await page.screenshot({ path: join(ARTIFACTS, '5-stopped.png'), fullPage: true });
+    await page.goto(`${url}/`);
+    await page.waitForSelector(`#studies tr[data-id="${longId}"]`);
+    await page.screenshot({ path: join(ARTIFACTS, '6-list.png'), fullPage: true });
+    const listed = await page.textContent(`#studies tr[data-id="${studyId}"] .badge`);
+    check('the list shows the first study finished', listed === 'finished', listed);
+    await page.click(`#studies tr[data-id="${longId}"] button[data-action="delete"]`);
+    await page.waitForSelector(`#studies tr[data-id="${longId}"]`, { state: 'detached' });
+    const gone = await fetch(`${url}/api/studies/${longId}`);
+    check('deleting from the list removes the study', gone.status === 404, `GET -> ${gone.status}`);
+    check('no script errors on the pages', errors.length === 0, errors.join(' | '));
+  } finally {
+    await context?.close().catch(() => {});
+    child.kill('SIGINT');
+    await new Promise((r) => {
+      const t = setTimeout(() => { child.kill('SIGKILL'); r(); }, 10000);
+      child.on('exit', () => { clearTimeout(t); r(); });
+    });
+    rmSync(work, { recursive: true, force: true });
+  }
+}
+
+const deadline = setTimeout(() => {
+  check('browser test finished in time', false, `${TOTAL_TIMEOUT_MS / 1000} s`);
+  console.log(`${passed} passed, ${failed} failed`);
+  server?.kill('SIGKILL');
+  process.exit(1);
+}, TOTAL_TIMEOUT_MS);
+
+try {
+  await run();
+} catch (e) {
+  check('browser test ran to the end', false, e.stack ?? String(e));
+}
+clearTimeout(deadline);
+console.log(`${passed} passed, ${failed} failed`);
+process.exit(failed === 0 && passed > 0 ? 0 : 1);

@@ -1,0 +1,303 @@
+// Plotly figures of the study page. Each function takes plain data and returns {data, layout},
+// drawn with Plotly.react (window.Plotly from static/vendor/plotly.min.js).
+import { esc, fmtNum } from './api.js';
+import { clusterColor, clusterColorscale, hasObjectives } from './pareto.js';
+
+export const PLOT_CONFIG = { responsive: true, displaylogo: false, modeBarButtonsToRemove: ['select2d', 'lasso2d'] };
+
+const FONT = { family: 'system-ui, -apple-system, "Segoe UI", Roboto, Arial, sans-serif', size: 12, color: '#1f2933' };
+const FRONT_COLOR = '#111827';
+
+function baseLayout(extra) {
+  return {
+    font: FONT,
+    margin: { l: 64, r: 20, t: 10, b: 48 },
+    paper_bgcolor: '#fff',
+    plot_bgcolor: '#fff',
+    hovermode: 'closest',
+    showlegend: false,
+    ...extra,
+  };
+}
+
+/** Hover text of one evaluation: design, cluster, weights, objectives (or failure). */
+export function hoverText(e, weightNames) {
+  const w = weightNames.map((n) => `${n} ${fmtNum(e.weights[n], 3)}`);
+  const lines = [
+    `<b>eval ${e.evaluation_id}</b> · gen ${e.generation}`,
+    `design ${e.design_id} · cluster ${e.cluster}`,
+    `${w.slice(0, 4).join(' · ')}`,
+    `${w.slice(4).join(' · ')}`,
+  ];
+  if (hasObjectives(e)) {
+    lines.push(`MSE ${fmtNum(e.mse_total_m2)} m² · E ${fmtNum(e.energy_j)} J`);
+  } else {
+    lines.push(`<b>infeasible</b>: ${esc(e.failure_reason ?? 'no reason recorded')}`);
+    lines.push(`violation ${fmtNum(e.violation)}`);
+  }
+  return lines.join('<br>');
+}
+
+/**
+ * The Pareto view: feasible flights coloured by cluster, the front as a line, infeasible
+ * flights hollow in a strip below (x = violation, y = cluster), the selection and pinned point.
+ */
+export function paretoFigure({ evals, front, k, weightNames, logAxes, selectedId, pinnedId }) {
+  const feasible = evals.filter(hasObjectives);
+  const infeasible = evals.filter((e) => !hasObjectives(e));
+  const cmax = Math.max(1, k - 1);
+  const marker = (list, extra) => ({
+    color: list.map((e) => e.cluster),
+    cmin: 0,
+    cmax,
+    colorscale: clusterColorscale(),
+    ...extra,
+  });
+  const byId = new Map(evals.map((e) => [e.evaluation_id, e]));
+  const mark = (id, name, symbol, color) => {
+    const e = byId.get(id);
+    if (!e) return null;
+    const onStrip = !hasObjectives(e);
+    return {
+      type: 'scatter', mode: 'markers', name,
+      x: [onStrip ? e.violation : e.mse_total_m2], y: [onStrip ? e.cluster : e.energy_j],
+      xaxis: onStrip ? 'x2' : 'x', yaxis: onStrip ? 'y2' : 'y',
+      customdata: [id], hoverinfo: 'skip',
+      // Open symbols are stroked with marker.color.
+      marker: { symbol, size: 20, color, line: { width: 3 } },
+    };
+  };
+  const data = [
+    {
+      type: 'scatter', mode: 'markers', name: 'feasible flights',
+      x: feasible.map((e) => e.mse_total_m2), y: feasible.map((e) => e.energy_j),
+      customdata: feasible.map((e) => e.evaluation_id),
+      text: feasible.map((e) => hoverText(e, weightNames)),
+      hovertemplate: '%{text}<extra></extra>',
+      marker: marker(feasible, {
+        size: 8, opacity: 0.85, line: { color: 'rgba(255,255,255,0.7)', width: 0.5 },
+        showscale: true,
+        colorbar: { title: { text: 'cluster', side: 'right' }, thickness: 12, len: 0.75, y: 0.6 },
+      }),
+    },
+    {
+      type: 'scatter', mode: 'lines+markers', name: 'front',
+      x: front.map((e) => e.mse_total_m2), y: front.map((e) => e.energy_j),
+      customdata: front.map((e) => e.evaluation_id),
+      text: front.map((e) => hoverText(e, weightNames)),
+      hovertemplate: '<b>on the front</b><br>%{text}<extra></extra>',
+      line: { color: FRONT_COLOR, width: 2.5, shape: 'hv' },
+      marker: { size: 11, symbol: 'circle-open', color: FRONT_COLOR, line: { width: 2 } },
+    },
+    {
+      type: 'scatter', mode: 'markers', name: 'infeasible flights', xaxis: 'x2', yaxis: 'y2',
+      x: infeasible.map((e) => e.violation), y: infeasible.map((e) => e.cluster),
+      customdata: infeasible.map((e) => e.evaluation_id),
+      text: infeasible.map((e) => hoverText(e, weightNames)),
+      hovertemplate: '%{text}<extra></extra>',
+      marker: marker(infeasible, {
+        symbol: 'circle-open', size: 9, line: { width: 1.8, color: infeasible.map((e) => clusterColor(e.cluster, k)) },
+      }),
+    },
+  ];
+  const pinned = mark(pinnedId, 'pinned', 'diamond-open', '#f59e0b');
+  const selected = mark(selectedId, 'selected', 'circle-open', '#dc2626');
+  if (pinned) data.push(pinned);
+  if (selected) data.push(selected);
+  const type = logAxes ? 'log' : 'linear';
+  const layout = baseLayout({
+    margin: { l: 72, r: 20, t: 10, b: 46 },
+    xaxis: { title: { text: 'tracking error MSE_total [m²]' }, type, domain: [0, 1], anchor: 'y', automargin: true },
+    yaxis: { title: { text: 'energy E [J]' }, type, domain: [0.27, 1], automargin: true },
+    xaxis2: {
+      title: { text: infeasible.length ? 'infeasible flights: constraint violation' : 'no infeasible flights' },
+      domain: [0, 1], anchor: 'y2', automargin: true, zeroline: false,
+    },
+    yaxis2: { title: { text: 'cluster' }, domain: [0, 0.13], range: [-0.5, cmax + 0.5], automargin: true },
+    uirevision: `pareto-${type}`,
+  });
+  if (feasible.length === 0) {
+    layout.annotations = [{
+      text: evals.length ? 'no feasible flight yet' : 'waiting for the first evaluations…',
+      xref: 'paper', yref: 'paper', x: 0.5, y: 0.62, showarrow: false, font: { size: 14, color: '#6b7280' },
+    }];
+  }
+  return { data, layout };
+}
+
+/** Hypervolume after each closed generation against the number of evaluations so far. */
+export function hypervolumeFigure(generations, population) {
+  const gens = [...generations].sort((a, b) => a.generation - b.generation);
+  const data = [{
+    type: 'scatter', mode: 'lines+markers', name: 'hypervolume',
+    x: gens.map((g) => (g.generation + 1) * population),
+    y: gens.map((g) => g.hypervolume),
+    text: gens.map((g) => `generation ${g.generation}<br>HV ${fmtNum(g.hypervolume)}<br>front ${g.front_size}`),
+    hovertemplate: '%{text}<extra></extra>',
+    line: { color: '#2563eb', width: 2 }, marker: { size: 7 },
+  }];
+  const layout = baseLayout({
+    xaxis: { title: { text: 'evaluations' }, rangemode: 'tozero', automargin: true },
+    yaxis: { title: { text: 'hypervolume [m²·J]' }, automargin: true, exponentformat: 'power' },
+    uirevision: 'hv',
+  });
+  if (gens.length === 0) {
+    layout.annotations = [{ text: 'no generation closed yet', xref: 'paper', yref: 'paper', x: 0.5, y: 0.5, showarrow: false, font: { color: '#6b7280' } }];
+  }
+  return { data, layout };
+}
+
+/** Fig. 4b: each front design's own non-dominated points joined, over the overall front. */
+export function designFrontsFigure(fronts, front, k, logAxes) {
+  const data = [{
+    type: 'scatter', mode: 'lines', name: 'overall front',
+    x: front.map((e) => e.mse_total_m2), y: front.map((e) => e.energy_j),
+    line: { color: '#9ca3af', width: 1.5, dash: 'dash', shape: 'hv' }, hoverinfo: 'skip',
+  }];
+  for (const f of fronts) {
+    const color = clusterColor(f.cluster, k);
+    data.push({
+      type: 'scatter', mode: 'lines+markers', name: `design ${f.design_id} (cluster ${f.cluster})`,
+      x: f.points.map((e) => e.mse_total_m2), y: f.points.map((e) => e.energy_j),
+      customdata: f.points.map((e) => e.evaluation_id),
+      hovertemplate: `design ${f.design_id} · cluster ${f.cluster}<br>MSE %{x:.4g} m² · E %{y:.4g} J<extra></extra>`,
+      line: { color, width: 2 }, marker: { color, size: 8 },
+    });
+  }
+  const type = logAxes ? 'log' : 'linear';
+  const empty = fronts.length === 0
+    ? [{ text: 'no front yet', xref: 'paper', yref: 'paper', x: 0.5, y: 0.5, showarrow: false, font: { color: '#6b7280' } }]
+    : [];
+  return {
+    data,
+    layout: baseLayout({
+      annotations: empty,
+      showlegend: true,
+      // Below the plot, so it never hides points.
+      legend: { font: { size: 11 }, orientation: 'h', x: 0, y: -0.22, yanchor: 'top' },
+      margin: { l: 64, r: 20, t: 10, b: 40 },
+      xaxis: { title: { text: 'MSE_total [m²]' }, type, automargin: true },
+      yaxis: { title: { text: 'E [J]' }, type, automargin: true },
+      uirevision: `design-fronts-${type}`,
+    }),
+  };
+}
+
+/** Parallel coordinates over the 8 geometric parameters, 8 log10 weights and 2 objectives. */
+export function parcoordsFigure({ evals, paramsByCluster, params, weightNames, k }) {
+  const rows = evals.filter(hasObjectives);
+  const dims = [];
+  for (const p of params) {
+    dims.push({
+      label: p.label,
+      range: [0, p.max],
+      values: rows.map((e) => paramsByCluster.get(e.cluster)?.[p.name] ?? NaN),
+    });
+  }
+  for (const n of weightNames) {
+    dims.push({ label: `log₁₀ ${n}`, values: rows.map((e) => Math.log10(e.weights[n])) });
+  }
+  dims.push({ label: 'MSE [m²]', values: rows.map((e) => e.mse_total_m2) });
+  dims.push({ label: 'E [J]', values: rows.map((e) => e.energy_j) });
+  return {
+    data: [{
+      type: 'parcoords',
+      line: { color: rows.map((e) => e.cluster), cmin: 0, cmax: Math.max(1, k - 1), colorscale: clusterColorscale() },
+      dimensions: dims,
+      labelangle: -20,
+      labelfont: { size: 11 },
+      tickfont: { size: 10 },
+    }],
+    layout: baseLayout({ margin: { l: 48, r: 48, t: 64, b: 24 } }),
+  };
+}
+
+/** Fig. 3: the fronts of several studies in one plane. */
+export function overlayFigure(series, logAxes) {
+  const palette = ['#111827', '#2563eb', '#dc2626', '#16a34a', '#9333ea', '#ea580c', '#0891b2'];
+  const data = series.map((s, i) => ({
+    type: 'scatter', mode: 'lines+markers', name: s.label,
+    x: s.front.map((e) => e.mse_total_m2), y: s.front.map((e) => e.energy_j),
+    hovertemplate: `${esc(s.label)}<br>MSE %{x:.4g} m² · E %{y:.4g} J<extra></extra>`,
+    line: { color: palette[i % palette.length], width: 2, shape: 'hv' },
+    marker: { color: palette[i % palette.length], size: 7 },
+  }));
+  const type = logAxes ? 'log' : 'linear';
+  return {
+    data,
+    layout: baseLayout({
+      showlegend: true,
+      // Below the plot, so it never hides points.
+      legend: { font: { size: 11 }, orientation: 'h', x: 0, y: -0.22, yanchor: 'top' },
+      margin: { l: 64, r: 20, t: 10, b: 40 },
+      xaxis: { title: { text: 'MSE_total [m²]' }, type, automargin: true },
+      yaxis: { title: { text: 'E [J]' }, type, automargin: true },
+      uirevision: `overlay-${type}`,
+    }),
+  };
+}
+
+/** CoM against the reference, one row per axis, for the selected (and pinned) flight. */
+export function comFigure(runs) {
+  const axes = ['x', 'y', 'z'];
+  const colors = ['#dc2626', '#16a34a', '#2563eb'];
+  const data = [];
+  runs.forEach((run, r) => {
+    const t = run.samples.map((s) => s.time_s);
+    axes.forEach((a, i) => {
+      const yaxis = i === 0 ? 'y' : `y${i + 1}`;
+      data.push({
+        type: 'scatter', mode: 'lines', name: `${run.label} CoM ${a}`, x: t, y: run.samples.map((s) => s.com_m[i]),
+        yaxis, line: { color: colors[i], width: r === 0 ? 2 : 1.5, dash: r === 0 ? 'solid' : 'dot' },
+      });
+      if (r === 0) {
+        data.push({
+          type: 'scatter', mode: 'lines', name: `reference ${a}`, x: t, y: run.samples.map((s) => s.com_ref_m[i]),
+          yaxis, line: { color: '#6b7280', width: 1.5, dash: 'dash' },
+        });
+      }
+    });
+  });
+  const layout = baseLayout({
+    margin: { l: 64, r: 12, t: 26, b: 40 },
+    showlegend: false,
+    hovermode: 'x unified',
+    title: { text: 'CoM (solid) vs reference (dashed)' + (runs.length > 1 ? ', pinned dotted' : ''), font: { size: 12 }, x: 0.02, y: 0.99 },
+    xaxis: { title: { text: 'time [s]' }, anchor: 'y3', automargin: true },
+    yaxis: { title: { text: 'x [m]' }, domain: [0.7, 1], automargin: true },
+    yaxis2: { title: { text: 'y [m]' }, domain: [0.36, 0.64], automargin: true },
+    yaxis3: { title: { text: 'z [m]' }, domain: [0, 0.3], automargin: true },
+    shapes: [],
+  });
+  return { data, layout };
+}
+
+/** One line per jet of `key` (thrusts_n or throttles_pct) over time. */
+export function jetsFigure(run, key, title, unit) {
+  const jetPalette = ['#2563eb', '#dc2626', '#16a34a', '#9333ea', '#ea580c', '#0891b2'];
+  const t = run.samples.map((s) => s.time_s);
+  const n = run.samples[0]?.[key]?.length ?? 0;
+  const data = Array.from({ length: n }, (_, j) => ({
+    // "l_arm_jet_turbine" → "l_arm": the legend must fit one row above a narrow plot.
+    type: 'scatter', mode: 'lines', name: (run.jets?.[j] ?? `jet ${j}`).replace(/_?jet_turbine$|_?turbine$/, ''),
+    x: t, y: run.samples.map((s) => s[key][j]), line: { color: jetPalette[j % jetPalette.length], width: 1.5 },
+  }));
+  return {
+    data,
+    layout: baseLayout({
+      margin: { l: 64, r: 12, t: 24, b: 36 },
+      showlegend: true,
+      legend: { orientation: 'h', font: { size: 10 }, x: 1, xanchor: 'right', y: 1.18 },
+      hovermode: 'x unified',
+      title: { text: title, font: { size: 12 }, x: 0.02, y: 0.98 },
+      xaxis: { title: { text: 'time [s]' }, automargin: true },
+      yaxis: { title: { text: unit }, automargin: true },
+      shapes: [],
+    }),
+  };
+}
+
+/** A vertical line at time `t` on the time-series plots (the replay clock). */
+export function timeCursor(t) {
+  return [{ type: 'line', xref: 'x', yref: 'paper', x0: t, x1: t, y0: 0, y1: 1, line: { color: '#f59e0b', width: 1.5 } }];
+}

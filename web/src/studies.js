@@ -1,0 +1,229 @@
+// Studies list page: the table (refreshed every 2 s), its actions, and the new-study form.
+import { api, ApiError, esc, fmtDuration, fmtNum, fmtTime, pageData } from './api.js';
+
+const REFRESH_MS = 2000;
+const page = pageData();
+const tbody = document.querySelector('#studies tbody');
+const listError = document.getElementById('list-error');
+const refreshStatus = document.getElementById('refresh-status');
+const form = document.getElementById('new-study');
+const formError = document.getElementById('form-error');
+
+// ---- table -------------------------------------------------------------------------------
+
+let lastJson = '';
+/** Ids with an action in flight, so a refresh does not re-enable their buttons early. */
+const busy = new Set();
+
+/** "generation g of G · n/N evaluations · ETA" of one study. */
+function progressCell(s) {
+  const total = s.evaluations_total || 0;
+  const done = s.evaluations_done || 0;
+  const pct = total > 0 ? Math.min(100, (100 * done) / total) : 0;
+  const started = s.generation_done !== null && s.generation_done !== undefined;
+  const eta = s.state === 'running' && s.eta_s !== null && s.eta_s !== undefined
+    ? ` · ETA ${fmtDuration(s.eta_s)}` : '';
+  return `<div class="progress" title="${pct.toFixed(0)} %"><div class="progress-bar" style="width:${pct}%"></div></div>
+    <span class="muted">${started ? `generation ${s.generation_done} of ${s.generations}` : 'no generation closed'} · ${done}/${total} evaluations${eta}</span>`;
+}
+
+function actionsCell(s) {
+  const dis = busy.has(s.id) ? ' disabled' : '';
+  const canStop = s.state === 'running' || s.state === 'queued';
+  const canResume = s.state === 'stopped' || s.state === 'failed';
+  return `<div class="actions">
+    <button class="small" data-action="stop" data-id="${s.id}"${canStop ? dis : ' disabled'}>Stop</button>
+    <button class="small" data-action="resume" data-id="${s.id}"${canResume ? dis : ' disabled'}>Resume</button>
+    <a class="button small" href="/api/studies/${s.id}/export?format=csv" download>CSV</a>
+    <a class="button small" href="/api/studies/${s.id}/export?format=json" download>JSON</a>
+    <button class="small danger" data-action="delete" data-id="${s.id}"${dis}>Delete</button>
+  </div>`;
+}
+
+function render(studies) {
+  if (studies.length === 0) {
+    tbody.innerHTML = '<tr class="empty"><td colspan="8">No studies yet: start one with the form.</td></tr>';
+    return;
+  }
+  // Newest first: that is the one a user just started.
+  const rows = [...studies].sort((a, b) => b.id - a.id).map((s) => `
+    <tr data-id="${s.id}" data-state="${esc(s.state)}">
+      <td class="num">${s.id}</td>
+      <td class="name"><a href="/studies/${s.id}" title="${esc(s.name)}">${esc(s.name)}</a>
+        ${s.error ? `<div class="field-error" title="${esc(s.error)}">${esc(s.error)}</div>` : ''}</td>
+      <td class="preset"><div>${esc(s.preset)}</div><div class="muted small">${[s.k ? `K=${s.k}` : '', s.track ? esc(s.track) : ''].filter(Boolean).join(' · ')}</div></td>
+      <td><span class="badge ${esc(s.state)}">${esc(s.state)}</span>${
+  s.state === 'queued' && Number.isInteger(s.queue_position) ? `<span class="muted small state-note">#${s.queue_position + 1} in queue</span>` : ''}${
+  s.stop_requested && s.state === 'running' ? '<span class="muted small state-note">stopping…</span>' : ''}</td>
+      <td class="progress-cell">${progressCell(s)}</td>
+      <td class="num">${fmtNum(s.hypervolume)}</td>
+      <td class="created">${esc(fmtTime(s.created_at))}</td>
+      <td>${actionsCell(s)}</td>
+    </tr>`);
+  tbody.innerHTML = rows.join('');
+}
+
+async function refresh() {
+  try {
+    const studies = await api('GET', '/api/studies');
+    listError.hidden = true;
+    const json = JSON.stringify(studies) + [...busy].join(',');
+    if (json !== lastJson) {
+      lastJson = json;
+      render(studies);
+    }
+    refreshStatus.textContent = `updated ${new Date().toLocaleTimeString()}`;
+  } catch (e) {
+    listError.textContent = `Could not load the studies: ${e.message}`;
+    listError.hidden = false;
+  }
+}
+
+async function act(action, id) {
+  const row = tbody.querySelector(`tr[data-id="${id}"]`);
+  const name = row?.querySelector('.name a')?.textContent ?? `#${id}`;
+  if (action === 'delete'
+      && !confirm(`Delete study ${id} (“${name}”) and all its evaluations? This cannot be undone.`)) {
+    return;
+  }
+  busy.add(id);
+  lastJson = '';
+  try {
+    if (action === 'delete') await api('DELETE', `/api/studies/${id}`);
+    else await api('POST', `/api/studies/${id}/${action}`);
+    listError.hidden = true;
+  } catch (e) {
+    listError.textContent = `Could not ${action} study ${id}: ${e.message}`;
+    listError.hidden = false;
+  } finally {
+    busy.delete(id);
+    lastJson = '';
+    await refresh();
+  }
+}
+
+tbody.addEventListener('click', (ev) => {
+  const button = ev.target.closest('button[data-action]');
+  if (button) act(button.dataset.action, Number(button.dataset.id));
+});
+
+// ---- new-study form -------------------------------------------------------------------------
+
+const NUMBER_FIELDS = ['k', 'population', 'generations', 'design_count', 'seed', 'mpc_period_ms'];
+const presetSelect = form.elements.preset;
+const trackSelect = form.elements.track;
+
+for (const p of page.presets) presetSelect.add(new Option(`${p.name} (K=${p.k})`, p.name));
+for (const t of page.tracks) trackSelect.add(new Option(t, t, t === page.defaults.track, t === page.defaults.track));
+
+/** The preset's values become the placeholders, so an empty field visibly means "the preset's". */
+function showPresetDefaults() {
+  const p = page.presets.find((x) => x.name === presetSelect.value);
+  form.elements.k.placeholder = p.k;
+  form.elements.population.placeholder = p.population;
+  form.elements.generations.placeholder = p.generations;
+  form.elements.design_count.placeholder = page.defaults.design_count;
+  form.elements.seed.placeholder = page.defaults.seed;
+  form.elements.mpc_period_ms.placeholder = page.defaults.mpc_period_ms;
+  form.elements.name.placeholder = `${p.name} seed … on ${trackSelect.value}`;
+}
+presetSelect.addEventListener('change', showPresetDefaults);
+trackSelect.addEventListener('change', showPresetDefaults);
+showPresetDefaults();
+
+function clearErrors() {
+  formError.hidden = true;
+  for (const p of form.querySelectorAll('.field-error')) p.textContent = '';
+  for (const el of form.elements) el.removeAttribute?.('aria-invalid');
+}
+
+// Editing a field clears its error: the message was about the old value.
+form.addEventListener('input', (ev) => {
+  const name = ev.target.name;
+  if (!name) return;
+  const slot = form.querySelector(`.field-error[data-for="${CSS.escape(name)}"]`);
+  if (slot) slot.textContent = '';
+  ev.target.removeAttribute('aria-invalid');
+});
+
+/** Shows an error next to its field, or above the button when it names no field of the form. */
+function showError(message, field) {
+  const slot = field ? form.querySelector(`.field-error[data-for="${CSS.escape(field)}"]`) : null;
+  if (slot) {
+    slot.textContent = message;
+    form.elements[field]?.setAttribute('aria-invalid', 'true');
+    form.elements[field]?.focus();
+  } else {
+    formError.textContent = field ? `${field}: ${message}` : message;
+    formError.hidden = false;
+  }
+}
+
+/** The request body: only the fields the user filled in; numbers must be numbers. */
+function body() {
+  const out = { preset: presetSelect.value, track: trackSelect.value };
+  const name = form.elements.name.value.trim();
+  if (name) out.name = name;
+  for (const key of NUMBER_FIELDS) {
+    const raw = form.elements[key].value.trim();
+    if (raw === '') {
+      // A browser leaves value empty for text it cannot parse as a number: say so here.
+      if (form.elements[key].validity.badInput) throw new ApiError(0, 'must be a number', key);
+      continue;
+    }
+    const n = Number(raw);
+    if (!Number.isFinite(n)) throw new ApiError(0, 'must be a number', key);
+    out[key] = n;
+  }
+  if (form.elements.executor?.value === 'slurm') Object.assign(out, slurmBody());
+  return out;
+}
+
+// ---- executor (offered when the server can submit to Slurm) --------------------------------
+
+const SLURM_NUMBER_FIELDS = ['slurm_chunk', 'slurm_cpus_per_task'];
+
+/** The Slurm keys of the request body: only the fields filled in. */
+function slurmBody() {
+  const out = { executor: 'slurm' };
+  for (const key of ['slurm_partition', 'slurm_extra']) {
+    const v = form.elements[key].value.trim();
+    if (v) out[key] = v;
+  }
+  for (const key of SLURM_NUMBER_FIELDS) {
+    const raw = form.elements[key].value.trim();
+    if (raw === '') continue;
+    const n = Number(raw);
+    if (!Number.isInteger(n)) throw new ApiError(0, 'must be a whole number', key);
+    out[key] = n;
+  }
+  return out;
+}
+
+form.elements.executor.addEventListener('change', () => {
+  document.getElementById('slurm-fields').hidden = form.elements.executor.value !== 'slurm';
+});
+
+api('GET', '/api/executors').then((ex) => {
+  if (!ex.slurm_available) return;
+  form.elements.slurm_chunk.placeholder = ex.slurm_defaults.chunk;
+  form.elements.slurm_cpus_per_task.placeholder = ex.slurm_defaults.cpus_per_task;
+  document.getElementById('executor-fields').hidden = false;
+}).catch(() => {});
+
+form.addEventListener('submit', async (ev) => {
+  ev.preventDefault();
+  clearErrors();
+  const submit = document.getElementById('create-study');
+  submit.disabled = true;
+  try {
+    const created = await api('POST', '/api/studies', body());
+    location.assign(`/studies/${created.id}`);
+  } catch (e) {
+    showError(e.message, e.field);
+    submit.disabled = false;
+  }
+});
+
+refresh();
+setInterval(refresh, REFRESH_MS);
