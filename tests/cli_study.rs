@@ -393,7 +393,14 @@ fn interrupted_stopped_and_killed_study_resumes_to_the_uninterrupted_results() {
     // A replay log on demand: flown again once, then read back from the database.
     let first = ok(&["study", "export", "1", "--format", "json", "--db", &db]);
     let first: Value = serde_json::from_str(&first).unwrap();
-    let eval_id = first[0]["evaluation_id"].as_i64().unwrap().to_string();
+    // A feasible flight flies the whole track, so its log covers it (random weights can fail early).
+    let feasible = first
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["feasible"] == Value::Bool(true))
+        .expect("at least one feasible evaluation");
+    let eval_id = feasible["evaluation_id"].as_i64().unwrap().to_string();
     let log_path = dir.path().join("log.json");
     let log_file = log_path.to_str().unwrap();
     let args = [

@@ -408,8 +408,24 @@ fn slurm_study_stores_the_local_evaluations_even_when_a_task_is_cancelled() {
     let db_path = dir.path().join("slurm.db");
     let db = db_path.display().to_string();
     let workdir = dir.path().join("work").display().to_string();
+    // A worker that waits 2 s before flying: a `short` flight takes well under a second, so
+    // without the wait a task may write its results before the cancel reaches it (then the
+    // runner rightly ingests them and nothing is re-submitted). The flights are the same binary's.
+    let worker = dir.path().join("slow-worker.sh");
+    std::fs::write(
+        &worker,
+        format!(
+            "#!/bin/sh\nsleep 2\nexec '{}' \"$@\"\n",
+            env!("CARGO_BIN_EXE_jetcodesign")
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(&worker, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+    let worker = worker.display().to_string();
+    let mut args = slurm_run(&db, &workdir);
+    args.extend(["--slurm-worker", &worker]);
     let started = Instant::now();
-    let mut child = jetcodesign(&slurm_run(&db, &workdir))
+    let mut child = jetcodesign(&args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
