@@ -367,15 +367,15 @@ pub fn fly<S: QpSolver>(
                 break;
             }
         }
-        if let (Some(every), Some(log)) = (log_every, log.as_mut()) {
-            if tick % every == 0 {
-                log.samples.push(log_sample(
-                    &cl.plant,
-                    m.com_m,
-                    com_ref,
-                    cl.mpc.commands().throttle_pct,
-                ));
-            }
+        if let (Some(every), Some(log)) = (log_every, log.as_mut())
+            && tick % every == 0
+        {
+            log.samples.push(log_sample(
+                &cl.plant,
+                m.com_m,
+                com_ref,
+                cl.mpc.commands().throttle_pct,
+            ));
         }
         let t1 = Instant::now();
         t_lin += (t1 - t0).as_secs_f64();

@@ -126,13 +126,13 @@ pub fn parse_urdf(
                 )));
             }
         };
-        if let Some(l) = limits {
-            if !(l.lower_rad <= l.upper_rad) {
-                return Err(err(format!(
-                    "joint '{}' has lower limit above upper limit",
-                    j.name
-                )));
-            }
+        if let Some(l) = limits
+            && !(l.lower_rad <= l.upper_rad)
+        {
+            return Err(err(format!(
+                "joint '{}' has lower limit above upper limit",
+                j.name
+            )));
         }
         joints.push(JointSpec {
             name: j.name.clone(),

@@ -142,7 +142,9 @@ impl<S: QpSolver> Mpc<S> {
     /// (on failure the previous commands are held and the failure counted).
     pub fn tick(&mut self, m: &Measurement, track: &Track) -> TickReport {
         // The lab's counter: the configure call and every `calls_per_throttle`-th after are throttle ticks.
-        let throttle_tick = self.ticks % self.grid.calls_per_throttle as u64 == 0;
+        let throttle_tick = self
+            .ticks
+            .is_multiple_of(self.grid.calls_per_throttle as u64);
         self.ticks += 1;
 
         // Unwrap the rpy so the state is continuous across ±π.
