@@ -9,7 +9,7 @@
 //!   missing, with no evaluation lost or run twice.
 //!
 //! The Slurm tests need `sbatch` and a controller that answers `scontrol ping`
-//! (`scripts/slurm.sh start`, which `.ci/run` does). Without them they print
+//! (`scripts/slurm.sh start`, which `scripts/test.sh` does as root). Without them they print
 //! "skipped: Slurm not available" and return — except with CI=true, where they fail.
 
 use std::path::{Path, PathBuf};
@@ -218,7 +218,7 @@ fn slurm_available() -> bool {
     };
     if std::env::var("CI").is_ok_and(|v| v == "true" || v == "1") {
         panic!(
-            "Slurm is not available ({why}) but CI is set: .ci/run installs Slurm and starts it with scripts/slurm.sh start"
+            "Slurm is not available ({why}) but CI is set: scripts/test.sh installs Slurm (as root) and starts it with scripts/slurm.sh start"
         );
     }
     eprintln!("skipped: Slurm not available ({why}); start one with scripts/slurm.sh start");
