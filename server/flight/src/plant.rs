@@ -249,14 +249,7 @@ impl Plant {
         for k in 0..6 {
             self.tau[k] = -BASE_DAMPING * self.v[k];
         }
-        self.fext.clear();
-        for (k, &frame) in self.jet_frames.iter().enumerate() {
-            self.fext.add_frame_force(
-                &self.model,
-                frame,
-                &Vector3::new(0.0, 0.0, -self.jets[k].thrust_n),
-            )?;
-        }
+        self.set_jet_forces()?;
         if self.push_force_world != Vector3::zeros() {
             // The push is given in world axes: express it in the base frame's axes at its origin.
             forward_kinematics(&self.model, &mut self.data, self.q.as_slice(), None)?;
@@ -288,10 +281,8 @@ impl Plant {
         Ok(())
     }
 
-    /// Joint torques (configuration order) that hold the current configuration at rest against
-    /// gravity and the current thrusts, with the base unaccelerated (consistent at trim, where the
-    /// net wrench vanishes).
-    pub fn static_joint_torques(&mut self) -> Result<DVector<f64>, PlantError> {
+    /// Replaces the external forces by the jets' thrusts, each along its frame's −z.
+    fn set_jet_forces(&mut self) -> Result<(), PlantError> {
         self.fext.clear();
         for (k, &frame) in self.jet_frames.iter().enumerate() {
             self.fext.add_frame_force(
@@ -300,6 +291,14 @@ impl Plant {
                 &Vector3::new(0.0, 0.0, -self.jets[k].thrust_n),
             )?;
         }
+        Ok(())
+    }
+
+    /// Joint torques (configuration order) that hold the current configuration at rest against
+    /// gravity and the current thrusts, with the base unaccelerated (consistent at trim, where the
+    /// net wrench vanishes).
+    pub fn static_joint_torques(&mut self) -> Result<DVector<f64>, PlantError> {
+        self.set_jet_forces()?;
         let zeros = DVector::zeros(self.model.nv);
         rnea(
             &self.model,
