@@ -37,4 +37,5 @@ fi
 python3 -m pip install --quiet --disable-pip-version-check -r tests/requirements.txt
 ./scripts/setup-assets.sh
 node --test tests/browser/pareto.test.mjs
-cargo test --workspace
+# The release profile, shared with scripts/run.sh: one build of the dependencies for both.
+cargo test --release --workspace
