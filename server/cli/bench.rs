@@ -6,8 +6,7 @@ use std::time::Instant;
 
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
-use jc_design::screening::Screener;
-use jc_design::{ClusterSettings, DoeSettings, cluster, generate};
+use jc_design::{ClusterSettings, DoeSettings, cluster};
 use jc_flight::evaluate::{
     EvaluationSettings, PreparedEvaluation, QpBackend, evaluate_batch, fly_with,
 };
@@ -15,8 +14,9 @@ use jc_flight::flight::{FlightResult, FlightSettings};
 use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::trajectory::{BUILTIN_TRACKS, Track};
 use jc_model::DesignParams;
-use jc_model::variation::{VariationSpec, apply};
 use serde::Serialize;
+
+use crate::robot::RobotArgs;
 
 /// Benchmarks.
 #[derive(Args)]
@@ -33,6 +33,8 @@ enum BenchCommand {
 
 #[derive(Args)]
 struct FlightBenchArgs {
+    #[command(flatten)]
+    robot: RobotArgs,
     /// `gates`, `short`, or a track file.
     #[arg(long, default_value = "gates")]
     track: String,
@@ -155,11 +157,8 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
     } else {
         Track::load(&a.track)?
     };
-    let robot = apply(
-        &jc_model::builtin::ironcub_mk3(),
-        &VariationSpec::ironcub_mk3(),
-        &DesignParams::nominal(),
-    )?;
+    let bench = a.robot.workbench()?;
+    let robot = bench.realise(&DesignParams::nominal())?;
     let settings = FlightSettings {
         track: track.clone(),
         weights: WeightMultipliers::default(),
@@ -258,18 +257,8 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
 
 /// The cluster representatives of a seeded DoE (as `designs run`) × default weights on `track`.
 fn representatives_batch(a: &FlightBenchArgs, track: &Track) -> anyhow::Result<BatchFigures> {
-    let base = jc_model::builtin::ironcub_mk3();
-    let spec = VariationSpec::ironcub_mk3();
-    let screener =
-        Screener::new(&base, &spec).context("cannot set up the screening of the iRonCub-Mk3")?;
-    let feasible = |p: &DesignParams| screener.feasibility(p);
-    let mass = |p: &DesignParams| {
-        screener
-            .variation()
-            .total_mass_kg(p)
-            .map_err(|e| e.to_string())
-    };
-    let (designs, _) = generate(&DoeSettings::new(a.count, a.seed), &feasible, Some(&mass))?;
+    let bench = a.robot.workbench()?;
+    let (designs, _) = bench.sample(&DoeSettings::new(a.count, a.seed))?;
     let clustering = cluster(&designs, &ClusterSettings::new(a.k, a.seed))?;
     let requests: Vec<PreparedEvaluation> = clustering
         .clusters
@@ -287,7 +276,7 @@ fn representatives_batch(a: &FlightBenchArgs, track: &Track) -> anyhow::Result<B
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let started = Instant::now();
-    let results = evaluate_batch(&base, &spec, &requests, Some(threads))?;
+    let results = evaluate_batch(bench.base(), bench.spec(), &requests, Some(threads))?;
     let wall = started.elapsed().as_secs_f64();
     let flights: f64 = results
         .iter()

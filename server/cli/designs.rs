@@ -5,12 +5,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 use jc_design::io::{read_design_set, write_clustering, write_design_set};
-use jc_design::screening::Screener;
-use jc_design::{
-    ClusterSettings, Clustering, DesignSet, DoeSettings, Format, Generation, cluster, generate,
-};
-use jc_model::DesignParams;
-use jc_model::variation::VariationSpec;
+use jc_design::{ClusterSettings, Clustering, DesignSet, DoeSettings, Format, Generation, cluster};
+
+use crate::robot::RobotArgs;
 
 /// Design-space commands: DoE sampling and K-means clustering.
 #[derive(Args)]
@@ -21,7 +18,8 @@ pub struct DesignsArgs {
 
 #[derive(Subcommand)]
 enum DesignsCommand {
-    /// Sample N designs of the built-in iRonCub-Mk3 by a balanced Latin hypercube on the grid.
+    /// Sample N designs of the robot (default: the built-in iRonCub-Mk3) by a balanced Latin
+    /// hypercube on the grid.
     Generate(GenerateArgs),
     /// Cluster a design file with K-means and report each cluster's representative and spread.
     Cluster(ClusterArgs),
@@ -31,6 +29,8 @@ enum DesignsCommand {
 
 #[derive(Args)]
 struct GenerateArgs {
+    #[command(flatten)]
+    robot: RobotArgs,
     /// Number of designs.
     #[arg(long, default_value_t = jc_design::doe::DEFAULT_COUNT)]
     count: usize,
@@ -47,6 +47,8 @@ struct GenerateArgs {
 
 #[derive(Args)]
 struct ClusterArgs {
+    #[command(flatten)]
+    robot: RobotArgs,
     /// Design file to cluster (JSON or CSV).
     #[arg(long)]
     designs: PathBuf,
@@ -69,6 +71,8 @@ struct ClusterArgs {
 
 #[derive(Args)]
 struct RunArgs {
+    #[command(flatten)]
+    robot: RobotArgs,
     /// Number of designs.
     #[arg(long, default_value_t = jc_design::doe::DEFAULT_COUNT)]
     count: usize,
@@ -88,7 +92,7 @@ pub fn run(args: DesignsArgs) -> anyhow::Result<()> {
     match args.command {
         DesignsCommand::Generate(a) => {
             let format = output_format(&a.out, a.format);
-            let set = sample(a.count, a.seed)?;
+            let set = sample(&a.robot, a.count, a.seed)?;
             write_design_set(&a.out, &set, format)?;
             print_generation(&set);
             println!(
@@ -99,6 +103,9 @@ pub fn run(args: DesignsArgs) -> anyhow::Result<()> {
         }
         DesignsCommand::Cluster(a) => {
             let format = output_format(&a.out, a.format);
+            // The designs are parameter vectors, clustered whatever the robot; building it
+            // still checks the option group as every design command does.
+            a.robot.workbench()?;
             let set = read_design_set(&a.designs)?;
             let settings = ClusterSettings {
                 restarts: a.restarts,
@@ -123,7 +130,7 @@ pub fn run(args: DesignsArgs) -> anyhow::Result<()> {
             })?;
             let designs_path = a.out_dir.join("designs.json");
             let clusters_path = a.out_dir.join("clusters.json");
-            let set = sample(a.count, a.seed)?;
+            let set = sample(&a.robot, a.count, a.seed)?;
             let clustering = cluster(&set.designs, &ClusterSettings::new(a.k, a.seed))?;
             write_design_set(&designs_path, &set, Format::Json)?;
             write_clustering(&clusters_path, &clustering, Format::Json)?;
@@ -152,21 +159,11 @@ fn output_format(out: &Path, format: Option<Format>) -> Format {
         .unwrap_or_default()
 }
 
-/// The DoE on the built-in iRonCub-Mk3: infeasible designs are those failing the structural and
+/// The DoE of the chosen robot: infeasible designs are those failing the structural and
 /// assembly screening, and the report carries the realised mass range.
-fn sample(count: usize, seed: u64) -> anyhow::Result<DesignSet> {
-    let base = jc_model::builtin::ironcub_mk3();
-    let screener = Screener::new(&base, &VariationSpec::ironcub_mk3())
-        .context("cannot set up the screening of the iRonCub-Mk3")?;
-    let feasible = |p: &DesignParams| screener.feasibility(p);
-    let mass = |p: &DesignParams| {
-        screener
-            .variation()
-            .total_mass_kg(p)
-            .map_err(|e| e.to_string())
-    };
+fn sample(robot: &RobotArgs, count: usize, seed: u64) -> anyhow::Result<DesignSet> {
     let settings = DoeSettings::new(count, seed);
-    let (designs, report) = generate(&settings, &feasible, Some(&mass))?;
+    let (designs, report) = robot.workbench()?.sample(&settings)?;
     Ok(DesignSet {
         generation: Some(Generation { settings, report }),
         designs,

@@ -8,9 +8,8 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use clap::Args;
 use jc_flight::evaluate::{EvaluationOutput, evaluate_batch, parse_batch};
-use jc_model::variation::VariationSpec;
 
-use crate::model::base_robot;
+use crate::robot::RobotArgs;
 
 #[derive(Args)]
 pub struct EvaluateArgs {
@@ -23,12 +22,8 @@ pub struct EvaluateArgs {
     /// Worker threads (default: one per core).
     #[arg(long)]
     threads: Option<usize>,
-    /// Base robot: `builtin` (iRonCub-Mk3) or a URDF path.
-    #[arg(long, default_value = "builtin")]
-    model: String,
-    /// Root that `package://` mesh URIs of a URDF resolve against.
-    #[arg(long)]
-    package_root: Option<PathBuf>,
+    #[command(flatten)]
+    robot: RobotArgs,
 }
 
 /// Runs `evaluate`.
@@ -44,14 +39,9 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     let requests = parse_batch(&text, &args.batch.display().to_string(), base_dir)?;
-    let base = base_robot(&args.model, args.package_root.as_deref())?;
+    let bench = args.robot.workbench()?;
     let started = Instant::now();
-    let results = evaluate_batch(
-        &base,
-        &VariationSpec::ironcub_mk3(),
-        &requests,
-        args.threads,
-    )?;
+    let results = evaluate_batch(bench.base(), bench.spec(), &requests, args.threads)?;
     let wall = started.elapsed().as_secs_f64();
     let text = serde_json::to_string_pretty(&EvaluationOutput {
         results: results.clone(),

@@ -5,6 +5,7 @@ mod designs;
 mod evaluate;
 mod fly;
 mod model;
+mod robot;
 mod serve;
 mod sim;
 mod study;

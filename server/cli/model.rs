@@ -3,16 +3,18 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use clap::{Args, Subcommand, ValueEnum};
+use jc_design::Workbench;
 use jc_design::io::read_designs;
-use jc_design::screening::{Screener, ScreeningReport};
+use jc_design::screening::ScreeningReport;
 use jc_model::kinematics::{link_poses, whole_body};
-use jc_model::urdf::load_urdf;
 use jc_model::variation::VariationSpec;
-use jc_model::{DesignParams, JointKind, PARAMETERS, Robot};
+use jc_model::{DesignParams, PARAMETERS, Robot};
 use nalgebra::{Isometry3, Vector3};
 use serde::Serialize;
+
+use crate::robot::RobotArgs;
 
 /// Robot-model commands for one design.
 #[derive(Args)]
@@ -39,16 +41,8 @@ pub(crate) struct Source {
     /// Design file (JSON or CSV) holding the id.
     #[arg(long)]
     designs: Option<PathBuf>,
-    /// Base robot: `builtin` (iRonCub-Mk3) or a URDF path. A URDF without home posture or servo
-    /// gains gets the built-in model's for the joints of the same name.
-    #[arg(long, default_value = "builtin")]
-    model: String,
-    /// Root that `package://` mesh URIs of a URDF resolve against.
-    #[arg(long)]
-    package_root: Option<PathBuf>,
-    /// Variation spec (TOML) mapping the parameters to edits; default: the iRonCub-Mk3 one.
-    #[arg(long)]
-    variation: Option<PathBuf>,
+    #[command(flatten)]
+    robot: RobotArgs,
 }
 
 #[derive(Args)]
@@ -90,33 +84,22 @@ pub fn run(args: ModelArgs) -> anyhow::Result<()> {
 pub(crate) struct Picked {
     pub(crate) label: String,
     pub(crate) params: DesignParams,
-    pub(crate) base: Robot,
-    pub(crate) spec: VariationSpec,
+    pub(crate) bench: Workbench,
 }
 
 impl Picked {
     /// The design's robot: the base with the parameters applied.
     pub(crate) fn realise(&self) -> anyhow::Result<Robot> {
-        Ok(jc_model::variation::apply(
-            &self.base,
-            &self.spec,
-            &self.params,
-        )?)
+        Ok(self.bench.realise(&self.params)?)
     }
 }
 
 pub(crate) fn pick(source: &Source) -> anyhow::Result<Picked> {
     let (label, params) = design_params(&source.design, source.designs.as_deref())?;
-    let base = base_robot(&source.model, source.package_root.as_deref())?;
-    let spec = match &source.variation {
-        Some(path) => VariationSpec::from_file(path)?,
-        None => VariationSpec::ironcub_mk3(),
-    };
     Ok(Picked {
         label,
         params,
-        base,
-        spec,
+        bench: source.robot.workbench()?,
     })
 }
 
@@ -152,37 +135,6 @@ fn design_params(design: &str, designs: Option<&Path>) -> anyhow::Result<(String
     }
 }
 
-pub(crate) fn base_robot(model: &str, package_root: Option<&Path>) -> anyhow::Result<Robot> {
-    let builtin = jc_model::builtin::ironcub_mk3();
-    if model == "builtin" {
-        return Ok(builtin);
-    }
-    let mut robot = load_urdf(Path::new(model), package_root)?;
-    // Borrow the built-in home posture and servo gains where the imported model has none.
-    let revolute = |r: &Robot, name: &str| {
-        r.joint_index(name)
-            .map(|j| r.joints[j].kind == JointKind::Revolute)
-            .unwrap_or(false)
-    };
-    if robot.home_posture.is_empty() {
-        robot.home_posture = builtin
-            .home_posture
-            .iter()
-            .filter(|(n, _)| revolute(&robot, n))
-            .map(|(n, q)| (n.clone(), *q))
-            .collect();
-    }
-    if robot.servos.is_empty() {
-        robot.servos = builtin
-            .servos
-            .iter()
-            .filter(|(n, _)| revolute(&robot, n))
-            .map(|(n, g)| (n.clone(), *g))
-            .collect();
-    }
-    Ok(robot)
-}
-
 #[derive(Serialize)]
 struct JetOut {
     name: String,
@@ -210,14 +162,8 @@ fn arr(v: &Vector3<f64>) -> [f64; 3] {
 
 fn show(args: &ShowArgs) -> anyhow::Result<()> {
     let picked = pick(&args.source)?;
-    let screener = Screener::new(&picked.base, &picked.spec).with_context(|| {
-        format!(
-            "cannot resolve the variation spec against robot '{}'",
-            picked.base.name
-        )
-    })?;
-    let robot = screener.variation().realise(&picked.params)?;
-    let screening = screener.screen(&picked.params)?;
+    let robot = picked.realise()?;
+    let screening = picked.bench.screener().screen(&picked.params)?;
     let root = Isometry3::identity();
     let wb = whole_body(&robot, &root, &robot.home_posture);
     let poses = link_poses(&robot, &root, &robot.home_posture);
@@ -233,7 +179,7 @@ fn show(args: &ShowArgs) -> anyhow::Result<()> {
     let i = wb.centroidal_inertia_kgm2;
     let out = ShowOut {
         design: picked.label,
-        model: args.source.model.clone(),
+        model: args.source.robot.model.clone(),
         robot: robot.name.clone(),
         parameters: picked.params,
         mass_kg: wb.mass_kg,
@@ -245,7 +191,7 @@ fn show(args: &ShowArgs) -> anyhow::Result<()> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        print_table(&out, &picked.spec);
+        print_table(&out, picked.bench.spec());
     }
     Ok(())
 }
@@ -313,14 +259,7 @@ fn print_table(out: &ShowOut, spec: &VariationSpec) {
 
 fn export(args: &ExportArgs) -> anyhow::Result<()> {
     let picked = pick(&args.source)?;
-    let variation =
-        jc_model::variation::Variation::new(&picked.base, &picked.spec).with_context(|| {
-            format!(
-                "cannot resolve the variation spec against robot '{}'",
-                picked.base.name
-            )
-        })?;
-    let robot = variation.realise(&picked.params)?;
+    let robot = picked.realise()?;
     let path = match args.format {
         ExportFormat::Urdf => jc_model::export::urdf::write_urdf(&robot, &args.out)?,
         ExportFormat::Mjcf => jc_model::export::mjcf::write_mjcf(&robot, &args.out)?,

@@ -6,10 +6,12 @@ pub mod doe;
 pub mod error;
 pub mod io;
 pub mod screening;
+pub mod workbench;
 
 pub use cluster::{Cluster, ClusterSettings, Clustering, ParamSpread, cluster};
 pub use doe::{DoeReport, DoeSettings, LevelCounts, MassRange, generate};
 pub use error::DesignError;
+pub use workbench::{ModelSource, RobotError, RobotRecord, RobotSource, Workbench};
 pub use io::{
     DesignSet, Format, Generation, read_design_set, read_designs, write_design_set, write_designs,
 };
