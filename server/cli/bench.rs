@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use clap::{Args, Subcommand};
 use jc_design::{ClusterSettings, DoeSettings, cluster};
 use jc_flight::evaluate::{

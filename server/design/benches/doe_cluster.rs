@@ -4,10 +4,7 @@
 
 use std::time::{Duration, Instant};
 
-use jc_design::screening::Screener;
-use jc_design::{ClusterSettings, DoeSettings, cluster, generate};
-use jc_model::DesignParams;
-use jc_model::variation::VariationSpec;
+use jc_design::{ClusterSettings, DoeSettings, Workbench, cluster, generate};
 
 const REPETITIONS: usize = 5;
 
@@ -39,17 +36,9 @@ fn main() {
     );
     assert_eq!(report.max_level_deviation, 0);
 
-    let base = jc_model::builtin::ironcub_mk3();
-    let screener = Screener::new(&base, &VariationSpec::ironcub_mk3()).unwrap();
-    let feasible = |p: &DesignParams| screener.feasibility(p);
-    let mass = |p: &DesignParams| {
-        screener
-            .variation()
-            .total_mass_kg(p)
-            .map_err(|e| e.to_string())
-    };
+    let bench = Workbench::builtin();
     let (screened, (screened_designs, screened_report)) =
-        time(|| generate(&settings, &feasible, Some(&mass)).unwrap());
+        time(|| bench.sample(&settings).unwrap());
     println!(
         "generate 5000 designs, screening + mass       {:>9.1} ms  ({} discarded, {} screenings)",
         ms(screened),

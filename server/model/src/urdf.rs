@@ -90,9 +90,8 @@ pub fn parse_urdf(
             let rgba = v
                 .material
                 .as_ref()
-                .and_then(|m| m.color.as_ref())
-                .map(|c| *c.rgba)
-                .unwrap_or([0.7, 0.7, 0.72, 1.0]);
+                .and_then(|m| material_rgba(m, &urdf.materials))
+                .unwrap_or(crate::description::DEFAULT_RGBA);
             visuals.push(Visual {
                 origin: pose(*v.origin.xyz, *v.origin.rpy),
                 geometry,
@@ -160,6 +159,18 @@ pub fn parse_urdf(
     Ok(robot)
 }
 
+/// A visual's colour: its own `<color>`, else that of the robot-level `<material>` of the same
+/// name (URDF exporters often define each material once and refer to it by name).
+fn material_rgba(m: &urdf_rs::Material, named: &[urdf_rs::Material]) -> Option<[f64; 4]> {
+    m.color.as_ref().map(|c| *c.rgba).or_else(|| {
+        named
+            .iter()
+            .find(|d| !m.name.is_empty() && d.name == m.name)
+            .and_then(|d| d.color.as_ref())
+            .map(|c| *c.rgba)
+    })
+}
+
 /// Resolves a URDF mesh filename to a path on disk.
 pub fn resolve_mesh_path(
     filename: &str,
@@ -175,5 +186,33 @@ pub fn resolve_mesh_path(
         Ok(PathBuf::from(rest))
     } else {
         Ok(base_dir.join(filename))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn visual_colours_come_inline_or_from_named_materials() {
+        let text = r#"<robot name="two">
+          <material name="orange"><color rgba="1 0.5 0 1"/></material>
+          <link name="a">
+            <visual><geometry><box size="1 1 1"/></geometry><material name="orange"/></visual>
+            <visual><geometry><box size="1 1 1"/></geometry>
+              <material name=""><color rgba="0.1 0.2 0.3 0.4"/></material></visual>
+            <visual><geometry><box size="1 1 1"/></geometry></visual>
+          </link>
+        </robot>"#;
+        let robot = parse_urdf(text, Path::new("two.urdf"), Path::new("."), None).unwrap();
+        let rgba: Vec<[f64; 4]> = robot.links[0].visuals.iter().map(|v| v.rgba).collect();
+        assert_eq!(
+            rgba,
+            vec![
+                [1.0, 0.5, 0.0, 1.0],
+                [0.1, 0.2, 0.3, 0.4],
+                crate::description::DEFAULT_RGBA
+            ]
+        );
     }
 }
