@@ -8,11 +8,10 @@ use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 use jc_design::screening::Screener;
 use jc_design::{ClusterSettings, DoeSettings, cluster, generate};
-use jc_flight::evaluate::{
-    EvaluationSettings, PreparedEvaluation, QpBackend, evaluate_batch, fly_with,
-};
+use jc_flight::evaluate::{EvaluationSettings, PreparedEvaluation, evaluate_batch};
 use jc_flight::flight::{FlightResult, FlightSettings};
 use jc_flight::mpc::weights::WeightMultipliers;
+use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::trajectory::{BUILTIN_TRACKS, Track};
 use jc_model::DesignParams;
 use jc_model::variation::{VariationSpec, apply};

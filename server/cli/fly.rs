@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 use clap::Args;
-use jc_flight::evaluate::{QpBackend, fly_with};
+use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::flight::FlightSettings;
 use jc_flight::mpc::weights::{WEIGHT_NAMES, WeightMultipliers};
 use jc_flight::trajectory::{BUILTIN_TRACKS, Track};

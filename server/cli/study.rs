@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::{Args, Subcommand, ValueEnum};
-use jc_flight::evaluate::QpBackend;
+use jc_flight::qp::QpBackend;
 use jc_flight::mpc::weights::WEIGHT_NAMES;
 use jc_optimize::study::executor::slurm::sbatch_available;
 use jc_optimize::study::report::{

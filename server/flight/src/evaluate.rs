@@ -1,6 +1,6 @@
-//! Flight evaluations: one flight with a chosen QP backend ([`fly_with`]), and batches of
-//! (design, weights, track, settings) requests flown on a thread pool ([`evaluate_batch`]) — the
-//! entry point the CLI, the study runner and batch (Slurm) workers share.
+//! Flight evaluations: batches of (design, weights, track, settings) requests flown on a thread
+//! pool ([`evaluate_batch`]) — the entry point the CLI, the study runner and batch (Slurm)
+//! workers share. One flight with a chosen QP backend is [`crate::qp::fly_with`].
 //!
 //! # Batch file (JSON)
 //!
@@ -44,68 +44,11 @@ use serde_json::Value;
 use jc_model::variation::{Variation, VariationSpec};
 use jc_model::{DesignParams, Robot};
 
-use crate::flight::{Diagnostics, FlightError, FlightResult, FlightSettings, fly};
+use crate::flight::{Diagnostics, FlightSettings};
 use crate::mpc::weights::{WEIGHT_NAMES, WeightMultipliers};
 use crate::objectives::Objectives;
-use crate::qp::{ClarabelQp, ClarabelQpSettings};
-use crate::qp_fast::{FastQp, FastQpSettings};
+use crate::qp::{QpBackend, fly_with};
 use crate::trajectory::{BUILTIN_TRACKS, Track, TrackSpec};
-
-/// Which QP solver the MPC uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum QpBackend {
-    /// The structure-exploiting exact solver (qp_fast): same answers, far faster.
-    #[default]
-    Fast,
-    /// clarabel's interior-point solver on the sparse formulation (the reference backend).
-    Clarabel,
-}
-
-impl QpBackend {
-    /// The name used on the command line and in JSON.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Fast => "fast",
-            Self::Clarabel => "clarabel",
-        }
-    }
-}
-
-impl std::fmt::Display for QpBackend {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for QpBackend {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "fast" => Ok(Self::Fast),
-            "clarabel" => Ok(Self::Clarabel),
-            other => Err(format!(
-                "unknown QP backend '{other}' (expected: fast, clarabel)"
-            )),
-        }
-    }
-}
-
-/// Flies `robot` with the MPC solved by `backend`.
-pub fn fly_with(
-    robot: &Robot,
-    settings: &FlightSettings,
-    backend: QpBackend,
-) -> Result<FlightResult, FlightError> {
-    match backend {
-        QpBackend::Fast => fly(robot, settings, FastQp::new(FastQpSettings::default())),
-        QpBackend::Clarabel => fly(
-            robot,
-            settings,
-            ClarabelQp::new(ClarabelQpSettings::default()),
-        ),
-    }
-}
 
 /// Which design a request flies.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -3,7 +3,7 @@
 
 mod common;
 
-use jc_flight::evaluate::{QpBackend, fly_with};
+use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::flight::{FlightSettings, Push};
 use jc_flight::mpc::weights::WeightMultipliers;
 

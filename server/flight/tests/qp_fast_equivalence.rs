@@ -4,7 +4,7 @@
 use std::cell::RefCell;
 use std::rc::Rc;
 
-use jc_flight::evaluate::{QpBackend, fly_with};
+use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::flight::{FlightSettings, fly};
 use jc_flight::mpc::model::NV;
 use jc_flight::mpc::problem::{ds_offset, v_offset};

@@ -21,6 +21,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::layout::Structure;
+use crate::qp::lru::Lru;
 
 const NONE: u32 = u32::MAX;
 
@@ -60,8 +61,6 @@ struct Symbolic {
     alive: Vec<Vec<u16>>,
     born: Vec<Vec<u16>>,
     maps: Vec<StageMap>,
-    /// Solves since this entry was last used (for eviction).
-    age: u64,
 }
 
 /// Preallocated buffers of the kernel; sized once from the all-free structure (the largest).
@@ -69,7 +68,8 @@ pub(crate) struct Kernel {
     nx: usize,
     stages: usize,
     nu: usize,
-    symbolic: Vec<Symbolic>,
+    /// Analyses of recent fixed sets (all slots preallocated; rebuilt in place).
+    symbolic: Lru<Symbolic>,
     /// Scratch for building the maps: (column, order, row, source).
     scratch: Vec<(u32, u32, u32, u32)>,
     /// Cost-to-go per knot: Hessian (padded column-major, full symmetric) and linear term.
@@ -88,7 +88,6 @@ pub(crate) struct Kernel {
     w: Vec<f64>,
     terms: Vec<(f64, u32)>,
     xnext: Vec<f64>,
-    clock: u64,
     /// Use the AVX2 build when the processor has it.
     allow_avx2: bool,
 }
@@ -123,7 +122,6 @@ impl Symbolic {
             alive: vec![Vec::with_capacity(nu); stages + 1],
             born: vec![Vec::with_capacity(nu); stages + 1],
             maps,
-            age: 0,
         }
     }
 
@@ -252,7 +250,7 @@ impl Kernel {
             nx,
             stages,
             nu,
-            symbolic: Vec::with_capacity(SYMBOLIC_CACHE),
+            symbolic: Lru::new(SYMBOLIC_CACHE),
             scratch,
             p: Vec::new(),
             pv: Vec::new(),
@@ -268,7 +266,6 @@ impl Kernel {
             w: vec![0.0; mmax],
             terms: Vec::with_capacity(mmax),
             xnext: vec![0.0; nx],
-            clock: 0,
             allow_avx2,
         };
         for i in 0..=stages {
@@ -281,30 +278,28 @@ impl Kernel {
             k.kk.push(vec![0.0; m]);
             k.inv_diag.push(vec![0.0; m]);
         }
-        k.symbolic.push(all);
+        k.symbolic.insert(all);
         for _ in 1..SYMBOLIC_CACHE {
             let mut spare = Symbolic::with_capacity(s);
             spare.build(s, &vec![false; nu], &mut k.scratch);
-            k.symbolic.push(spare);
+            k.symbolic.insert(spare);
         }
         k
     }
 
     /// The cached analysis of `fixed`, building it over the least recently used entry if needed.
     fn analysis(&mut self, s: &Structure, fixed: &[bool]) -> usize {
-        self.clock += 1;
-        let idx = match self.symbolic.iter().position(|sym| sym.fixed == fixed) {
-            Some(i) => i,
-            None => {
-                let oldest = (0..self.symbolic.len())
-                    .min_by_key(|&i| self.symbolic[i].age)
-                    .expect("cache is not empty");
-                self.symbolic[oldest].build(s, fixed, &mut self.scratch);
-                oldest
-            }
-        };
-        self.symbolic[idx].age = self.clock;
-        idx
+        if let Some(i) = self.symbolic.find(|sym| sym.fixed == fixed) {
+            return i;
+        }
+        let oldest = self
+            .symbolic
+            .reuse_oldest()
+            .expect("the kernel preallocates every slot");
+        self.symbolic
+            .get_mut(oldest)
+            .build(s, fixed, &mut self.scratch);
+        oldest
     }
 
     /// Solves for δ given the base point's gradient `grad` (length n) and the problem values;
@@ -319,7 +314,7 @@ impl Kernel {
         delta: &mut [f64],
     ) -> Result<(), KernelFailure> {
         let idx = self.analysis(s, fixed);
-        let mut sym = std::mem::replace(&mut self.symbolic[idx], Symbolic::empty());
+        let mut sym = std::mem::replace(self.symbolic.get_mut(idx), Symbolic::empty());
         for map in &mut sym.maps {
             for (t, &src) in map.terms.iter_mut().zip(&map.source) {
                 t.0 = if src == IDENTITY {
@@ -330,7 +325,7 @@ impl Kernel {
             }
         }
         let result = self.numeric_dispatch(&sym, s, p_nz, a_nz, grad, delta);
-        self.symbolic[idx] = sym;
+        *self.symbolic.get_mut(idx) = sym;
         result
     }
 
@@ -541,7 +536,6 @@ impl Symbolic {
             alive: Vec::new(),
             born: Vec::new(),
             maps: Vec::new(),
-            age: 0,
         }
     }
 }

@@ -6,7 +6,7 @@ use std::path::Path;
 use std::str::FromStr;
 
 use jc_design::{ClusterSettings, DoeSettings};
-use jc_flight::evaluate::QpBackend;
+use jc_flight::qp::QpBackend;
 use jc_flight::mpc::grid::Grid;
 use jc_flight::plant::PHYSICS_DT_S;
 use jc_flight::trajectory::{BUILTIN_TRACKS, Track};

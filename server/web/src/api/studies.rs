@@ -6,7 +6,7 @@ use axum::Json;
 use axum::extract::{Path, State};
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use jc_flight::evaluate::QpBackend;
+use jc_flight::qp::QpBackend;
 use jc_flight::trajectory::BUILTIN_TRACKS;
 use jc_model::DesignParams;
 use jc_optimize::study::runner::{representatives, study_config};
