@@ -18,9 +18,9 @@ use std::sync::{Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
 use jc_flight::mpc::weights::WeightMultipliers;
-use jc_optimize::study::designs::prepare;
-use jc_optimize::study::executor::batch::{BatchSpec, Expected, label, read_results};
-use jc_optimize::study::{Candidate, Evaluator, FlightEvaluator, Overrides, Preset, StudyConfig};
+use jc_study::designs::prepare;
+use jc_study::executor::batch::{BatchSpec, Expected, label, read_results};
+use jc_study::{Candidate, Evaluator, FlightEvaluator, Overrides, Preset, StudyConfig};
 use rusqlite::{Connection, OpenFlags};
 use serde_json::Value;
 

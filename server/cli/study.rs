@@ -10,16 +10,14 @@ use anyhow::Context;
 use clap::{Args, Subcommand, ValueEnum};
 use jc_flight::evaluate::QpBackend;
 use jc_flight::mpc::weights::WEIGHT_NAMES;
-use jc_optimize::study::executor::slurm::sbatch_available;
-use jc_optimize::study::report::{
-    EvaluationView, StudySummary, evaluation_views, summary, write_csv,
-};
-use jc_optimize::study::runner::study_config;
-use jc_optimize::study::{
+use jc_store::{LockHolder, RunnerLock, SlurmTaskRow, Store, StoreOptions, StudyState};
+use jc_study::executor::slurm::sbatch_available;
+use jc_study::report::{EvaluationView, StudySummary, evaluation_views, summary, write_csv};
+use jc_study::runner::study_config;
+use jc_study::{
     Event, ExecutorSettings, Overrides, Preset, RunOutcome, SlurmSettings, StudyConfig,
     create_study, run_stored_study,
 };
-use jc_store::{LockHolder, RunnerLock, SlurmTaskRow, Store, StoreOptions, StudyState};
 use serde::Serialize;
 
 /// Co-design studies: NSGA-II over (representative design, 8 MPC weights), persisted.
@@ -848,7 +846,7 @@ fn export(a: ExportArgs) -> anyhow::Result<()> {
 
 fn log(a: LogArgs) -> anyhow::Result<()> {
     let store = Store::open_writable(&a.db.path(), false, StoreOptions::default())?;
-    let (data, fresh) = jc_optimize::study::report::flight_log(&store, a.id, a.evaluation)?;
+    let (data, fresh) = jc_study::report::flight_log(&store, a.id, a.evaluation)?;
     emit(a.out.as_deref(), &data)?;
     if let Some(out) = &a.out {
         eprintln!(

@@ -24,7 +24,7 @@ use std::collections::HashSet;
 pub struct Nsga2Settings {
     /// Individuals per generation (μ = λ); even and >= 4.
     pub population_size: usize,
-    /// Generations after the initial population (used by [`crate::runner::run`]).
+    /// Generations after the initial population (used by [`crate::minimize::run`]).
     pub generations: usize,
     /// Seed of every random choice.
     pub seed: u64,

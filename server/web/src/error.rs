@@ -2,8 +2,8 @@
 
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
-use jc_optimize::study::StudyError;
 use jc_store::StoreError;
+use jc_study::StudyError;
 
 /// An API failure: the HTTP status, a message for people and the offending input, if any.
 #[derive(Debug, Clone, PartialEq)]

@@ -15,10 +15,10 @@ use std::thread::JoinHandle;
 use std::time::Instant;
 
 use jc_optimize::pareto::dominates;
-use jc_optimize::study::report::{EvaluationView, evaluation_views};
-use jc_optimize::study::runner::study_config;
-use jc_optimize::study::{Event, RunOutcome, StudyError, run_stored_study};
 use jc_store::{RunnerLock, Store, StoreError, StoreOptions, StudyState};
+use jc_study::report::{EvaluationView, evaluation_views};
+use jc_study::runner::study_config;
+use jc_study::{Event, RunOutcome, StudyError, run_stored_study};
 use serde::Serialize;
 use tokio::sync::{broadcast, watch};
 

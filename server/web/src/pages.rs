@@ -18,11 +18,9 @@ use axum::routing::get;
 use jc_flight::mpc::weights::WEIGHT_NAMES;
 use jc_flight::trajectory::BUILTIN_TRACKS;
 use jc_model::PARAMETERS;
-use jc_optimize::study::Preset;
-use jc_optimize::study::config::{
-    DEFAULT_DESIGN_COUNT, DEFAULT_MPC_PERIOD_S, DEFAULT_SEED, DEFAULT_TRACK,
-};
 use jc_store::{Store, StoreError};
+use jc_study::Preset;
+use jc_study::config::{DEFAULT_DESIGN_COUNT, DEFAULT_MPC_PERIOD_S, DEFAULT_SEED, DEFAULT_TRACK};
 use serde::Serialize;
 use serde_json::json;
 

@@ -10,10 +10,8 @@ use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, OnceLock};
 
 use jc_model::kinematics::{Posture, link_poses, whole_body};
-use jc_optimize::study::{
-    FlightEvaluator, Overrides, Preset, StudyConfig, create_study, run_study,
-};
 use jc_store::{EvaluationRow, RunnerLock, Store};
+use jc_study::{FlightEvaluator, Overrides, Preset, StudyConfig, create_study, run_study};
 use jc_web::api::replay::{flight, replay_json, scene_frames};
 use jc_web::meshcat::scene::{PLUME_M_PER_N, SCENE_FPS, replay_scene};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};

@@ -12,8 +12,8 @@ use jc_design::screening::{Screener, ScreeningReport};
 use jc_model::DesignParams;
 use jc_model::kinematics::{link_poses, whole_body};
 use jc_model::variation::VariationSpec;
-use jc_optimize::study::Representative;
-use jc_optimize::study::runner::representatives;
+use jc_study::Representative;
+use jc_study::runner::representatives;
 use nalgebra::{Isometry3, Vector3};
 use serde::Serialize;
 

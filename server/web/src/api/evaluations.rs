@@ -6,7 +6,7 @@ use axum::Json;
 use axum::extract::{Path, RawQuery, State};
 use axum::http::header;
 use axum::response::{IntoResponse, Response};
-use jc_optimize::study::report::{EvaluationView, evaluation_views, front as front_of, write_csv};
+use jc_study::report::{EvaluationView, evaluation_views, front as front_of, write_csv};
 
 use crate::api::studies::read_store;
 use crate::api::{parse_id, parse_query};

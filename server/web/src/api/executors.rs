@@ -4,9 +4,9 @@
 use std::collections::BTreeMap;
 
 use axum::Json;
-use jc_optimize::study::executor::slurm::sbatch_available;
-use jc_optimize::study::{ExecutorSettings, SlurmSettings};
 use jc_store::{SlurmTaskRow, Store};
+use jc_study::executor::slurm::sbatch_available;
+use jc_study::{ExecutorSettings, SlurmSettings};
 use serde::Serialize;
 use serde_json::{Map, Value};
 

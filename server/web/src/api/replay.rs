@@ -16,8 +16,8 @@ use jc_flight::flight::FlightLog;
 use jc_flight::trajectory::Track;
 use jc_model::robot::Robot;
 use jc_model::variation::{Variation, VariationSpec};
-use jc_optimize::study::{StudyError, report, runner};
 use jc_store::{Store, StoreError, StoreOptions};
+use jc_study::{StudyError, report, runner};
 use serde::Serialize;
 
 use crate::error::{ApiError, blocking};

@@ -9,9 +9,9 @@ use axum::response::{IntoResponse, Response};
 use jc_flight::evaluate::QpBackend;
 use jc_flight::trajectory::BUILTIN_TRACKS;
 use jc_model::DesignParams;
-use jc_optimize::study::runner::{representatives, study_config};
-use jc_optimize::study::{Overrides, Preset, StudyConfig, create_study};
 use jc_store::{Store, StoreOptions, StudyRow, StudyState};
+use jc_study::runner::{representatives, study_config};
+use jc_study::{Overrides, Preset, StudyConfig, create_study};
 use serde::Serialize;
 use serde_json::{Map, Value};
 

@@ -11,22 +11,20 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use jc_optimize::hypervolume::hypervolume_2d;
+use jc_optimize::nsga2::{Individual, Nsga2};
+use jc_optimize::pareto::{Evaluation, non_dominated};
+use jc_optimize::space::Genome;
 use jc_store::{
     EvaluationRow, NewEvaluation, NewGeneration, NewStudy, PopulationMember, RunnerLock, Store,
     StudyRow, StudyState,
 };
 
-use crate::hypervolume::hypervolume_2d;
-use crate::nsga2::{Individual, Nsga2};
-use crate::pareto::{Evaluation, non_dominated};
-use crate::space::Genome;
-use crate::study::config::StudyConfig;
-use crate::study::designs::{Representative, prepare};
-use crate::study::error::StudyError;
-use crate::study::evaluator::{Candidate, Evaluator, FlightEvaluator, Outcome};
-use crate::study::executor::{
-    Executor, ExecutorSettings, LocalExecutor, Sink, SlurmExecutor, Work,
-};
+use crate::config::StudyConfig;
+use crate::designs::{Representative, prepare};
+use crate::error::StudyError;
+use crate::evaluator::{Candidate, Evaluator, FlightEvaluator, Outcome};
+use crate::executor::{Executor, ExecutorSettings, LocalExecutor, Sink, SlurmExecutor, Work};
 
 /// How often a running generation looks at the database's stop flag.
 pub const STOP_POLL: Duration = Duration::from_millis(50);

@@ -7,7 +7,7 @@ use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::trajectory::Track;
 use jc_model::DesignParams;
 use jc_model::variation::{VariationSpec, apply};
-use jc_optimize::study::{Candidate, Evaluator, FlightEvaluator, Overrides, Preset, StudyConfig};
+use jc_study::{Candidate, Evaluator, FlightEvaluator, Overrides, Preset, StudyConfig};
 
 fn track_file(dir: &std::path::Path, name: &str, rise_m: f64) -> String {
     let path = dir.join(name);

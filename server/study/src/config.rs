@@ -10,11 +10,11 @@ use jc_flight::evaluate::QpBackend;
 use jc_flight::mpc::grid::Grid;
 use jc_flight::plant::PHYSICS_DT_S;
 use jc_flight::trajectory::{BUILTIN_TRACKS, Track};
+use jc_optimize::nsga2::Nsga2Settings;
+use jc_optimize::space::{Gene, SearchSpace};
 use serde::{Deserialize, Serialize};
 
-use crate::nsga2::Nsga2Settings;
-use crate::space::{Gene, SearchSpace};
-use crate::study::error::StudyError;
+use crate::error::StudyError;
 
 /// Number of designs sampled when not overridden (the paper's 5,000).
 pub const DEFAULT_DESIGN_COUNT: usize = jc_design::doe::DEFAULT_COUNT;

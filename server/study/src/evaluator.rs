@@ -7,13 +7,13 @@ use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::trajectory::Track;
 use jc_model::DesignParams;
 use jc_model::variation::{Variation, VariationSpec};
+use jc_optimize::space::Genome;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use crate::space::Genome;
-use crate::study::config::StudyConfig;
-use crate::study::designs::Representative;
-use crate::study::error::StudyError;
+use crate::config::StudyConfig;
+use crate::designs::Representative;
+use crate::error::StudyError;
 
 /// Violation recorded for a flight that could not even start (trim or model failure): the
 /// largest a flight can accumulate (whole track unflown, every QP failed; see `Diagnostics::violation`).

@@ -5,13 +5,13 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use jc_optimize::study::runner::{representatives, study_config};
-use jc_optimize::study::{
+use jc_optimize::{Evaluation, Genome, hypervolume_2d, non_dominated, run_with_observer};
+use jc_store::{EvaluationRow, RunnerLock, Store, StudyState};
+use jc_study::runner::{representatives, study_config};
+use jc_study::{
     Candidate, Evaluator, Event, Outcome, Overrides, Preset, RunOutcome, StudyConfig, StudyError,
     create_study, run_study,
 };
-use jc_optimize::{Evaluation, Genome, hypervolume_2d, non_dominated, run_with_observer};
-use jc_store::{EvaluationRow, RunnerLock, Store, StudyState};
 
 /// A deterministic two-objective stand-in for a flight: a trade-off along log10(w_x), a bowl in
 /// the other weights, a per-cluster offset, and an infeasible region (log10 w_l > 0.6).

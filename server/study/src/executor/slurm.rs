@@ -25,8 +25,8 @@ use sha2::{Digest, Sha256};
 
 use super::batch::{BatchSpec, Expected, label, read_results};
 use super::{Executor, Sink, Work};
-use crate::study::config::StudyConfig;
-use crate::study::error::StudyError;
+use crate::config::StudyConfig;
+use crate::error::StudyError;
 
 /// How often results files are looked for.
 const FILE_POLL: Duration = Duration::from_millis(200);

@@ -8,9 +8,9 @@ use std::sync::mpsc;
 use rayon::prelude::*;
 
 use super::{Executor, Sink, Work};
-use crate::study::error::StudyError;
-use crate::study::evaluator::{Evaluator, Outcome};
-use crate::study::runner::STOP_POLL;
+use crate::error::StudyError;
+use crate::evaluator::{Evaluator, Outcome};
+use crate::runner::STOP_POLL;
 
 /// Evaluates on this machine's thread pool with `evaluator`.
 pub struct LocalExecutor<'a, E> {

@@ -4,14 +4,14 @@ use std::collections::BTreeMap;
 use std::io::Write;
 
 use jc_flight::mpc::weights::WEIGHT_NAMES;
+use jc_optimize::pareto::non_dominated;
 use jc_store::{EvaluationRow, Store, StudyProgress, StudyRow};
 use serde::Serialize;
 
-use crate::pareto::non_dominated;
-use crate::study::config::StudyConfig;
-use crate::study::error::StudyError;
-use crate::study::evaluator::{Candidate, FlightEvaluator};
-use crate::study::runner::study_config;
+use crate::config::StudyConfig;
+use crate::error::StudyError;
+use crate::evaluator::{Candidate, FlightEvaluator};
+use crate::runner::study_config;
 
 /// Rate of the replay logs recorded on demand (Hz).
 pub const LOG_RATE_HZ: f64 = 50.0;
@@ -232,7 +232,7 @@ pub fn flight_log(
     }
     let study_row = store.study(study)?;
     let config = study_config(&study_row)?;
-    let reps = crate::study::runner::representatives(store, &study_row)?;
+    let reps = crate::runner::representatives(store, &study_row)?;
     let rep = reps
         .get(row.cluster)
         .ok_or_else(|| StudyError::Inconsistent {

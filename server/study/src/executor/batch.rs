@@ -1,7 +1,7 @@
 //! The files a Slurm array task reads and writes: one `jetcodesign evaluate --batch` request
 //! per candidate (formats in `jc_flight::evaluate`), and the mapping of its results back to
 //! outcomes. The worker flies the same code with the same settings as the in-process
-//! [`FlightEvaluator`](crate::study::FlightEvaluator), and both go through
+//! [`FlightEvaluator`](crate::FlightEvaluator), and both go through
 //! [`flight_outcome`], so a candidate gets a bit-identical outcome from either.
 
 use std::collections::BTreeMap;
@@ -11,9 +11,9 @@ use jc_flight::mpc::weights::WEIGHT_NAMES;
 use jc_flight::trajectory::{Track, TrackSpec};
 use serde_json::Value;
 
-use crate::study::config::StudyConfig;
-use crate::study::error::StudyError;
-use crate::study::evaluator::{Candidate, Outcome, flight_outcome};
+use crate::config::StudyConfig;
+use crate::error::StudyError;
+use crate::evaluator::{Candidate, Outcome, flight_outcome};
 
 /// How a study's candidates are written as batch requests.
 #[derive(Debug, Clone)]

@@ -1,6 +1,7 @@
-//! Co-design studies: NSGA-II over (representative design, 8 MPC weight multipliers), every
-//! evaluation persisted in the study database as soon as it finishes; stoppable at any
-//! evaluation boundary, resumable, and deterministic whatever the thread count and stops.
+//! Co-design studies, the application built on `jc-optimize`: NSGA-II over (representative
+//! design, 8 MPC weight multipliers), every evaluation persisted in the study database as soon
+//! as it finishes; stoppable at any evaluation boundary, resumable, and deterministic whatever
+//! the thread count and stops.
 //!
 //! - [`config`]: presets, overrides, validation, the search space.
 //! - [`designs`]: the DoE and clustering a study searches, with content hashes.

@@ -10,8 +10,8 @@ use jc_store::{NewClustering, NewDesignSet};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
-use crate::study::config::StudyConfig;
-use crate::study::error::StudyError;
+use crate::config::StudyConfig;
+use crate::error::StudyError;
 
 /// One representative design: what gene 0 = `cluster` stands for.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -2,7 +2,7 @@
 
 use thiserror::Error;
 
-use crate::error::OptimizeError;
+use jc_optimize::OptimizeError;
 
 /// Everything that can go wrong configuring, running or reading a study.
 #[derive(Debug, Error)]

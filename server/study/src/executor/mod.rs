@@ -10,8 +10,8 @@ pub mod slurm;
 use jc_store::{ExecutorRow, Store};
 use serde::{Deserialize, Serialize};
 
-use crate::study::error::StudyError;
-use crate::study::evaluator::{Candidate, Outcome};
+use crate::error::StudyError;
+use crate::evaluator::{Candidate, Outcome};
 
 pub use local::LocalExecutor;
 pub use slurm::{SlurmExecutor, SlurmSettings};

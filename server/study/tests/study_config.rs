@@ -1,7 +1,7 @@
 //! Study presets, overrides and their validation.
 
 use jc_optimize::Gene;
-use jc_optimize::study::{Overrides, Preset, StudyConfig, StudyError};
+use jc_study::{Overrides, Preset, StudyConfig, StudyError};
 
 fn overrides() -> Overrides {
     Overrides {
