@@ -1,13 +1,13 @@
 //! The flight evaluator on a tiny track: a success is exactly `fly_with`'s objectives, a
 //! failed flight is infeasible with the flight's own violation and no objective values.
 
-use jc_flight::evaluate::{QpBackend, fly_with};
+use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::flight::FlightSettings;
 use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::trajectory::Track;
 use jc_model::DesignParams;
 use jc_model::variation::{VariationSpec, apply};
-use jc_optimize::study::{Candidate, Evaluator, FlightEvaluator, Overrides, Preset, StudyConfig};
+use jc_study::{Candidate, Evaluator, FlightEvaluator, Overrides, Preset, StudyConfig};
 
 fn track_file(dir: &std::path::Path, name: &str, rise_m: f64) -> String {
     let path = dir.join(name);
