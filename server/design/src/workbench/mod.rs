@@ -58,25 +58,21 @@ impl RobotSource {
         }
     }
 
-    /// The source named on a command line: `model` is `builtin` or a URDF path.
+    /// The source named on a command line: `model` is `builtin` or a URDF path. A package
+    /// root given with the built-in model is ignored (it has no `package://` URIs), so one
+    /// option group can be passed to every command unchanged.
     pub fn from_options(
         model: &str,
         package_root: Option<&Path>,
         variation: Option<&Path>,
     ) -> Result<Self, RobotError> {
-        let model = if model == "builtin" {
-            if let Some(root) = package_root {
-                return Err(RobotError::Options(format!(
-                    "--package-root {} applies to a URDF model, not to the built-in one",
-                    root.display()
-                )));
-            }
-            ModelSource::Builtin
-        } else {
-            ModelSource::Urdf {
-                path: PathBuf::from(model),
+        let model = match model {
+            "" => return Err(RobotError::Options("--model must not be empty".into())),
+            "builtin" => ModelSource::Builtin,
+            path => ModelSource::Urdf {
+                path: PathBuf::from(path),
                 package_root: package_root.map(Path::to_path_buf),
-            }
+            },
         };
         Ok(Self {
             model,
@@ -378,10 +374,14 @@ mod tests {
     }
 
     #[test]
-    fn package_root_without_urdf_is_an_error() {
-        let e = RobotSource::from_options("builtin", Some(Path::new("/tmp")), None)
+    fn command_line_sources() {
+        let s = RobotSource::from_options("builtin", Some(Path::new("/tmp")), None).unwrap();
+        assert!(s.is_builtin());
+        let e = RobotSource::from_options("", None, None).unwrap_err().to_string();
+        assert!(e.contains("--model"), "{e}");
+        let e = Workbench::build(&RobotSource::from_options("/no/such.urdf", None, None).unwrap())
             .unwrap_err()
             .to_string();
-        assert!(e.contains("--package-root"), "{e}");
+        assert!(e.contains("/no/such.urdf") && e.contains("URDF"), "{e}");
     }
 }
