@@ -1,25 +1,37 @@
 //! SQLite persistence of co-design studies (WAL, versioned migrations): studies and their
 //! configuration, the design set and clustering they search, every evaluation as soon as it
-//! finishes, closed generations, and flight logs recorded on demand.
+//! finishes, closed generations, flight logs recorded on demand, and the Slurm tasks of a
+//! study's generations. It implements `jc-study`'s persistence interface (`jc_study::persist`) and
+//! stores its plain records (re-exported here); one module per table group.
 //!
 //! One process runs studies on a database at a time (it holds the [`RunnerLock`]); any number
 //! of readers, and `study stop` from another terminal, work alongside it: in WAL mode readers
 //! never block the writer and the writer never blocks readers.
 
+mod clusterings;
+mod db;
 pub mod error;
+mod evaluations;
+mod flight_logs;
+mod generations;
 pub mod lock;
 mod migrations;
 pub mod paths;
-pub mod records;
+mod persist;
+mod slurm;
 mod store;
+mod studies;
+
+/// The records, defined by the study's persistence interface.
+pub use jc_study::records;
 
 pub use error::StoreError;
 pub use lock::{LockHolder, RunnerLock};
 pub use migrations::SCHEMA_VERSION;
 pub use paths::default_database_path;
 pub use records::{
-    ClusteringRow, EvaluationRow, GenerationRow, NewClustering, NewDesignSet, NewEvaluation,
-    NewGeneration, NewStudy, PopulationMember, StudyProgress, StudyRow, StudyState,
+    ClusteringRow, EvaluationRow, ExecutorRow, GenerationRow, NewClustering, NewDesignSet,
+    NewEvaluation, NewGeneration, NewStudy, PopulationMember, SlurmTaskRow, SlurmTaskState,
+    StudyProgress, StudyRow, StudyState,
 };
-pub use store::slurm::{ExecutorRow, SlurmTaskRow, SlurmTaskState};
 pub use store::{DEFAULT_BUSY_TIMEOUT, Store, StoreOptions};

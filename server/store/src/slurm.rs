@@ -1,104 +1,12 @@
-//! The executor a study runs on, and the Slurm array tasks of its generations.
-//!
-//! A child module of `store` so that it shares the connection; the records are defined here.
-
-use std::fmt;
-use std::str::FromStr;
+//! The `study_executors` and `slurm_tasks` tables: the executor a study runs on, and the Slurm
+//! array tasks of its generations.
 
 use rusqlite::{OptionalExtension, params};
-use serde::{Deserialize, Serialize};
 
-use super::{NOW, Store};
+use crate::db::NOW;
 use crate::error::StoreError;
-
-/// Which executor a study's evaluations run on, with its options (JSON).
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ExecutorRow {
-    /// `local` or `slurm`.
-    pub kind: String,
-    pub settings_json: String,
-}
-
-/// Life cycle of one chunk of a generation (one Slurm array task).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SlurmTaskState {
-    /// Defined (batch file written), not submitted yet.
-    New,
-    /// Submitted, waiting for resources.
-    Pending,
-    /// Running on a node.
-    Running,
-    /// Its results are stored.
-    Ingested,
-    /// Ended without a results file (failed, timed out, cancelled by someone else, …).
-    Failed,
-    /// Cancelled because the study was stopped; re-submitted on resume.
-    Cancelled,
-    /// Slurm no longer knows the task and it left no results file.
-    Lost,
-}
-
-impl SlurmTaskState {
-    /// The name stored in the database.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::New => "new",
-            Self::Pending => "pending",
-            Self::Running => "running",
-            Self::Ingested => "ingested",
-            Self::Failed => "failed",
-            Self::Cancelled => "cancelled",
-            Self::Lost => "lost",
-        }
-    }
-
-    /// Whether the task has been submitted and may still produce results.
-    pub fn in_flight(self) -> bool {
-        matches!(self, Self::Pending | Self::Running)
-    }
-}
-
-impl fmt::Display for SlurmTaskState {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for SlurmTaskState {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Ok(match s {
-            "new" => Self::New,
-            "pending" => Self::Pending,
-            "running" => Self::Running,
-            "ingested" => Self::Ingested,
-            "failed" => Self::Failed,
-            "cancelled" => Self::Cancelled,
-            "lost" => Self::Lost,
-            other => return Err(format!("unknown Slurm task state '{other}'")),
-        })
-    }
-}
-
-/// A stored chunk of a generation: the evaluations it runs and what became of its task.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SlurmTaskRow {
-    pub study_id: i64,
-    pub generation: u64,
-    /// Also the task's array index.
-    pub chunk: u32,
-    /// Evaluation indices within the generation.
-    pub indices: Vec<usize>,
-    /// The job array of the latest submission.
-    pub job_id: Option<String>,
-    pub state: SlurmTaskState,
-    /// The last state Slurm reported (`PENDING`, `RUNNING`, `COMPLETED`, `FAILED`, …).
-    pub slurm_state: Option<String>,
-    pub submissions: u32,
-    pub failures: u32,
-    pub updated_at: String,
-}
+use crate::records::{ExecutorRow, SlurmTaskRow, SlurmTaskState};
+use crate::store::Store;
 
 impl Store {
     /// Records (or replaces) the executor a study runs on.
@@ -106,12 +14,13 @@ impl Store {
         self.study(study)?;
         if executor.kind != "local" && executor.kind != "slurm" {
             return Err(StoreError::Invalid {
-                path: self.path.clone(),
+                path: self.db.path.clone(),
                 what: format!("study {study} executor"),
                 reason: format!("unknown kind '{}' (expected local or slurm)", executor.kind),
             });
         }
-        self.conn
+        self.db
+            .conn
             .execute(
                 &format!(
                     "INSERT INTO study_executors (study_id, kind, settings_json, updated_at)
@@ -121,13 +30,14 @@ impl Store {
                 ),
                 params![study, executor.kind, executor.settings_json],
             )
-            .map_err(|e| self.err(e))?;
+            .map_err(|e| self.db.err(e))?;
         Ok(())
     }
 
     /// The executor a study runs on; `None` for the default (the local thread pool).
     pub fn executor(&self, study: i64) -> Result<Option<ExecutorRow>, StoreError> {
-        self.conn
+        self.db
+            .conn
             .query_row(
                 "SELECT kind, settings_json FROM study_executors WHERE study_id = ?1",
                 [study],
@@ -139,7 +49,7 @@ impl Store {
                 },
             )
             .optional()
-            .map_err(|e| self.err(e))
+            .map_err(|e| self.db.err(e))
     }
 
     /// Defines new chunks of a generation (state `new`), all or none.
@@ -149,10 +59,11 @@ impl Store {
         generation: u64,
         chunks: &[(u32, Vec<usize>)],
     ) -> Result<(), StoreError> {
-        let path = self.path.clone();
-        let busy_ms = self.busy_ms;
+        let path = self.db.path.clone();
+        let busy_ms = self.db.busy_ms;
         let e = |err| StoreError::sqlite(&path, busy_ms, err);
         let tx = self
+            .db
             .conn
             .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)
             .map_err(e)?;
@@ -182,10 +93,11 @@ impl Store {
         chunks: &[u32],
         job_id: &str,
     ) -> Result<(), StoreError> {
-        let path = self.path.clone();
-        let busy_ms = self.busy_ms;
+        let path = self.db.path.clone();
+        let busy_ms = self.db.busy_ms;
         let e = |err| StoreError::sqlite(&path, busy_ms, err);
         let tx = self
+            .db
             .conn
             .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)
             .map_err(e)?;
@@ -213,7 +125,8 @@ impl Store {
         slurm_state: Option<&str>,
         failed: bool,
     ) -> Result<(), StoreError> {
-        self.conn
+        self.db
+            .conn
             .execute(
                 &format!(
                     "UPDATE slurm_tasks SET state = ?4, slurm_state = coalesce(?5, slurm_state),
@@ -229,7 +142,7 @@ impl Store {
                     failed as i64
                 ],
             )
-            .map_err(|e| self.err(e))?;
+            .map_err(|e| self.db.err(e))?;
         Ok(())
     }
 
@@ -241,6 +154,7 @@ impl Store {
         generation: Option<u64>,
     ) -> Result<Vec<SlurmTaskRow>, StoreError> {
         let mut stmt = self
+            .db
             .conn
             .prepare(
                 "SELECT study_id, generation, chunk, indices_json, job_id, state, slurm_state,
@@ -248,7 +162,7 @@ impl Store {
                  FROM slurm_tasks WHERE study_id = ?1 AND (?2 IS NULL OR generation = ?2)
                  ORDER BY generation, chunk",
             )
-            .map_err(|e| self.err(e))?;
+            .map_err(|e| self.db.err(e))?;
         let rows = stmt
             .query_map(params![study, generation.map(|g| g as i64)], |r| {
                 Ok((
@@ -264,9 +178,9 @@ impl Store {
                     r.get::<_, String>(9)?,
                 ))
             })
-            .map_err(|e| self.err(e))?
+            .map_err(|e| self.db.err(e))?
             .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| self.err(e))?;
+            .map_err(|e| self.db.err(e))?;
         rows.into_iter()
             .map(
                 |(
@@ -289,9 +203,9 @@ impl Store {
                         generation,
                         chunk,
                         indices: serde_json::from_str(&indices)
-                            .map_err(|e| self.corrupt(what(), e))?,
+                            .map_err(|e| self.db.corrupt(what(), e))?,
                         job_id,
-                        state: state.parse().map_err(|e| self.corrupt(what(), e))?,
+                        state: state.parse().map_err(|e| self.db.corrupt(what(), e))?,
                         slurm_state,
                         submissions,
                         failures,

@@ -6,12 +6,12 @@ use jc_design::screening::Screener;
 use jc_design::{Clustering, Design, cluster, generate};
 use jc_model::DesignParams;
 use jc_model::variation::VariationSpec;
-use jc_store::{NewClustering, NewDesignSet};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use crate::config::StudyConfig;
 use crate::error::StudyError;
+use crate::records::{NewClustering, NewDesignSet};
 
 /// One representative design: what gene 0 = `cluster` stands for.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

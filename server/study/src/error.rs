@@ -22,7 +22,7 @@ pub enum StudyError {
     Track(#[from] jc_flight::trajectory::TrackError),
     /// The study database failed.
     #[error(transparent)]
-    Store(#[from] jc_store::StoreError),
+    Store(#[from] crate::persist::PersistError),
     /// The optimiser refused its input.
     #[error(transparent)]
     Optimize(#[from] OptimizeError),

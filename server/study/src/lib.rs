@@ -9,12 +9,16 @@
 //! - [`executor`]: where evaluations run (the local thread pool or Slurm job arrays).
 //! - [`runner`]: create, run and resume studies.
 //! - [`report`]: fronts, summaries, export and flight logs.
+//! - [`persist`]: what the study needs from its database, over the plain [`records`]
+//!   (implemented by `jc-store`, which comes after this crate).
 
 pub mod config;
 pub mod designs;
 mod error;
 pub mod evaluator;
 pub mod executor;
+pub mod persist;
+pub mod records;
 pub mod report;
 pub mod runner;
 

@@ -5,12 +5,13 @@ use std::io::Write;
 
 use jc_flight::mpc::weights::WEIGHT_NAMES;
 use jc_optimize::pareto::non_dominated;
-use jc_store::{EvaluationRow, Store, StudyProgress, StudyRow};
 use serde::Serialize;
 
 use crate::config::StudyConfig;
 use crate::error::StudyError;
 use crate::evaluator::{Candidate, FlightEvaluator};
+use crate::persist::StudyStore;
+use crate::records::{EvaluationRow, StudyProgress, StudyRow};
 use crate::runner::study_config;
 
 /// Rate of the replay logs recorded on demand (Hz).
@@ -125,7 +126,7 @@ pub struct StudySummary {
 }
 
 /// The summary of one study.
-pub fn summary(store: &Store, id: i64) -> Result<StudySummary, StudyError> {
+pub fn summary(store: &dyn StudyStore, id: i64) -> Result<StudySummary, StudyError> {
     let study = store.study(id)?;
     let config = study_config(&study)?;
     let clustering = store.clustering(study.clustering_id)?;
@@ -216,7 +217,7 @@ fn csv_quote(s: &str) -> String {
 /// The replay log of an evaluation (JSON): the stored one, or flown again (flights are
 /// deterministic, so it is the evaluated flight) and stored. Returns (log, freshly flown).
 pub fn flight_log(
-    store: &Store,
+    store: &dyn StudyStore,
     study: i64,
     evaluation: i64,
 ) -> Result<(Vec<u8>, bool), StudyError> {

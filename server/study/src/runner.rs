@@ -15,16 +15,16 @@ use jc_optimize::hypervolume::hypervolume_2d;
 use jc_optimize::nsga2::{Individual, Nsga2};
 use jc_optimize::pareto::{Evaluation, non_dominated};
 use jc_optimize::space::Genome;
-use jc_store::{
-    EvaluationRow, NewEvaluation, NewGeneration, NewStudy, PopulationMember, RunnerLock, Store,
-    StudyRow, StudyState,
-};
 
 use crate::config::StudyConfig;
 use crate::designs::{Representative, prepare};
 use crate::error::StudyError;
 use crate::evaluator::{Candidate, Evaluator, FlightEvaluator, Outcome};
 use crate::executor::{Executor, ExecutorSettings, LocalExecutor, Sink, SlurmExecutor, Work};
+use crate::persist::{RunnerLease, StudyRecords, StudyStore};
+use crate::records::{
+    EvaluationRow, NewEvaluation, NewGeneration, NewStudy, PopulationMember, StudyRow, StudyState,
+};
 
 /// How often a running generation looks at the database's stop flag.
 pub const STOP_POLL: Duration = Duration::from_millis(50);
@@ -71,7 +71,7 @@ pub enum Event {
 }
 
 /// Samples and clusters the designs of `config` and records a `queued` study; returns its id.
-pub fn create_study(store: &mut Store, config: &StudyConfig) -> Result<i64, StudyError> {
+pub fn create_study(store: &mut dyn StudyRecords, config: &StudyConfig) -> Result<i64, StudyError> {
     config.validate()?;
     let basis = prepare(config)?;
     let config_json = serde_json::to_string(config).map_err(StudyError::json("study config"))?;
@@ -96,7 +96,10 @@ pub fn study_config(study: &StudyRow) -> Result<StudyConfig, StudyError> {
 }
 
 /// The representatives a study searches.
-pub fn representatives(store: &Store, study: &StudyRow) -> Result<Vec<Representative>, StudyError> {
+pub fn representatives(
+    store: &dyn StudyRecords,
+    study: &StudyRow,
+) -> Result<Vec<Representative>, StudyError> {
     let row = store.clustering(study.clustering_id)?;
     let reps: Vec<Representative> = serde_json::from_str(&row.representatives_json).map_err(
         StudyError::json(format!("clustering {} representatives", row.id)),
@@ -114,8 +117,8 @@ pub fn representatives(store: &Store, study: &StudyRow) -> Result<Vec<Representa
 /// is stopped: by `interrupt`, or by the database's stop flag (`jetcodesign study stop`). The
 /// caller holds the database's runner lock.
 pub fn run_study<E: Evaluator>(
-    store: &mut Store,
-    lock: &RunnerLock,
+    store: &mut dyn StudyStore,
+    lock: &dyn RunnerLease,
     study_id: i64,
     evaluator: &E,
     interrupt: &AtomicBool,
@@ -129,8 +132,8 @@ pub fn run_study<E: Evaluator>(
 /// local pool with the [`FlightEvaluator`] unless it was created for Slurm); `log` receives
 /// the executor's notes (e.g. submitted Slurm jobs).
 pub fn run_stored_study(
-    store: &mut Store,
-    lock: &RunnerLock,
+    store: &mut dyn StudyStore,
+    lock: &dyn RunnerLease,
     study_id: i64,
     interrupt: &AtomicBool,
     observer: &mut (dyn FnMut(&Event) + Send),
@@ -147,7 +150,8 @@ pub fn run_stored_study(
             run_study(store, lock, study_id, &evaluator, interrupt, observer)
         }
         ExecutorSettings::Slurm(settings) => {
-            let mut executor = match SlurmExecutor::new(&study, &config, settings, store.path()) {
+            let mut executor = match SlurmExecutor::new(&study, &config, settings, store.location())
+            {
                 Ok(e) => e,
                 Err(e) => {
                     // Recorded like a run's own failure (a bad work directory, a missing worker).
@@ -164,20 +168,20 @@ pub fn run_stored_study(
 /// Runs (or resumes) a study with `executor` computing its evaluations; otherwise like
 /// [`run_study`]. The results do not depend on the executor.
 pub fn run_study_with(
-    store: &mut Store,
-    lock: &RunnerLock,
+    store: &mut dyn StudyStore,
+    lock: &dyn RunnerLease,
     study_id: i64,
     executor: &mut dyn Executor,
     interrupt: &AtomicBool,
     observer: &mut (dyn FnMut(&Event) + Send),
 ) -> Result<RunOutcome, StudyError> {
-    if lock.path() != RunnerLock::path_for(store.path()) {
+    if !lock.covers(store.location()) {
         return Err(StudyError::Inconsistent {
             study: study_id,
             reason: format!(
-                "the runner lock {} is not the one of database {}",
-                lock.path().display(),
-                store.path().display()
+                "{} is not the one of database {}",
+                lock.describe(),
+                store.location().display()
             ),
         });
     }
@@ -223,7 +227,7 @@ pub fn run_study_with(
 }
 
 struct Run<'a> {
-    store: &'a mut Store,
+    store: &'a mut dyn StudyStore,
     executor: &'a mut dyn Executor,
     study: i64,
     config: &'a StudyConfig,
@@ -498,7 +502,7 @@ impl Run<'_> {
 
 /// The runner's [`Sink`]: stores each delivered outcome, reports it, and polls for a stop.
 struct Collector<'a> {
-    store: &'a mut Store,
+    store: &'a mut dyn StudyStore,
     observer: &'a mut (dyn FnMut(&Event) + Send),
     interrupt: &'a AtomicBool,
     study: i64,
@@ -570,7 +574,7 @@ impl Sink for Collector<'_> {
         self.interrupted
     }
 
-    fn store(&mut self) -> &mut Store {
+    fn store(&mut self) -> &mut dyn StudyStore {
         self.store
     }
 }
@@ -578,7 +582,7 @@ impl Sink for Collector<'_> {
 /// Checks an outcome and stores it as the evaluation (generation, index) of a study.
 #[allow(clippy::too_many_arguments)]
 fn store_outcome(
-    store: &mut Store,
+    store: &mut dyn StudyStore,
     study: i64,
     generation: u64,
     index: usize,

@@ -99,7 +99,11 @@ impl From<StudyError> for ApiError {
             StudyError::Preset(_) => Self::invalid("preset", e.to_string()),
             StudyError::Setting { field, .. } => Self::invalid(field, e.to_string()),
             StudyError::Track(_) => Self::invalid("track", e.to_string()),
-            StudyError::Store(s) => s.into(),
+            // The study's database is this crate's SQLite store: map its errors as the store's.
+            StudyError::Store(p) => match p.downcast::<StoreError>() {
+                Ok(s) => s.into(),
+                Err(p) => Self::internal(p.to_string()),
+            },
             other => Self::internal(other.to_string()),
         }
     }

@@ -7,11 +7,12 @@ pub mod batch;
 pub mod local;
 pub mod slurm;
 
-use jc_store::{ExecutorRow, Store};
 use serde::{Deserialize, Serialize};
 
 use crate::error::StudyError;
 use crate::evaluator::{Candidate, Outcome};
+use crate::persist::{ExecutorRecords, StudyStore};
+use crate::records::ExecutorRow;
 
 pub use local::LocalExecutor;
 pub use slurm::{SlurmExecutor, SlurmSettings};
@@ -42,7 +43,7 @@ pub trait Sink: Send {
     /// on resume; in the second it is cancelled.
     fn interrupted(&self) -> bool;
     /// The study database, for an executor's own records (e.g. Slurm job ids).
-    fn store(&mut self) -> &mut Store;
+    fn store(&mut self) -> &mut dyn StudyStore;
 }
 
 /// Runs evaluations somewhere.
@@ -74,7 +75,7 @@ impl ExecutorSettings {
     }
 
     /// The executor stored with a study (the local pool when none is).
-    pub fn load(store: &Store, study: i64) -> Result<Self, StudyError> {
+    pub fn load(store: &dyn ExecutorRecords, study: i64) -> Result<Self, StudyError> {
         let Some(row) = store.executor(study)? else {
             return Ok(Self::Local);
         };
@@ -92,7 +93,7 @@ impl ExecutorSettings {
     }
 
     /// Stores these settings with a study.
-    pub fn save(&self, store: &Store, study: i64) -> Result<(), StudyError> {
+    pub fn save(&self, store: &dyn ExecutorRecords, study: i64) -> Result<(), StudyError> {
         let settings_json = match self {
             Self::Local => "{}".to_string(),
             Self::Slurm(s) => {

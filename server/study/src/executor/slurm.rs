@@ -19,7 +19,6 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use jc_store::{SlurmTaskRow, SlurmTaskState, StudyRow};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
@@ -27,6 +26,7 @@ use super::batch::{BatchSpec, Expected, label, read_results};
 use super::{Executor, Sink, Work};
 use crate::config::StudyConfig;
 use crate::error::StudyError;
+use crate::records::{SlurmTaskRow, SlurmTaskState, StudyRow};
 
 /// How often results files are looked for.
 const FILE_POLL: Duration = Duration::from_millis(200);

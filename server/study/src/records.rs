@@ -1,4 +1,4 @@
-//! Plain records written to and read from the database.
+//! The plain records a study reads from and writes to its database ([`crate::persist`]).
 
 use std::fmt;
 use std::str::FromStr;
@@ -250,4 +250,93 @@ pub struct StudyProgress {
     pub generations_closed: usize,
     /// Hypervolume of the last closed generation.
     pub hypervolume: Option<f64>,
+}
+
+/// Which executor a study's evaluations run on, with its options (JSON).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ExecutorRow {
+    /// `local` or `slurm`.
+    pub kind: String,
+    pub settings_json: String,
+}
+
+/// Life cycle of one chunk of a generation (one Slurm array task).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SlurmTaskState {
+    /// Defined (batch file written), not submitted yet.
+    New,
+    /// Submitted, waiting for resources.
+    Pending,
+    /// Running on a node.
+    Running,
+    /// Its results are stored.
+    Ingested,
+    /// Ended without a results file (failed, timed out, cancelled by someone else, …).
+    Failed,
+    /// Cancelled because the study was stopped; re-submitted on resume.
+    Cancelled,
+    /// Slurm no longer knows the task and it left no results file.
+    Lost,
+}
+
+impl SlurmTaskState {
+    /// The name stored in the database.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::New => "new",
+            Self::Pending => "pending",
+            Self::Running => "running",
+            Self::Ingested => "ingested",
+            Self::Failed => "failed",
+            Self::Cancelled => "cancelled",
+            Self::Lost => "lost",
+        }
+    }
+
+    /// Whether the task has been submitted and may still produce results.
+    pub fn in_flight(self) -> bool {
+        matches!(self, Self::Pending | Self::Running)
+    }
+}
+
+impl fmt::Display for SlurmTaskState {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for SlurmTaskState {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Ok(match s {
+            "new" => Self::New,
+            "pending" => Self::Pending,
+            "running" => Self::Running,
+            "ingested" => Self::Ingested,
+            "failed" => Self::Failed,
+            "cancelled" => Self::Cancelled,
+            "lost" => Self::Lost,
+            other => return Err(format!("unknown Slurm task state '{other}'")),
+        })
+    }
+}
+
+/// A stored chunk of a generation: the evaluations it runs and what became of its task.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SlurmTaskRow {
+    pub study_id: i64,
+    pub generation: u64,
+    /// Also the task's array index.
+    pub chunk: u32,
+    /// Evaluation indices within the generation.
+    pub indices: Vec<usize>,
+    /// The job array of the latest submission.
+    pub job_id: Option<String>,
+    pub state: SlurmTaskState,
+    /// The last state Slurm reported (`PENDING`, `RUNNING`, `COMPLETED`, `FAILED`, …).
+    pub slurm_state: Option<String>,
+    pub submissions: u32,
+    pub failures: u32,
+    pub updated_at: String,
 }

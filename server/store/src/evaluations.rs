@@ -1,0 +1,168 @@
+//! The `evaluations` table: one row per finished evaluation, unique per (study, generation, index).
+
+use rusqlite::params;
+
+use crate::db::NOW;
+use crate::error::StoreError;
+use crate::records::{EvaluationRow, NewEvaluation};
+use crate::store::Store;
+
+impl Store {
+    /// Records a finished evaluation; returns its id. A second evaluation for the same
+    /// (study, generation, index) is refused with `DuplicateEvaluation`.
+    pub fn insert_evaluation(&mut self, e: &NewEvaluation) -> Result<i64, StoreError> {
+        e.check().map_err(|reason| StoreError::Invalid {
+            path: self.db.path.clone(),
+            what: format!(
+                "evaluation (study {}, generation {}, index {})",
+                e.study_id, e.generation, e.index
+            ),
+            reason,
+        })?;
+        let weights = serde_json::to_string(&e.weights).map_err(|err| StoreError::Invalid {
+            path: self.db.path.clone(),
+            what: "weights".into(),
+            reason: err.to_string(),
+        })?;
+        let path = self.db.path.clone();
+        let busy_ms = self.db.busy_ms;
+        let classify = |err: rusqlite::Error| {
+            if let rusqlite::Error::SqliteFailure(f, _) = &err {
+                if f.extended_code.get() == rusqlite::ffi::SQLITE_CONSTRAINT_UNIQUE {
+                    return StoreError::DuplicateEvaluation {
+                        path: path.clone(),
+                        study: e.study_id,
+                        generation: e.generation,
+                        index: e.index,
+                    };
+                }
+                if f.extended_code.get() == rusqlite::ffi::SQLITE_CONSTRAINT_FOREIGNKEY {
+                    return StoreError::UnknownStudy {
+                        path: path.clone(),
+                        id: e.study_id,
+                    };
+                }
+            }
+            StoreError::sqlite(&path, busy_ms, err)
+        };
+        let tx = self
+            .db
+            .conn
+            .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)
+            .map_err(classify)?;
+        tx.execute(
+            &format!(
+                "INSERT INTO evaluations (study_id, generation, idx, genes_json, design_id, cluster,
+                   weights_json, mse_total_m2, energy_j, feasible, violation, diagnostics_json,
+                   wall_s, finished_at)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, {NOW})"
+            ),
+            params![
+                e.study_id,
+                e.generation as i64,
+                e.index as i64,
+                e.genes_json,
+                e.design_id as i64,
+                e.cluster as i64,
+                weights,
+                e.objectives.map(|o| o[0]),
+                e.objectives.map(|o| o[1]),
+                e.objectives.is_some(),
+                e.violation,
+                e.diagnostics_json,
+                e.wall_s
+            ],
+        )
+        .map_err(classify)?;
+        let id = tx.last_insert_rowid();
+        tx.execute(
+            &format!("UPDATE studies SET updated_at = {NOW} WHERE id = ?1"),
+            [e.study_id],
+        )
+        .map_err(classify)?;
+        tx.commit().map_err(classify)?;
+        Ok(id)
+    }
+
+    /// Every evaluation of a study, by generation then index.
+    pub fn evaluations(&self, study: i64) -> Result<Vec<EvaluationRow>, StoreError> {
+        self.study(study)?;
+        self.query_evaluations("WHERE study_id = ?1 ORDER BY generation, idx", &[&study])
+    }
+
+    /// The evaluations of one generation of a study, by index.
+    pub fn generation_evaluations(
+        &self,
+        study: i64,
+        generation: u64,
+    ) -> Result<Vec<EvaluationRow>, StoreError> {
+        self.query_evaluations(
+            "WHERE study_id = ?1 AND generation = ?2 ORDER BY idx",
+            &[&study, &(generation as i64)],
+        )
+    }
+
+    /// One evaluation.
+    pub fn evaluation(&self, id: i64) -> Result<EvaluationRow, StoreError> {
+        self.query_evaluations("WHERE id = ?1", &[&id])?
+            .pop()
+            .ok_or_else(|| StoreError::UnknownEvaluation {
+                path: self.db.path.clone(),
+                id,
+            })
+    }
+
+    fn query_evaluations(
+        &self,
+        filter: &str,
+        values: &[&dyn rusqlite::ToSql],
+    ) -> Result<Vec<EvaluationRow>, StoreError> {
+        let mut stmt = self
+            .db
+            .conn
+            .prepare(&format!(
+                "SELECT id, study_id, generation, idx, genes_json, design_id, cluster, weights_json,
+                        mse_total_m2, energy_j, feasible, violation, diagnostics_json, wall_s,
+                        finished_at
+                 FROM evaluations {filter}"
+            ))
+            .map_err(|e| self.db.err(e))?;
+        let rows = stmt
+            .query_map(values, |r| {
+                let weights: String = r.get(7)?;
+                let mse: Option<f64> = r.get(8)?;
+                let energy: Option<f64> = r.get(9)?;
+                Ok((
+                    EvaluationRow {
+                        id: r.get(0)?,
+                        study_id: r.get(1)?,
+                        generation: r.get::<_, i64>(2)? as u64,
+                        index: r.get::<_, i64>(3)? as usize,
+                        genes_json: r.get(4)?,
+                        design_id: r.get::<_, i64>(5)? as u32,
+                        cluster: r.get::<_, i64>(6)? as usize,
+                        weights: [0.0; 8],
+                        objectives: mse.zip(energy).map(|(m, e)| [m, e]),
+                        feasible: r.get(10)?,
+                        violation: r.get(11)?,
+                        diagnostics_json: r.get(12)?,
+                        wall_s: r.get(13)?,
+                        finished_at: r.get(14)?,
+                    },
+                    weights,
+                ))
+            })
+            .map_err(|e| self.db.err(e))?
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| self.db.err(e))?;
+        rows.into_iter()
+            .map(|(mut row, weights)| {
+                row.weights = serde_json::from_str(&weights).map_err(|err| {
+                    self.db
+                        .corrupt(format!("evaluation {} weights", row.id), err)
+                })?;
+                Ok(row)
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,157 @@
+//! What a study needs from its database, as traits over plain records ([`crate::records`]):
+//! the runner, the executors and the reports are written against these, and `jc-store`
+//! implements them over SQLite. The split follows the tables: the study rows and the basis
+//! they search ([`StudyRecords`]), evaluations, closed generations and flight logs
+//! ([`EvaluationRecords`]), and where evaluations run ([`ExecutorRecords`]).
+//!
+//! Every method fails with a [`PersistError`], which wraps the backend's own error so a caller
+//! that knows the backend (the web layer mapping "no such study" to 404) can look inside.
+
+use std::error::Error;
+use std::fmt;
+use std::path::Path;
+
+use crate::records::{
+    ClusteringRow, EvaluationRow, ExecutorRow, GenerationRow, NewClustering, NewDesignSet,
+    NewEvaluation, NewGeneration, NewStudy, SlurmTaskRow, SlurmTaskState, StudyProgress, StudyRow,
+    StudyState,
+};
+
+/// A failure of the study database, whatever implements it.
+#[derive(Debug)]
+pub struct PersistError(Box<dyn Error + Send + Sync + 'static>);
+
+impl PersistError {
+    /// Wraps a backend's error.
+    pub fn new(source: impl Error + Send + Sync + 'static) -> Self {
+        Self(Box::new(source))
+    }
+
+    /// The backend's error, if it is an `E`.
+    pub fn downcast_ref<E: Error + 'static>(&self) -> Option<&E> {
+        self.0.downcast_ref()
+    }
+
+    /// The backend's error by value, if it is an `E` (else `self` back).
+    pub fn downcast<E: Error + 'static>(self) -> Result<E, Self> {
+        self.0.downcast().map(|e| *e).map_err(Self)
+    }
+}
+
+impl fmt::Display for PersistError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        // Transparent: the backend's message already names the database and the record.
+        self.0.fmt(f)
+    }
+}
+
+impl Error for PersistError {
+    fn source(&self) -> Option<&(dyn Error + 'static)> {
+        self.0.source()
+    }
+}
+
+/// Shorthand for the traits' results.
+pub type PersistResult<T> = Result<T, PersistError>;
+
+/// Studies and the design basis (design set, clustering) they search.
+pub trait StudyRecords {
+    /// Records the design set and clustering (reusing identical ones) and creates a `queued`
+    /// study on them, atomically; returns the study id.
+    fn create_study(
+        &mut self,
+        design_set: &NewDesignSet,
+        clustering: &NewClustering,
+        study: &NewStudy,
+    ) -> PersistResult<i64>;
+    /// One study (an unknown id is an error).
+    fn study(&self, id: i64) -> PersistResult<StudyRow>;
+    /// Marks a study running under process `pid` and clears its stop request and error.
+    fn mark_running(&self, id: i64, pid: u32) -> PersistResult<()>;
+    /// Sets a study's state (and error text, for `failed`).
+    fn set_state(&self, id: i64, state: StudyState, error: Option<&str>) -> PersistResult<()>;
+    /// Whether a stop was requested (by another process, e.g. `study stop`).
+    fn stop_requested(&self, id: i64) -> PersistResult<bool>;
+    /// Fixes the hypervolume reference point; one already fixed is kept. Returns the point in force.
+    fn fix_reference_point(&self, id: i64, point: [f64; 2]) -> PersistResult<[f64; 2]>;
+    /// How far a study has come.
+    fn progress(&self, id: i64) -> PersistResult<StudyProgress>;
+    /// A clustering with its design set.
+    fn clustering(&self, id: i64) -> PersistResult<ClusteringRow>;
+}
+
+/// Evaluations, closed generations and replay logs.
+pub trait EvaluationRecords {
+    /// Records a finished evaluation; returns its id. A second one for the same
+    /// (study, generation, index) is refused.
+    fn insert_evaluation(&mut self, evaluation: &NewEvaluation) -> PersistResult<i64>;
+    /// Every evaluation of a study, by generation then index.
+    fn evaluations(&self, study: i64) -> PersistResult<Vec<EvaluationRow>>;
+    /// The evaluations of one generation of a study, by index.
+    fn generation_evaluations(
+        &self,
+        study: i64,
+        generation: u64,
+    ) -> PersistResult<Vec<EvaluationRow>>;
+    /// One evaluation (an unknown id is an error).
+    fn evaluation(&self, id: i64) -> PersistResult<EvaluationRow>;
+    /// Records a closed generation; one already recorded is kept. Returns whether it was written.
+    fn close_generation(&self, generation: &NewGeneration) -> PersistResult<bool>;
+    /// The closed generations of a study, in order.
+    fn generations(&self, study: i64) -> PersistResult<Vec<GenerationRow>>;
+    /// Stores (or replaces) the flight log of an evaluation.
+    fn put_flight_log(&self, evaluation: i64, format: &str, data: &[u8]) -> PersistResult<()>;
+    /// The stored flight log of an evaluation as (format, data), if one was recorded.
+    fn flight_log(&self, evaluation: i64) -> PersistResult<Option<(String, Vec<u8>)>>;
+}
+
+/// Where a study's evaluations run, and the Slurm array tasks of its generations.
+pub trait ExecutorRecords {
+    /// Records (or replaces) the executor a study runs on.
+    fn set_executor(&self, study: i64, executor: &ExecutorRow) -> PersistResult<()>;
+    /// The executor a study runs on; `None` for the default (the local thread pool).
+    fn executor(&self, study: i64) -> PersistResult<Option<ExecutorRow>>;
+    /// Defines new chunks of a generation (state `new`), all or none.
+    fn define_slurm_tasks(
+        &mut self,
+        study: i64,
+        generation: u64,
+        chunks: &[(u32, Vec<usize>)],
+    ) -> PersistResult<()>;
+    /// Records that `chunks` of a generation were submitted as job array `job_id`.
+    fn record_slurm_submission(
+        &mut self,
+        study: i64,
+        generation: u64,
+        chunks: &[u32],
+        job_id: &str,
+    ) -> PersistResult<()>;
+    /// Records a chunk's new state (and what Slurm last said); `failed` counts one failure.
+    fn update_slurm_task(
+        &self,
+        study: i64,
+        generation: u64,
+        chunk: u32,
+        state: SlurmTaskState,
+        slurm_state: Option<&str>,
+        failed: bool,
+    ) -> PersistResult<()>;
+    /// The chunks of one generation of a study (every generation with `None`), by
+    /// generation then chunk.
+    fn slurm_tasks(&self, study: i64, generation: Option<u64>) -> PersistResult<Vec<SlurmTaskRow>>;
+}
+
+/// A whole study database.
+pub trait StudyStore: StudyRecords + EvaluationRecords + ExecutorRecords + Send {
+    /// Where the database lives (messages, the runner lock, the Slurm work directory that
+    /// defaults to `<database>.slurm` next to it).
+    fn location(&self) -> &Path;
+}
+
+/// Proof that this process is the only runner of a database (`jc-store`'s runner lock).
+pub trait RunnerLease {
+    /// Whether the lease is the one of the database at `location`.
+    fn covers(&self, location: &Path) -> bool;
+    /// What the lease is, for messages (e.g. the lock file).
+    fn describe(&self) -> String;
+}
