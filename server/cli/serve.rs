@@ -108,15 +108,15 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         other => anyhow::Error::new(other).context(format!("cannot run studies on {}", db.display())),
     })?;
     let (running, queued) = manager.active();
-    let state = Arc::new(AppState {
-        db_path: db.clone(),
-        static_root: args.static_dir.clone(),
-        manager: Arc::clone(&manager),
-        security: Security {
+    let state = Arc::new(AppState::new(
+        db.clone(),
+        args.static_dir.clone(),
+        Arc::clone(&manager),
+        Security {
             token: token.clone(),
             loopback,
         },
-    });
+    ));
 
     let shown_host = match ip {
         IpAddr::V6(v6) => format!("[{v6}]"),

@@ -5,6 +5,8 @@ use axum::response::{IntoResponse, Response};
 use jc_store::StoreError;
 use jc_study::StudyError;
 
+use crate::manager::ManagerError;
+
 /// An API failure: the HTTP status, a message for people and the offending input, if any.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ApiError {
@@ -105,6 +107,24 @@ impl From<StudyError> for ApiError {
     }
 }
 
+impl From<ManagerError> for ApiError {
+    fn from(e: ManagerError) -> Self {
+        match e {
+            ManagerError::Store(s) => s.into(),
+            // Refused work while stopping: the client may retry against the next server.
+            ManagerError::ShuttingDown => {
+                Self::new(StatusCode::SERVICE_UNAVAILABLE, e.to_string())
+            }
+            // The action does not fit the study's state.
+            ManagerError::NotActive { .. }
+            | ManagerError::AlreadyRunning(_)
+            | ManagerError::AlreadyQueued(_)
+            | ManagerError::AlreadyFinished(_) => Self::conflict(e.to_string()).field("state"),
+            ManagerError::MaxRunning(_) => Self::internal(e.to_string()),
+        }
+    }
+}
+
 /// A blocking task that panicked or was cancelled.
 impl From<tokio::task::JoinError> for ApiError {
     fn from(e: tokio::task::JoinError) -> Self {
@@ -120,4 +140,41 @@ where
     T: Send + 'static,
 {
     tokio::task::spawn_blocking(f).await?
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use jc_store::StudyState;
+
+    #[test]
+    fn manager_errors_map_to_their_statuses() {
+        let cases = [
+            (ManagerError::ShuttingDown, StatusCode::SERVICE_UNAVAILABLE, None),
+            (
+                ManagerError::NotActive {
+                    id: 3,
+                    state: StudyState::Finished,
+                },
+                StatusCode::CONFLICT,
+                Some("state"),
+            ),
+            (ManagerError::AlreadyRunning(3), StatusCode::CONFLICT, Some("state")),
+            (ManagerError::AlreadyQueued(3), StatusCode::CONFLICT, Some("state")),
+            (ManagerError::AlreadyFinished(3), StatusCode::CONFLICT, Some("state")),
+            (ManagerError::MaxRunning(0), StatusCode::INTERNAL_SERVER_ERROR, None),
+        ];
+        for (e, status, field) in cases {
+            let message = e.to_string();
+            let api = ApiError::from(e);
+            assert_eq!(api.status, status, "{message}");
+            assert_eq!(api.field.as_deref(), field, "{message}");
+            assert_eq!(api.message, message);
+        }
+        let unknown = ManagerError::Store(StoreError::UnknownStudy {
+            id: 9,
+            path: "x.db".into(),
+        });
+        assert_eq!(ApiError::from(unknown).status, StatusCode::NOT_FOUND);
+    }
 }

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use crate::api::replay::ReplayCache;
 use crate::manager::Manager;
 use crate::security::Security;
 
@@ -16,4 +17,24 @@ pub struct AppState {
     pub manager: Arc<Manager>,
     /// Loopback/token policy and Origin checks.
     pub security: Security,
+    /// Flights and scenes of recently replayed evaluations.
+    pub replays: ReplayCache,
+}
+
+impl AppState {
+    /// The state of a server on `db_path` with an empty replay cache.
+    pub fn new(
+        db_path: PathBuf,
+        static_root: PathBuf,
+        manager: Arc<Manager>,
+        security: Security,
+    ) -> Self {
+        Self {
+            db_path,
+            static_root,
+            manager,
+            security,
+            replays: ReplayCache::new(),
+        }
+    }
 }

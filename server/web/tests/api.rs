@@ -37,12 +37,7 @@ fn static_root(dir: &Path) -> std::path::PathBuf {
 fn server_on(dir: tempfile::TempDir, security: Security, max_running: usize) -> Server {
     let db = dir.path().join("studies.db");
     let manager = Manager::start(&db, max_running).unwrap();
-    let state = Arc::new(AppState {
-        db_path: db,
-        static_root: static_root(dir.path()),
-        manager,
-        security,
-    });
+    let state = Arc::new(AppState::new(db, static_root(dir.path()), manager, security));
     let app = jc_web::app(Arc::clone(&state));
     Server {
         _dir: dir,
@@ -326,6 +321,16 @@ async fn unknown_resources_and_bad_parameters() {
     get(app, "/api/studies/-3/front")
         .await
         .error(StatusCode::BAD_REQUEST, Some("id"));
+    // One rule for every id: a positive integer, so 0 is malformed (400), never "unknown" (404).
+    get(app, "/api/studies/0")
+        .await
+        .error(StatusCode::BAD_REQUEST, Some("id"));
+    get(app, "/api/studies/1/evaluations/0/replay")
+        .await
+        .error(StatusCode::BAD_REQUEST, Some("evaluation_id"));
+    get(app, "/api/designs/1/urdf?study=0")
+        .await
+        .error(StatusCode::BAD_REQUEST, Some("study"));
     get(app, "/api/designs/1/urdf")
         .await
         .error(StatusCode::UNPROCESSABLE_ENTITY, Some("study"));

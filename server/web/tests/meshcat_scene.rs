@@ -12,7 +12,7 @@ use std::sync::{Arc, OnceLock};
 use jc_model::kinematics::{Posture, link_poses, whole_body};
 use jc_store::{EvaluationRow, RunnerLock, Store};
 use jc_study::{FlightEvaluator, Overrides, Preset, StudyConfig, create_study, run_study};
-use jc_web::api::replay::{flight, replay_json, scene_frames};
+use jc_web::api::replay::{ReplayCache, flight, replay_json, scene_frames};
 use jc_web::meshcat::scene::{PLUME_M_PER_N, SCENE_FPS, replay_scene};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde_json::Value as Json;
@@ -22,6 +22,8 @@ const INSPECT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/meshcat_inspec
 struct Fixture {
     _dir: tempfile::TempDir,
     db: PathBuf,
+    /// Shared by the tests, as a server's is by its requests.
+    replays: ReplayCache,
     study: i64,
     /// A second study with no evaluations.
     empty_study: i64,
@@ -67,6 +69,7 @@ fn fixture() -> &'static Fixture {
         Fixture {
             _dir: dir,
             db,
+            replays: ReplayCache::new(),
             study,
             empty_study,
             evaluations,
@@ -181,11 +184,11 @@ fn node_paths(robot: &jc_model::Robot, prefix: &str) -> Vec<String> {
 fn scene_places_the_robot_plumes_and_paths() {
     let f = fixture();
     let e = feasible(f);
-    let fl = flight(&f.db, f.study, e.id).unwrap();
+    let fl = flight(&f.replays, &f.db, f.study, e.id).unwrap();
     let log = &fl.log;
     let robot = &fl.robot;
     assert!(log.samples.len() > 100, "{} samples", log.samples.len());
-    let frames = scene_frames(&f.db, f.study, e.id, "/replay").unwrap();
+    let frames = scene_frames(&f.replays, &f.db, f.study, e.id, "/replay").unwrap();
     let scene = inspect(&frames);
     eprintln!(
         "scene: {} commands, {} objects, {} clips, {} bytes, {} samples",
@@ -353,7 +356,7 @@ fn scene_places_the_robot_plumes_and_paths() {
 fn prefixes_move_the_whole_scene() {
     let f = fixture();
     let e = feasible(f);
-    let scene = inspect(&scene_frames(&f.db, f.study, e.id, "/ghost/1").unwrap());
+    let scene = inspect(&scene_frames(&f.replays, &f.db, f.study, e.id, "/ghost/1").unwrap());
     for c in scene["commands"].as_array().unwrap() {
         let path = c["path"].as_str().unwrap();
         let global = path.is_empty() || path.starts_with("/Cameras/") || path == "/Grid";
@@ -367,11 +370,11 @@ fn prefixes_move_the_whole_scene() {
             .all(|c| c["path"].as_str().unwrap().starts_with("/ghost/1/"))
     );
     // Encoded once per prefix: a second request gets the cached bytes.
-    let again = scene_frames(&f.db, f.study, e.id, "/ghost/1").unwrap();
-    let first = scene_frames(&f.db, f.study, e.id, "/ghost/1").unwrap();
+    let again = scene_frames(&f.replays, &f.db, f.study, e.id, "/ghost/1").unwrap();
+    let first = scene_frames(&f.replays, &f.db, f.study, e.id, "/ghost/1").unwrap();
     assert_eq!(again.as_ptr(), first.as_ptr());
     // Same flight, same commands: only the paths differ.
-    let plain = inspect(&scene_frames(&f.db, f.study, e.id, "/replay").unwrap());
+    let plain = inspect(&scene_frames(&f.replays, &f.db, f.study, e.id, "/replay").unwrap());
     assert_eq!(
         plain["commands"].as_array().unwrap().len(),
         scene["commands"].as_array().unwrap().len()
@@ -381,7 +384,7 @@ fn prefixes_move_the_whole_scene() {
 #[test]
 fn empty_logs_and_bad_prefixes_are_errors() {
     let f = fixture();
-    let fl = flight(&f.db, f.study, feasible(f).id).unwrap();
+    let fl = flight(&f.replays, &f.db, f.study, feasible(f).id).unwrap();
     let mut empty = fl.log.clone();
     empty.samples.clear();
     let err = replay_scene(&fl.robot, &empty, &fl.track, "/replay").unwrap_err();
@@ -390,7 +393,7 @@ fn empty_logs_and_bad_prefixes_are_errors() {
     short.samples[3].joint_positions_rad.pop();
     let err = replay_scene(&fl.robot, &short, &fl.track, "/replay").unwrap_err();
     assert!(err.to_string().contains("joint positions"), "{err}");
-    let err = scene_frames(&f.db, f.study, feasible(f).id, "/Lights/x").unwrap_err();
+    let err = scene_frames(&f.replays, &f.db, f.study, feasible(f).id, "/Lights/x").unwrap_err();
     assert_eq!(err.status.as_u16(), 400);
     assert_eq!(err.field.as_deref(), Some("prefix"));
 }
@@ -399,8 +402,8 @@ fn empty_logs_and_bad_prefixes_are_errors() {
 fn replay_json_carries_the_time_series() {
     let f = fixture();
     let e = feasible(f);
-    let json: Json = serde_json::from_slice(&replay_json(&f.db, f.study, e.id).unwrap()).unwrap();
-    let fl = flight(&f.db, f.study, e.id).unwrap();
+    let json: Json = serde_json::from_slice(&replay_json(&f.replays, &f.db, f.study, e.id).unwrap()).unwrap();
+    let fl = flight(&f.replays, &f.db, f.study, e.id).unwrap();
     assert_eq!(json["evaluation_id"], e.id);
     assert_eq!(json["design_id"], e.design_id);
     assert_eq!(json["jets"].as_array().unwrap().len(), 4);
@@ -470,12 +473,12 @@ fn dechunk(mut data: &[u8]) -> Vec<u8> {
 
 /// Serves the replay routes on a loopback port in a background runtime.
 fn serve(db: &Path) -> std::net::SocketAddr {
-    let state = Arc::new(jc_web::AppState {
-        db_path: db.to_path_buf(),
-        static_root: db.parent().unwrap().to_path_buf(),
-        manager: jc_web::manager::Manager::start(db, 1).unwrap(),
-        security: Default::default(),
-    });
+    let state = Arc::new(jc_web::AppState::new(
+        db.to_path_buf(),
+        db.parent().unwrap().to_path_buf(),
+        jc_web::manager::Manager::start(db, 1).unwrap(),
+        Default::default(),
+    ));
     let app = jc_web::api::replay::router().with_state(state);
     let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let addr = listener.local_addr().unwrap();

@@ -66,12 +66,12 @@ fn f64_bits(v: &Value) -> Option<u64> {
 async fn a_study_streams_its_evaluations_and_its_stop() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("studies.db");
-    let state = Arc::new(AppState {
-        db_path: db.clone(),
-        static_root: dir.path().join("static"),
-        manager: Manager::start(&db, 1).unwrap(),
-        security: Security::loopback(),
-    });
+    let state = Arc::new(AppState::new(
+        db.clone(),
+        dir.path().join("static"),
+        Manager::start(&db, 1).unwrap(),
+        Security::loopback(),
+    ));
     let app = jc_web::app(Arc::clone(&state));
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();

@@ -107,14 +107,16 @@ impl<S: Send + Sync> FromRequest<S> for JsonObject {
     }
 }
 
-/// A path segment that must be a non-negative integer id.
+/// A study or evaluation id from the path or query: a positive integer (SQLite row ids start
+/// at 1, so 0 or a sign is a malformed id, 400, not an unknown one, 404). Every route parses
+/// its ids with this one rule; `field` names the parameter in the error.
 pub fn parse_id(text: &str, field: &str) -> Result<i64, ApiError> {
     text.parse::<i64>()
         .ok()
-        .filter(|&id| id >= 0)
+        .filter(|&id| id > 0)
         .ok_or_else(|| {
             ApiError::bad_request(format!(
-                "{field} '{text}' is not an id (a non-negative integer)"
+                "{field} '{text}' is not an id (a positive integer)"
             ))
             .field(field)
         })

@@ -1,11 +1,12 @@
 //! The flight replay of an evaluation: its time series as JSON (`/replay`) and its meshcat
 //! scene as framed MessagePack commands (`/scene`). The flight is flown on demand on a
 //! blocking thread (its log is then kept in the database by `report::flight_log`); realised
-//! robots, logs and encoded scenes of recent evaluations are kept in a small in-memory cache.
+//! robots, logs and encoded scenes of recent evaluations are kept in a small in-memory cache,
+//! [`ReplayCache`], one per server in its [`AppState`].
 
 use std::collections::{HashMap, VecDeque};
 use std::path::{Path as FsPath, PathBuf};
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::{Arc, Mutex};
 
 use axum::body::Bytes;
 use axum::extract::{Path, Query, State};
@@ -20,6 +21,7 @@ use jc_store::{Store, StoreError, StoreOptions};
 use jc_study::{StudyError, report, runner};
 use serde::Serialize;
 
+use crate::api::parse_id;
 use crate::error::{ApiError, blocking};
 use crate::meshcat::commands::frame;
 use crate::meshcat::scene::{self, SceneError};
@@ -78,37 +80,35 @@ struct Cache {
     order: VecDeque<Key>,
 }
 
-fn cache() -> &'static Mutex<Cache> {
-    static CACHE: OnceLock<Mutex<Cache>> = OnceLock::new();
-    CACHE.get_or_init(Default::default)
+/// The flights and scenes of the last few replayed evaluations (oldest dropped first). One per
+/// server, shared by its requests; safe to use from several blocking threads at once.
+#[derive(Default)]
+pub struct ReplayCache {
+    cache: Mutex<Cache>,
 }
 
-/// The cache entry of `key`, created (and the oldest dropped) if missing.
-fn entry(key: Key) -> Arc<Entry> {
-    let mut cache = cache().lock().unwrap_or_else(|e| e.into_inner());
-    if let Some(e) = cache.entries.get(&key) {
-        return e.clone();
+impl ReplayCache {
+    /// An empty cache.
+    pub fn new() -> Self {
+        Self::default()
     }
-    while cache.order.len() >= CACHE_ENTRIES {
-        if let Some(old) = cache.order.pop_front() {
-            cache.entries.remove(&old);
+
+    /// The cache entry of `key`, created (and the oldest dropped) if missing.
+    fn entry(&self, key: Key) -> Arc<Entry> {
+        let mut cache = self.cache.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(e) = cache.entries.get(&key) {
+            return e.clone();
         }
+        while cache.order.len() >= CACHE_ENTRIES {
+            if let Some(old) = cache.order.pop_front() {
+                cache.entries.remove(&old);
+            }
+        }
+        let e = Arc::new(Entry::default());
+        cache.entries.insert(key.clone(), e.clone());
+        cache.order.push_back(key);
+        e
     }
-    let e = Arc::new(Entry::default());
-    cache.entries.insert(key.clone(), e.clone());
-    cache.order.push_back(key);
-    e
-}
-
-/// Parses a path id, naming the parameter on failure.
-fn parse_id(text: &str, field: &str) -> Result<i64, ApiError> {
-    text.parse::<i64>()
-        .ok()
-        .filter(|id| *id > 0)
-        .ok_or_else(|| {
-            ApiError::bad_request(format!("{field} '{text}' is not a positive integer"))
-                .field(field)
-        })
 }
 
 /// The API error of a store failure, naming `field` when it is an unknown id.
@@ -122,7 +122,12 @@ fn naming(e: StoreError, field: &str) -> ApiError {
 }
 
 /// Loads (flying it if needed) the flight of evaluation `eid` of study `id`. Blocking.
-fn load_flight(db: &FsPath, id: i64, eid: i64) -> Result<(Arc<Entry>, Arc<Flight>), ApiError> {
+fn load_flight(
+    cache: &ReplayCache,
+    db: &FsPath,
+    id: i64,
+    eid: i64,
+) -> Result<(Arc<Entry>, Arc<Flight>), ApiError> {
     let store = Store::open_writable(db, false, StoreOptions::default())?;
     let study = store.study(id).map_err(|e| naming(e, "id"))?;
     let row = store
@@ -135,7 +140,7 @@ fn load_flight(db: &FsPath, id: i64, eid: i64) -> Result<(Arc<Entry>, Arc<Flight
         ))
         .field("evaluation_id"));
     }
-    let entry = entry(Key {
+    let entry = cache.entry(Key {
         db: db.to_path_buf(),
         study: id,
         evaluation: eid,
@@ -257,24 +262,41 @@ fn replay_view(f: &Flight) -> ReplayView<'_> {
     }
 }
 
-/// The flight of evaluation `eid` of study `id`, flown if needed (cached). Blocking.
-pub fn flight(db: &FsPath, id: i64, eid: i64) -> Result<Arc<Flight>, ApiError> {
-    load_flight(db, id, eid).map(|(_, f)| f)
+/// The flight of evaluation `eid` of study `id` in database `db`, flown if needed (kept in
+/// `cache`). Blocking.
+pub fn flight(
+    cache: &ReplayCache,
+    db: &FsPath,
+    id: i64,
+    eid: i64,
+) -> Result<Arc<Flight>, ApiError> {
+    load_flight(cache, db, id, eid).map(|(_, f)| f)
 }
 
 /// The replay JSON of evaluation `eid` of study `id` (flying it if needed). Blocking.
-pub fn replay_json(db: &FsPath, id: i64, eid: i64) -> Result<Vec<u8>, ApiError> {
-    let (_, flight) = load_flight(db, id, eid)?;
+pub fn replay_json(
+    cache: &ReplayCache,
+    db: &FsPath,
+    id: i64,
+    eid: i64,
+) -> Result<Vec<u8>, ApiError> {
+    let (_, flight) = load_flight(cache, db, id, eid)?;
     serde_json::to_vec(&replay_view(&flight))
         .map_err(|e| ApiError::internal(format!("replay of evaluation {eid}: {e}")))
 }
 
 /// The framed meshcat commands of the replay of evaluation `eid` under `prefix` (flying it
 /// if needed; encoded once per prefix). Blocking.
-pub fn scene_frames(db: &FsPath, id: i64, eid: i64, prefix: &str) -> Result<Bytes, ApiError> {
+pub fn scene_frames(
+    cache: &ReplayCache,
+    db: &FsPath,
+    id: i64,
+    eid: i64,
+    prefix: &str,
+) -> Result<Bytes, ApiError> {
     scene::validate_prefix(prefix)
         .map_err(|e| ApiError::bad_request(e.to_string()).field("prefix"))?;
-    let (entry, flight) = load_flight(db, id, eid)?;
+    let (entry, flight) = load_flight(cache, db, id, eid)?;
     let mut scenes = entry.scenes.lock().unwrap_or_else(|e| e.into_inner());
     if let Some(bytes) = scenes.get(prefix) {
         return Ok(bytes.clone());
@@ -304,8 +326,7 @@ async fn replay(
 ) -> Result<Response, ApiError> {
     let id = parse_id(&id, "id")?;
     let eid = parse_id(&eid, "evaluation_id")?;
-    let db = state.db_path.clone();
-    let body = blocking(move || replay_json(&db, id, eid)).await?;
+    let body = blocking(move || replay_json(&state.replays, &state.db_path, id, eid)).await?;
     Ok(([(header::CONTENT_TYPE, "application/json")], body).into_response())
 }
 
@@ -322,7 +343,7 @@ async fn scene_bytes(
         .get("prefix")
         .cloned()
         .unwrap_or_else(|| scene::DEFAULT_PREFIX.to_owned());
-    let db = state.db_path.clone();
-    let body = blocking(move || scene_frames(&db, id, eid, &prefix)).await?;
+    let body =
+        blocking(move || scene_frames(&state.replays, &state.db_path, id, eid, &prefix)).await?;
     Ok(([(header::CONTENT_TYPE, "application/octet-stream")], body).into_response())
 }

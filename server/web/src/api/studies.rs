@@ -416,7 +416,7 @@ pub async fn stop(
 ) -> Result<Response, ApiError> {
     let id = parse_id(&id, "id")?;
     let manager: Arc<Manager> = Arc::clone(&state.manager);
-    Ok(state_reply(blocking(move || manager.stop(id)).await?))
+    Ok(state_reply(blocking(move || Ok(manager.stop(id)?)).await?))
 }
 
 /// `POST /api/studies/{id}/resume`: 202, the study is queued again.
@@ -426,7 +426,7 @@ pub async fn resume(
 ) -> Result<Response, ApiError> {
     let id = parse_id(&id, "id")?;
     let manager: Arc<Manager> = Arc::clone(&state.manager);
-    Ok(state_reply(blocking(move || manager.resume(id)).await?))
+    Ok(state_reply(blocking(move || Ok(manager.resume(id)?)).await?))
 }
 
 /// `DELETE /api/studies/{id}`: 204; a running study is stopped first.
@@ -436,6 +436,6 @@ pub async fn delete(
 ) -> Result<StatusCode, ApiError> {
     let id = parse_id(&id, "id")?;
     let manager: Arc<Manager> = Arc::clone(&state.manager);
-    blocking(move || manager.delete(id)).await?;
+    blocking(move || Ok(manager.delete(id)?)).await?;
     Ok(StatusCode::NO_CONTENT)
 }

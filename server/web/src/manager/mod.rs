@@ -14,68 +14,23 @@ use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::Instant;
 
-use jc_optimize::pareto::dominates;
 use jc_store::{RunnerLock, Store, StoreError, StoreOptions, StudyState};
-use jc_study::report::{EvaluationView, evaluation_views};
 use jc_study::runner::study_config;
 use jc_study::{Event, RunOutcome, StudyError, run_stored_study};
-use serde::Serialize;
 use tokio::sync::{broadcast, watch};
 
-use crate::error::ApiError;
+mod error;
+mod progress;
+
+pub use error::ManagerError;
+pub use progress::{StateEvent, StudyEvent};
+use progress::{observe, state_event};
 
 /// Studies running at once unless `serve --max-running` says otherwise.
 pub const DEFAULT_MAX_RUNNING: usize = 1;
 
 /// Events buffered per study for a slow subscriber before it lags (and is resynchronised).
 pub const CHANNEL_CAPACITY: usize = 1024;
-
-/// What the subscribers of a study receive (serialised as the WebSocket's JSON messages).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(tag = "type", rename_all = "snake_case")]
-pub enum StudyEvent {
-    /// The study's state and progress (sent first, and on every change of state).
-    State(StateEvent),
-    /// An evaluation was stored (`on_front`: against the evaluations stored so far).
-    Evaluation {
-        evaluation: Box<EvaluationView>,
-        evaluations_done: usize,
-        evaluations_total: usize,
-    },
-    /// A generation closed (0 = the initial population).
-    Generation {
-        generation: u64,
-        generations: usize,
-        hypervolume: f64,
-        front_size: usize,
-    },
-}
-
-/// State and progress of a study, as stored plus what the manager knows.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct StateEvent {
-    pub study: i64,
-    pub state: StudyState,
-    /// A stop was asked for; the running evaluations finish first.
-    pub stop_requested: bool,
-    pub evaluations_done: usize,
-    pub evaluations_total: usize,
-    pub generations_closed: usize,
-    pub error: Option<String>,
-    /// 0 = next to start; `None` when not queued.
-    pub queue_position: Option<usize>,
-}
-
-/// Why the manager cannot start.
-#[derive(Debug, thiserror::Error)]
-pub enum ManagerError {
-    /// The database cannot be opened, or another process runs studies on it.
-    #[error(transparent)]
-    Store(#[from] StoreError),
-    /// `max_running` must allow at least one study.
-    #[error("--max-running must be at least 1 (got {0})")]
-    MaxRunning(usize),
-}
 
 /// What the manager knows about one study beyond its row.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -103,7 +58,7 @@ pub struct Manager {
 }
 
 #[derive(Default)]
-struct Inner {
+pub(super) struct Inner {
     queue: VecDeque<i64>,
     running: HashMap<i64, Worker>,
     channels: HashMap<i64, broadcast::Sender<StudyEvent>>,
@@ -121,11 +76,11 @@ struct Worker {
 
 /// Progress of the current run, for the ETA.
 #[derive(Debug, Clone, Copy)]
-struct Pace {
-    started: Instant,
-    session_done: usize,
-    done: usize,
-    total: usize,
+pub(super) struct Pace {
+    pub(super) started: Instant,
+    pub(super) session_done: usize,
+    pub(super) done: usize,
+    pub(super) total: usize,
 }
 
 impl Pace {
@@ -137,7 +92,7 @@ impl Pace {
     }
 }
 
-fn lock(m: &Mutex<Inner>) -> MutexGuard<'_, Inner> {
+pub(super) fn lock(m: &Mutex<Inner>) -> MutexGuard<'_, Inner> {
     // A panicking worker is caught before it touches the state, so poisoning carries no
     // half-made change: keep going with the data.
     m.lock().unwrap_or_else(|e| e.into_inner())
@@ -230,7 +185,7 @@ impl Manager {
         Self::managed_locked(&inner, id)
     }
 
-    fn managed_locked(inner: &Inner, id: i64) -> Managed {
+    pub(super) fn managed_locked(inner: &Inner, id: i64) -> Managed {
         let queue_position = inner.queue.iter().position(|&q| q == id);
         match inner.running.get(&id) {
             Some(w) => Managed {
@@ -265,10 +220,10 @@ impl Manager {
     }
 
     /// Queues a newly created study.
-    pub fn enqueue(self: &Arc<Self>, id: i64) -> Result<(), ApiError> {
+    pub fn enqueue(self: &Arc<Self>, id: i64) -> Result<(), ManagerError> {
         let mut inner = lock(&self.inner);
         if inner.shutting_down {
-            return Err(shutting_down());
+            return Err(ManagerError::ShuttingDown);
         }
         if !inner.queue.contains(&id) && !inner.running.contains_key(&id) {
             inner.queue.push_back(id);
@@ -281,7 +236,7 @@ impl Manager {
 
     /// Stops a study: a queued one at once, a running one after its running evaluations
     /// (the runner polls the stop flag). Returns the state right after the request.
-    pub fn stop(&self, id: i64) -> Result<StateEvent, ApiError> {
+    pub fn stop(&self, id: i64) -> Result<StateEvent, ManagerError> {
         let mut inner = lock(&self.inner);
         let store = self.open()?;
         let study = store.study(id)?;
@@ -292,11 +247,10 @@ impl Manager {
             store.request_stop(id)?;
             worker.user_stop = true;
         } else {
-            return Err(ApiError::conflict(format!(
-                "study {id} is not running or queued (state {})",
-                study.state
-            ))
-            .field("state"));
+            return Err(ManagerError::NotActive {
+                id,
+                state: study.state,
+            });
         }
         self.publish_state(&mut inner, &store, id);
         let managed = Self::managed_locked(&inner, id);
@@ -304,23 +258,21 @@ impl Manager {
     }
 
     /// Queues a stopped or failed study again; it continues where it left off.
-    pub fn resume(self: &Arc<Self>, id: i64) -> Result<StateEvent, ApiError> {
+    pub fn resume(self: &Arc<Self>, id: i64) -> Result<StateEvent, ManagerError> {
         let mut inner = lock(&self.inner);
         if inner.shutting_down {
-            return Err(shutting_down());
+            return Err(ManagerError::ShuttingDown);
         }
         let store = self.open()?;
         let study = store.study(id)?;
         if inner.running.contains_key(&id) {
-            return Err(ApiError::conflict(format!("study {id} is already running")).field("state"));
+            return Err(ManagerError::AlreadyRunning(id));
         }
         if inner.queue.contains(&id) {
-            return Err(ApiError::conflict(format!("study {id} is already queued")).field("state"));
+            return Err(ManagerError::AlreadyQueued(id));
         }
         if study.state == StudyState::Finished {
-            return Err(
-                ApiError::conflict(format!("study {id} is already finished")).field("state"),
-            );
+            return Err(ManagerError::AlreadyFinished(id));
         }
         store.set_state(id, StudyState::Queued, None)?;
         inner.queue.push_back(id);
@@ -332,7 +284,7 @@ impl Manager {
 
     /// Deletes a study and everything stored about it; a running one is stopped first (this
     /// waits for its running evaluations, so call it off the async runtime).
-    pub fn delete(&self, id: i64) -> Result<(), ApiError> {
+    pub fn delete(&self, id: i64) -> Result<(), ManagerError> {
         let mut inner = lock(&self.inner);
         let store = self.open()?;
         store.study(id)?;
@@ -487,133 +439,4 @@ impl Manager {
         let log = Box::new(move |note: &str| eprintln!("study {id}: {note}"));
         run_stored_study(&mut store, &self.lock, id, interrupt, &mut observer, log).map_err(text)
     }
-}
-
-/// Turns one runner event into subscriber events.
-fn observe(
-    event: &Event,
-    id: i64,
-    reader: &Store,
-    front: &mut Vec<[f64; 2]>,
-    pace: &Mutex<Pace>,
-    sender: &broadcast::Sender<StudyEvent>,
-    inner: &Mutex<Inner>,
-) {
-    // Nobody listening: skip the reads (the send would be dropped anyway).
-    let listening = sender.receiver_count() > 0;
-    match *event {
-        Event::Started {
-            evaluations_done,
-            evaluations_total,
-            ..
-        } => {
-            if let Ok(mut p) = pace.lock() {
-                *p = Pace {
-                    started: Instant::now(),
-                    session_done: 0,
-                    done: evaluations_done,
-                    total: evaluations_total,
-                };
-            }
-            // The front of what is already stored, to flag new evaluations against.
-            if let Ok(rows) = reader.evaluations(id) {
-                for o in rows.iter().filter_map(|r| r.objectives) {
-                    add_to_front(front, o);
-                }
-            }
-            if listening {
-                send_state(id, reader, inner, sender);
-            }
-        }
-        Event::Evaluated {
-            evaluation_id,
-            evaluations_done,
-            evaluations_total,
-            ..
-        } => {
-            if let Ok(mut p) = pace.lock() {
-                p.session_done += 1;
-                p.done = evaluations_done;
-                p.total = evaluations_total;
-            }
-            let Ok(row) = reader.evaluation(evaluation_id) else {
-                return;
-            };
-            let on_front = row.objectives.is_some_and(|o| add_to_front(front, o));
-            if !listening {
-                return;
-            }
-            if let Some(mut view) = evaluation_views(std::slice::from_ref(&row)).pop() {
-                view.on_front = on_front;
-                let _ = sender.send(StudyEvent::Evaluation {
-                    evaluation: Box::new(view),
-                    evaluations_done,
-                    evaluations_total,
-                });
-            }
-        }
-        Event::GenerationClosed {
-            generation,
-            generations,
-            hypervolume,
-            front_size,
-        } => {
-            let _ = sender.send(StudyEvent::Generation {
-                generation,
-                generations,
-                hypervolume,
-                front_size,
-            });
-        }
-        Event::Stopping => {
-            if listening {
-                send_state(id, reader, inner, sender);
-            }
-        }
-    }
-}
-
-fn send_state(
-    id: i64,
-    reader: &Store,
-    inner: &Mutex<Inner>,
-    sender: &broadcast::Sender<StudyEvent>,
-) {
-    let managed = Manager::managed_locked(&lock(inner), id);
-    if let Ok(event) = state_event(reader, id, &managed) {
-        let _ = sender.send(StudyEvent::State(event));
-    }
-}
-
-/// Adds a feasible point to a running non-dominated set; returns whether it is on it.
-fn add_to_front(front: &mut Vec<[f64; 2]>, point: [f64; 2]) -> bool {
-    if front.iter().any(|q| dominates(q, &point)) {
-        return false;
-    }
-    front.retain(|q| !dominates(&point, q));
-    front.push(point);
-    true
-}
-
-fn state_event(store: &Store, id: i64, managed: &Managed) -> Result<StateEvent, StoreError> {
-    let study = store.study(id)?;
-    let progress = store.progress(id)?;
-    Ok(StateEvent {
-        study: id,
-        state: study.state,
-        stop_requested: managed.stop_requested
-            || (study.stop_requested && study.state == StudyState::Running),
-        evaluations_done: progress.evaluations,
-        evaluations_total: study.total_evaluations(),
-        generations_closed: progress.generations_closed,
-        error: study.error,
-        queue_position: managed.queue_position,
-    })
-}
-
-fn shutting_down() -> ApiError {
-    ApiError::new(
-        axum::http::StatusCode::SERVICE_UNAVAILABLE,
-        "the server is shutting down",
-    )
 }
