@@ -115,7 +115,7 @@ fn worker_matches_in_process(dir: &Path, config: &StudyConfig, candidates: &[Can
         .collect();
     let text = std::fs::read_to_string(&out).unwrap();
     let outcomes = read_results(&text, &expected).unwrap();
-    let evaluator = FlightEvaluator::new(config).unwrap();
+    let evaluator = FlightEvaluator::new(config, &jc_design::Workbench::builtin()).unwrap();
     let mut feasible = 0;
     for ((index, worker, wall_s), candidate) in outcomes.into_iter().zip(candidates) {
         let local = evaluator.evaluate(candidate);
@@ -159,7 +159,7 @@ fn batch_worker_outcomes_are_bit_identical_to_the_in_process_evaluator() {
     };
     // Representatives of a real clustering, with weights across the search range.
     let step = config(step_track(dir.path(), "step", 0.05));
-    let reps = prepare(&step).unwrap().representatives;
+    let reps = prepare(&step, &jc_design::Workbench::builtin()).unwrap().representatives;
     let weights = [
         [1.0; 8],
         [0.1, 10.0, 0.5, 2.0, 1.0, 0.3, 7.0, 1.5],

@@ -24,6 +24,10 @@ pub struct EvaluateArgs {
     threads: Option<usize>,
     #[command(flatten)]
     robot: RobotArgs,
+    /// A study's robot record (JSON, written by the Slurm executor): the robot is rebuilt from
+    /// it and every file checked against its SHA-256 (instead of --model/--package-root/--variation).
+    #[arg(long, conflicts_with_all = ["model", "package_root", "variation"])]
+    robot_record: Option<PathBuf>,
 }
 
 /// Runs `evaluate`.
@@ -39,7 +43,17 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     let requests = parse_batch(&text, &args.batch.display().to_string(), base_dir)?;
-    let bench = args.robot.workbench()?;
+    let bench = match &args.robot_record {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            let record: jc_design::RobotRecord = serde_json::from_str(&text)
+                .with_context(|| format!("{} is not a robot record", path.display()))?;
+            jc_design::Workbench::from_record(&record)
+                .with_context(|| format!("the robot of {}", path.display()))?
+        }
+        None => args.robot.workbench()?,
+    };
     let started = Instant::now();
     let results = evaluate_batch(bench.base(), bench.spec(), &requests, args.threads)?;
     let wall = started.elapsed().as_secs_f64();

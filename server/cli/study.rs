@@ -20,6 +20,8 @@ use jc_study::{
 };
 use serde::Serialize;
 
+use crate::robot::RobotArgs;
+
 /// Co-design studies: NSGA-II over (representative design, 8 MPC weights), persisted.
 #[derive(Args)]
 pub struct StudyArgs {
@@ -94,6 +96,8 @@ struct RunArgs {
     /// Study name [default: "<preset> seed <seed> on <track>"].
     #[arg(long)]
     name: Option<String>,
+    #[command(flatten)]
+    robot: RobotArgs,
     #[command(flatten)]
     executor: ExecutorArgs,
     #[command(flatten)]
@@ -289,6 +293,7 @@ fn run_new(a: RunArgs) -> anyhow::Result<()> {
         qp_backend: a.qp,
     };
     let config = StudyConfig::from_preset(preset, &overrides)?;
+    let robot = a.robot.workbench()?;
     let executor = a.executor.settings()?;
     let path = a.db.path();
     let mut store = Store::open(&path)?;
@@ -297,7 +302,7 @@ fn run_new(a: RunArgs) -> anyhow::Result<()> {
         "sampling {} designs and clustering them into {} (seed {})",
         config.doe.count, config.clustering.k, config.seed
     );
-    let id = create_study(&mut store, &config)?;
+    let id = create_study(&mut store, &config, &robot)?;
     executor.save(&store, id)?;
     println!(
         "created study {id} '{}' in {}: {} evaluations (population {}, the initial one and {} generation{} of offspring)",
@@ -629,6 +634,7 @@ fn show(a: ShowArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     print_summary(&s);
+    println!("robot        {}", jc_study::runner::robot_label(&s.study));
     print_executor(&executor, &tasks);
     Ok(())
 }

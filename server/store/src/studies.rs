@@ -30,8 +30,8 @@ impl Store {
         tx.execute(
             &format!(
                 "INSERT INTO studies (name, preset, config_json, seed, state, clustering_id,
-                   population_size, generations, created_at, updated_at)
-                 VALUES (?1, ?2, ?3, ?4, 'queued', ?5, ?6, ?7, {NOW}, {NOW})"
+                   population_size, generations, robot_json, created_at, updated_at)
+                 VALUES (?1, ?2, ?3, ?4, 'queued', ?5, ?6, ?7, ?8, {NOW}, {NOW})"
             ),
             params![
                 study.name,
@@ -40,7 +40,8 @@ impl Store {
                 study.seed as i64, // bit-cast: SQLite integers are signed
                 clustering_id,
                 study.population_size as i64,
-                study.generations as i64
+                study.generations as i64,
+                study.robot_json
             ],
         )
         .map_err(e)?;
@@ -228,7 +229,7 @@ impl Store {
 
 const STUDY_COLUMNS: &str = "SELECT id, name, preset, config_json, seed, state, stop_requested,
     clustering_id, population_size, generations, reference_mse_total_m2, reference_energy_j,
-    runner_pid, error, created_at, updated_at FROM studies";
+    runner_pid, error, created_at, updated_at, robot_json FROM studies";
 
 /// A study row; the inner `Err` is a corrupt state name.
 fn study_from_row(r: &Row<'_>) -> rusqlite::Result<Result<StudyRow, String>> {
@@ -250,6 +251,7 @@ fn study_from_row(r: &Row<'_>) -> rusqlite::Result<Result<StudyRow, String>> {
         error: r.get(13)?,
         created_at: r.get(14)?,
         updated_at: r.get(15)?,
+        robot_json: r.get(16)?,
     };
     Ok(state.parse().map(|state| StudyRow { state, ..row }))
 }

@@ -28,6 +28,7 @@ fn study(store: &mut Store, name: &str) -> i64 {
                 seed: 1,
                 population_size: 4,
                 generations: 1,
+                robot_json: "{}".into(),
             },
         )
         .unwrap()
@@ -122,7 +123,7 @@ fn a_version_1_database_is_migrated_and_deleting_a_study_removes_its_records() {
     }
     let mut store = Store::open(&path).unwrap();
     assert_eq!(store.schema_version().unwrap(), SCHEMA_VERSION);
-    assert_eq!(SCHEMA_VERSION, 2);
+    assert_eq!(SCHEMA_VERSION, 3);
     let id = study(&mut store, "b");
     store
         .set_executor(

@@ -36,6 +36,7 @@ fn new_study(name: &str) -> NewStudy {
         seed: u64::MAX - 7,
         population_size: 4,
         generations: 2,
+        robot_json: r#"{"robot":1}"#.into(),
     }
 }
 
@@ -108,7 +109,27 @@ fn new_database_is_migrated_to_wal_and_reopens_unchanged() {
     assert_eq!(study.seed, u64::MAX - 7);
     assert_eq!(study.state, StudyState::Queued);
     assert_eq!(study.total_evaluations(), 12);
+    assert_eq!(study.robot_json.as_deref(), Some(r#"{"robot":1}"#));
     assert_eq!(store.studies().unwrap().len(), 1);
+}
+
+#[test]
+fn a_version_2_database_migrates_its_studies_as_built_in_ones() {
+    let (_dir, path, store, id) = fresh();
+    drop(store);
+    {
+        // Back to the version 2 shape: no robot column.
+        let raw = Connection::open(&path).unwrap();
+        raw.execute_batch(
+            "ALTER TABLE studies DROP COLUMN robot_json; UPDATE schema_version SET version = 2;",
+        )
+        .unwrap();
+    }
+    let store = Store::open(&path).unwrap();
+    assert_eq!(store.schema_version().unwrap(), 3);
+    let study = store.study(id).unwrap();
+    assert_eq!(study.robot_json, None, "NULL: the built-in robot");
+    assert_eq!(study.name, "a");
 }
 
 #[test]

@@ -2,10 +2,8 @@
 //! deterministically from (count, seed) and identified by SHA-256 content hashes; only the K
 //! representatives are stored with the study (that is all an evaluation needs).
 
-use jc_design::screening::Screener;
-use jc_design::{Clustering, Design, cluster, generate};
+use jc_design::{Clustering, Design, Workbench, cluster, generate};
 use jc_model::DesignParams;
-use jc_model::variation::VariationSpec;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
@@ -58,19 +56,18 @@ pub fn clustering_hash(clustering: &Clustering) -> Result<String, StudyError> {
     Ok(sha256_hex(&json))
 }
 
-/// The DoE sample of the built-in iRonCub-Mk3, screened as `jetcodesign designs generate`
-/// screens it (so that command with the same count and seed gives the same designs and hash).
-pub fn sample(config: &StudyConfig) -> Result<Vec<Design>, StudyError> {
-    let base = jc_model::builtin::ironcub_mk3();
-    let screener = Screener::new(&base, &VariationSpec::ironcub_mk3())?;
+/// The DoE sample of the study's robot, screened as `jetcodesign designs generate` screens it
+/// (so that command with the same robot, count and seed gives the same designs and hash).
+pub fn sample(config: &StudyConfig, robot: &Workbench) -> Result<Vec<Design>, StudyError> {
+    let screener = robot.screener();
     let feasible = |p: &DesignParams| screener.feasibility(p);
     let (designs, _report) = generate(&config.doe, &feasible, None)?;
     Ok(designs)
 }
 
 /// Samples and clusters the designs of a new study.
-pub fn prepare(config: &StudyConfig) -> Result<DesignBasis, StudyError> {
-    let designs = sample(config)?;
+pub fn prepare(config: &StudyConfig, robot: &Workbench) -> Result<DesignBasis, StudyError> {
+    let designs = sample(config, robot)?;
     let clustering = cluster(&designs, &config.clustering)?;
     let representatives: Vec<Representative> = clustering
         .clusters

@@ -32,6 +32,13 @@ pub enum StudyError {
     /// The robot model cannot be built.
     #[error(transparent)]
     Model(#[from] jc_model::ModelError),
+    /// A study's robot cannot be rebuilt from its record (a file changed or is missing).
+    #[error("study {study}: {source}")]
+    Robot {
+        study: i64,
+        #[source]
+        source: jc_design::RobotError,
+    },
     /// A flight could not be set up.
     #[error(transparent)]
     Flight(#[from] jc_flight::flight::FlightError),

@@ -6,7 +6,8 @@ use jc_flight::flight::{FlightResult, FlightSettings};
 use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::trajectory::Track;
 use jc_model::DesignParams;
-use jc_model::variation::{Variation, VariationSpec};
+use jc_design::Workbench;
+use jc_model::variation::Variation;
 use jc_optimize::space::Genome;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -95,11 +96,10 @@ pub struct FlightEvaluator {
 }
 
 impl FlightEvaluator {
-    /// The evaluator of a study configuration.
-    pub fn new(config: &StudyConfig) -> Result<Self, StudyError> {
-        let base = jc_model::builtin::ironcub_mk3();
+    /// The evaluator of a study configuration on the study's robot.
+    pub fn new(config: &StudyConfig, robot: &Workbench) -> Result<Self, StudyError> {
         Ok(Self {
-            variation: Variation::new(&base, &VariationSpec::ironcub_mk3())?,
+            variation: robot.variation().clone(),
             track: config.track.clone(),
             mpc_period_s: config.mpc_period_s,
             backend: config.qp_backend,

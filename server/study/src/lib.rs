@@ -27,4 +27,6 @@ pub use designs::{DesignBasis, Representative};
 pub use error::StudyError;
 pub use evaluator::{Candidate, Evaluator, FlightEvaluator, Outcome};
 pub use executor::{ExecutorSettings, SlurmSettings};
-pub use runner::{Event, RunOutcome, create_study, run_stored_study, run_study, run_study_with};
+pub use runner::{
+    Event, RunOutcome, create_study, run_stored_study, run_study, run_study_with, study_robot,
+};

@@ -95,6 +95,8 @@ pub struct NewStudy {
     pub seed: u64,
     pub population_size: usize,
     pub generations: usize,
+    /// The robot's record (JSON, `jc_design::RobotRecord`).
+    pub robot_json: String,
 }
 
 /// A stored study.
@@ -119,6 +121,9 @@ pub struct StudyRow {
     pub created_at: String,
     /// UTC, ISO 8601.
     pub updated_at: String,
+    /// The robot's record (JSON, `jc_design::RobotRecord`); `None` for a study created before
+    /// robots were recorded, which co-designs the built-in iRonCub-Mk3.
+    pub robot_json: Option<String>,
 }
 
 impl StudyRow {

@@ -250,7 +250,8 @@ pub fn flight_log(
         params: rep.params,
         weights: jc_flight::mpc::weights::WeightMultipliers(row.weights),
     };
-    let result = FlightEvaluator::new(&config)?.fly(&candidate, Some(LOG_RATE_HZ))?;
+    let robot = crate::runner::study_robot(&study_row)?;
+    let result = FlightEvaluator::new(&config, &robot)?.fly(&candidate, Some(LOG_RATE_HZ))?;
     let log = result.log.unwrap_or_default();
     let data = serde_json::to_vec(&log).map_err(StudyError::json("flight log"))?;
     store.put_flight_log(evaluation, "json", &data)?;

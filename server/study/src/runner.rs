@@ -11,6 +11,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use jc_design::{RobotRecord, Workbench};
 use jc_optimize::hypervolume::hypervolume_2d;
 use jc_optimize::nsga2::{Individual, Nsga2};
 use jc_optimize::pareto::{Evaluation, non_dominated};
@@ -70,10 +71,15 @@ pub enum Event {
     Stopping,
 }
 
-/// Samples and clusters the designs of `config` and records a `queued` study; returns its id.
-pub fn create_study(store: &mut dyn StudyRecords, config: &StudyConfig) -> Result<i64, StudyError> {
+/// Samples and clusters the designs of `config` on `robot` and records a `queued` study with
+/// the robot's record; returns its id.
+pub fn create_study(
+    store: &mut dyn StudyRecords,
+    config: &StudyConfig,
+    robot: &Workbench,
+) -> Result<i64, StudyError> {
     config.validate()?;
-    let basis = prepare(config)?;
+    let basis = prepare(config, robot)?;
     let config_json = serde_json::to_string(config).map_err(StudyError::json("study config"))?;
     let study = NewStudy {
         name: config.name.clone(),
@@ -82,8 +88,37 @@ pub fn create_study(store: &mut dyn StudyRecords, config: &StudyConfig) -> Resul
         seed: config.seed,
         population_size: config.nsga2.population_size,
         generations: config.nsga2.generations,
+        robot_json: serde_json::to_string(robot.record())
+            .map_err(StudyError::json("robot record"))?,
     };
     Ok(store.create_study(&basis.design_set, &basis.clustering, &study)?)
+}
+
+/// The robot a study co-designs, rebuilt from its record: every file is checked against the
+/// recorded SHA-256, and a changed or missing one is an error naming it (nothing is written).
+/// Studies created before robots were recorded co-design the built-in iRonCub-Mk3.
+pub fn study_robot(study: &StudyRow) -> Result<Workbench, StudyError> {
+    let Some(json) = &study.robot_json else {
+        return Ok(Workbench::builtin());
+    };
+    let record: RobotRecord = serde_json::from_str(json)
+        .map_err(StudyError::json(format!("study {} robot record", study.id)))?;
+    Workbench::from_record(&record).map_err(|source| StudyError::Robot {
+        study: study.id,
+        source,
+    })
+}
+
+/// Which robot a study co-designs, for people: `builtin` or the URDF path (and the variation
+/// spec when not the built-in), with the record's hash. Reads the record only (no file).
+pub fn robot_label(study: &StudyRow) -> String {
+    let Some(json) = &study.robot_json else {
+        return "builtin (recorded before robot records)".into();
+    };
+    match serde_json::from_str::<RobotRecord>(json) {
+        Ok(r) => format!("{} (sha256 {})", r.source.describe(), &r.sha256[..12.min(r.sha256.len())]),
+        Err(e) => format!("unreadable robot record: {e}"),
+    }
 }
 
 /// The configuration a study was created with.
@@ -146,7 +181,7 @@ pub fn run_stored_study(
     let config = study_config(&study)?;
     match ExecutorSettings::load(store, study_id)? {
         ExecutorSettings::Local => {
-            let evaluator = FlightEvaluator::new(&config)?;
+            let evaluator = FlightEvaluator::new(&config, &study_robot(&study)?)?;
             run_study(store, lock, study_id, &evaluator, interrupt, observer)
         }
         ExecutorSettings::Slurm(settings) => {

@@ -72,7 +72,7 @@ fn config(seed: u64, population: usize, generations: usize) -> StudyConfig {
 fn new_db(dir: &Path, name: &str, config: &StudyConfig) -> (PathBuf, i64) {
     let path = dir.join(name);
     let mut store = Store::open(&path).unwrap();
-    let id = create_study(&mut store, config).unwrap();
+    let id = create_study(&mut store, config, &jc_design::Workbench::builtin()).unwrap();
     (path, id)
 }
 

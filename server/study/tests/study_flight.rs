@@ -52,7 +52,7 @@ fn a_good_flight_gives_fly_with_objectives() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = config(track_file(dir.path(), "step.toml", 0.05));
     let weights = [1.0, 2.0, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0];
-    let outcome = FlightEvaluator::new(&cfg)
+    let outcome = FlightEvaluator::new(&cfg, &jc_design::Workbench::builtin())
         .unwrap()
         .evaluate(&candidate(weights));
 
@@ -103,7 +103,7 @@ fn a_failed_flight_is_infeasible_with_its_violation() {
     let track = track_file(dir.path(), "jump.toml", 20.0);
     Track::load(&track).unwrap();
     let cfg = config(track);
-    let outcome = FlightEvaluator::new(&cfg)
+    let outcome = FlightEvaluator::new(&cfg, &jc_design::Workbench::builtin())
         .unwrap()
         .evaluate(&candidate([1.0; 8]));
     assert_eq!(

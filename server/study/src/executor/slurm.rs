@@ -144,6 +144,8 @@ pub struct SlurmExecutor {
     settings: SlurmSettings,
     batch: BatchSpec,
     worker: PathBuf,
+    /// The robot record the workers rebuild the robot from (`None`: the built-in robot).
+    robot_record: Option<PathBuf>,
     /// This study's folder in the work directory.
     dir: PathBuf,
     log: Box<dyn FnMut(&str) + Send>,
@@ -193,11 +195,23 @@ impl SlurmExecutor {
         let dir = dir
             .canonicalize()
             .map_err(|e| fail(format!("{}: {e}", dir.display())))?;
+        // A study of another robot than the built-in one hands its record to the workers, which
+        // rebuild the robot from it and refuse changed files as the runner does.
+        let robot_record = match &study.robot_json {
+            Some(json) if !crate::runner::study_robot(study)?.source().is_builtin() => {
+                let path = dir.join("robot.json");
+                jc_design::io::write_atomic(&path, json.as_bytes())
+                    .map_err(|e| fail(format!("cannot write {}: {e}", path.display())))?;
+                Some(path)
+            }
+            _ => None,
+        };
         Ok(Self {
             settings,
             batch,
             worker,
             dir,
+            robot_record,
             log: Box::new(|_| {}),
         })
     }
@@ -612,11 +626,15 @@ impl SlurmExecutor {
         }
         let script = dir.join("task.sh");
         let text = format!(
-            "#!/bin/sh\n# One array task of a jetcodesign study: evaluates chunk $SLURM_ARRAY_TASK_ID of this folder.\nexec {} evaluate --batch {}/chunk-\"$SLURM_ARRAY_TASK_ID\".json --out {}/chunk-\"$SLURM_ARRAY_TASK_ID\".out.json --threads {}\n",
+            "#!/bin/sh\n# One array task of a jetcodesign study: evaluates chunk $SLURM_ARRAY_TASK_ID of this folder.\nexec {} evaluate --batch {}/chunk-\"$SLURM_ARRAY_TASK_ID\".json --out {}/chunk-\"$SLURM_ARRAY_TASK_ID\".out.json --threads {}{}\n",
             sh_quote(&self.worker.display().to_string()),
             sh_quote(&dir.display().to_string()),
             sh_quote(&dir.display().to_string()),
-            self.settings.cpus_per_task
+            self.settings.cpus_per_task,
+            match &self.robot_record {
+                Some(p) => format!(" --robot-record {}", sh_quote(&p.display().to_string())),
+                None => String::new(),
+            }
         );
         jc_design::io::write_atomic(&script, text.as_bytes())
             .map_err(|e| fail(format!("cannot write {}: {e}", script.display())))?;

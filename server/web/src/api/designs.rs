@@ -8,11 +8,11 @@ use axum::Json;
 use axum::extract::{Path, RawQuery, State};
 use axum::http::header;
 use axum::response::{IntoResponse, Response};
-use jc_design::screening::{Screener, ScreeningReport};
+use jc_design::Workbench;
+use jc_design::screening::ScreeningReport;
 use jc_model::DesignParams;
 use jc_model::kinematics::{link_poses, whole_body};
-use jc_model::variation::VariationSpec;
-use jc_study::Representative;
+use jc_study::{Representative, study_robot};
 use jc_study::runner::representatives;
 use nalgebra::{Isometry3, Vector3};
 use serde::Serialize;
@@ -56,11 +56,16 @@ fn arr(v: &Vector3<f64>) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
 
-/// The representative `design_id` of study `id` (404 when it is not one of them).
-fn representative(state: &AppState, id: i64, design_id: u32) -> Result<Representative, ApiError> {
+/// The representative `design_id` of study `id` (404 when it is not one of them) and the
+/// study's robot, rebuilt from its record (409 when one of its files changed).
+fn representative(
+    state: &AppState,
+    id: i64,
+    design_id: u32,
+) -> Result<(Representative, Workbench), ApiError> {
     let store = read_store(state)?;
     let study = store.study(id)?;
-    representatives(&store, &study)?
+    let rep = representatives(&store, &study)?
         .into_iter()
         .find(|r| r.design_id == design_id)
         .ok_or_else(|| {
@@ -68,7 +73,8 @@ fn representative(state: &AppState, id: i64, design_id: u32) -> Result<Represent
                 "design {design_id} is not one of the representative designs of study {id}"
             ))
             .field("design_id")
-        })
+        })?;
+    Ok((rep, study_robot(&study)?))
 }
 
 fn model_error(e: jc_model::ModelError) -> ApiError {
@@ -83,14 +89,13 @@ pub async fn detail(
     let id = parse_id(&id, "id")?;
     let design_id = parse_design_id(&design_id)?;
     blocking(move || {
-        let rep = representative(&state, id, design_id)?;
+        let (rep, bench) = representative(&state, id, design_id)?;
         let evaluations = read_store(&state)?
             .evaluations(id)?
             .iter()
             .filter(|e| e.design_id == design_id)
             .count();
-        let base = jc_model::builtin::ironcub_mk3();
-        let screener = Screener::new(&base, &VariationSpec::ironcub_mk3()).map_err(model_error)?;
+        let screener = bench.screener();
         let robot = screener
             .variation()
             .realise(&rep.params)
@@ -184,10 +189,8 @@ async fn export(
         }
     };
     blocking(move || {
-        let rep = representative(&state, id, design_id)?;
-        let base = jc_model::builtin::ironcub_mk3();
-        let robot = jc_model::variation::apply(&base, &VariationSpec::ironcub_mk3(), &rep.params)
-            .map_err(model_error)?;
+        let (rep, bench) = representative(&state, id, design_id)?;
+        let robot = bench.realise(&rep.params).map_err(model_error)?;
         let tmp = tempfile::tempdir()
             .map_err(|e| ApiError::internal(format!("cannot create a temporary folder: {e}")))?;
         let folder = format!(

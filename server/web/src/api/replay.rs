@@ -16,7 +16,6 @@ use axum::routing::get;
 use jc_flight::flight::FlightLog;
 use jc_flight::trajectory::Track;
 use jc_model::robot::Robot;
-use jc_model::variation::{Variation, VariationSpec};
 use jc_store::{Store, StoreError, StoreOptions};
 use jc_study::{StudyError, report, runner};
 use serde::Serialize;
@@ -174,10 +173,10 @@ fn load_flight(
             "stored flight log of evaluation {eid} is unreadable: {e}"
         ))
     })?;
-    // The same realisation the study's evaluator flew (`FlightEvaluator`).
-    let base = jc_model::builtin::ironcub_mk3();
-    let robot = Variation::new(&base, &VariationSpec::ironcub_mk3())
-        .and_then(|v| v.realise(&rep.params))
+    // The same realisation the study's evaluator flew (`FlightEvaluator`), on the study's robot
+    // rebuilt from its record (409 naming the file when one changed).
+    let robot = jc_study::study_robot(&study)?
+        .realise(&rep.params)
         .map_err(|e| ApiError::internal(format!("design {}: {e}", rep.design_id)))?;
     let flight = Arc::new(Flight {
         study_id: id,

@@ -390,7 +390,8 @@ pub async fn create(
     let id = blocking(move || {
         let config = StudyConfig::from_preset(preset, &overrides)?;
         let mut store = Store::open_writable(&state.db_path, false, StoreOptions::default())?;
-        let id = create_study(&mut store, &config)?;
+        // The API co-designs the built-in robot (studies of a URDF start from the CLI).
+        let id = create_study(&mut store, &config, &jc_design::Workbench::builtin())?;
         executor.save(&store, id)?;
         state.manager.enqueue(id)?;
         Ok(id)
