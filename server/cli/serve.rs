@@ -12,7 +12,10 @@ use clap::Args;
 use jc_store::StoreError;
 use jc_web::AppState;
 use jc_web::manager::{DEFAULT_MAX_RUNNING, Manager, ManagerError};
+use jc_web::robots::Robots;
 use jc_web::security::{Security, check_token, generate_token};
+
+use crate::robot::RobotArgs;
 
 /// Files `scripts/setup-assets.sh` puts under the static folder, without which the pages
 /// cannot work.
@@ -40,10 +43,48 @@ pub struct ServeArgs {
     /// Access token (letters, digits, - . _ ~; at least 8). Required by every request when set.
     #[arg(long)]
     token: Option<String>,
+    /// A robot new studies may co-design, `NAME=URDF` or just `URDF` (named after its file);
+    /// repeatable. The built-in iRonCub-Mk3 is always offered as `builtin`.
+    #[arg(long = "model", value_name = "[NAME=]URDF")]
+    models: Vec<String>,
+    /// Root that `package://` mesh URIs of the --model URDFs resolve against.
+    #[arg(long, value_name = "DIR")]
+    package_root: Option<PathBuf>,
+    /// Variation spec (TOML) of the --model URDFs; default: the iRonCub-Mk3 one.
+    #[arg(long, value_name = "FILE")]
+    variation: Option<PathBuf>,
+}
+
+/// The robots of the --model options, built (and hashed) once at start-up.
+fn robots(args: &ServeArgs) -> anyhow::Result<Robots> {
+    let mut extra = Vec::new();
+    for m in &args.models {
+        if m == "builtin" {
+            continue;
+        }
+        let (name, path) = match m.split_once('=') {
+            Some((name, path)) => (name.to_string(), path.to_string()),
+            None => {
+                let stem = std::path::Path::new(m)
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                (stem, m.clone())
+            }
+        };
+        let robot = RobotArgs {
+            model: path,
+            package_root: args.package_root.clone(),
+            variation: args.variation.clone(),
+        };
+        extra.push((name, robot.workbench()?));
+    }
+    Robots::new(extra).map_err(|e| anyhow::anyhow!("--model: {e}"))
 }
 
 /// Runs the server until Ctrl-C or SIGTERM.
 pub fn run(args: ServeArgs) -> anyhow::Result<()> {
+    let robots = robots(&args)?;
     let ip: IpAddr = if args.host.eq_ignore_ascii_case("localhost") {
         IpAddr::V4(Ipv4Addr::LOCALHOST)
     } else {
@@ -78,7 +119,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
             missing.join(", ")
         );
     }
-    let db = args.db.unwrap_or_else(jc_store::default_database_path);
+    let db = args.db.clone().unwrap_or_else(jc_store::default_database_path);
 
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
@@ -116,7 +157,8 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
             token: token.clone(),
             loopback,
         },
-    ));
+    )
+    .with_robots(robots.clone()));
 
     let shown_host = match ip {
         IpAddr::V6(v6) => format!("[{v6}]"),
@@ -134,6 +176,7 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         queued.len(),
         args.max_running
     );
+    println!("robots: {}", robots.names().join(", "));
     if ip.is_unspecified() {
         println!(
             "listening on every interface: open it with this machine's address instead of {shown_host}"

@@ -51,7 +51,8 @@ function render(studies) {
       <td class="num">${s.id}</td>
       <td class="name"><a href="/studies/${s.id}" title="${esc(s.name)}">${esc(s.name)}</a>
         ${s.error ? `<div class="field-error" title="${esc(s.error)}">${esc(s.error)}</div>` : ''}</td>
-      <td class="preset"><div>${esc(s.preset)}</div><div class="muted small">${[s.k ? `K=${s.k}` : '', s.track ? esc(s.track) : ''].filter(Boolean).join(' · ')}</div></td>
+      <td class="preset"><div>${esc(s.preset)}</div><div class="muted small">${[s.k ? `K=${s.k}` : '', s.track ? esc(s.track) : ''].filter(Boolean).join(' · ')}</div>
+        <div class="muted small robot" title="${esc(s.robot)}">${esc(s.robot.split(' (sha256')[0].split('/').pop())}</div></td>
       <td><span class="badge ${esc(s.state)}">${esc(s.state)}</span>${
   s.state === 'queued' && Number.isInteger(s.queue_position) ? `<span class="muted small state-note">#${s.queue_position + 1} in queue</span>` : ''}${
   s.stop_requested && s.state === 'running' ? '<span class="muted small state-note">stopping…</span>' : ''}</td>
@@ -161,7 +162,7 @@ function showError(message, field) {
 
 /** The request body: only the fields the user filled in; numbers must be numbers. */
 function body() {
-  const out = { preset: presetSelect.value, track: trackSelect.value };
+  const out = { preset: presetSelect.value, track: trackSelect.value, robot: form.elements.robot.value };
   const name = form.elements.name.value.trim();
   if (name) out.name = name;
   for (const key of NUMBER_FIELDS) {
@@ -203,6 +204,13 @@ function slurmBody() {
 form.elements.executor.addEventListener('change', () => {
   document.getElementById('slurm-fields').hidden = form.elements.executor.value !== 'slurm';
 });
+
+// The robots the server offers, by name (the built-in always).
+api('GET', '/api/robots').then((robots) => {
+  form.elements.robot.innerHTML = robots
+    .map((r) => `<option value="${esc(r.name)}" title="${esc(r.source)}"${r.name === 'builtin' ? ' selected' : ''}>${esc(r.name)}${r.meshes ? ` (${r.meshes} meshes)` : ''}</option>`)
+    .join('');
+}).catch(() => {});
 
 api('GET', '/api/executors').then((ex) => {
   if (!ex.slurm_available) return;

@@ -17,6 +17,7 @@ pub mod error;
 pub mod events;
 pub mod manager;
 pub mod meshcat;
+pub mod robots;
 pub mod pages;
 pub mod security;
 pub mod state;

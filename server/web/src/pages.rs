@@ -61,6 +61,8 @@ struct StudyPage {
     id: i64,
     name: String,
     preset: String,
+    /// Which robot it co-designs.
+    robot: String,
     /// JSON read by `study.js`.
     page_json: String,
 }
@@ -142,6 +144,7 @@ async fn study_page(State(state): State<Arc<AppState>>, Path(id): Path<String>) 
     match row {
         Ok(Ok(study)) => StudyPage {
             id,
+            robot: jc_study::runner::robot_label(&study),
             name: study.name,
             preset: study.preset,
             page_json: study_page_json(id),

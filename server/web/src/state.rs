@@ -5,6 +5,7 @@ use std::sync::Arc;
 
 use crate::api::replay::ReplayCache;
 use crate::manager::Manager;
+use crate::robots::Robots;
 use crate::security::Security;
 
 /// What every request handler can reach.
@@ -19,6 +20,8 @@ pub struct AppState {
     pub security: Security,
     /// Flights and scenes of recently replayed evaluations.
     pub replays: ReplayCache,
+    /// The robots new studies may co-design, by name.
+    pub robots: Robots,
 }
 
 impl AppState {
@@ -35,6 +38,12 @@ impl AppState {
             manager,
             security,
             replays: ReplayCache::new(),
+            robots: Robots::default(),
         }
+    }
+
+    /// The same state offering `robots` to new studies (the built-in only by default).
+    pub fn with_robots(self, robots: Robots) -> Self {
+        Self { robots, ..self }
     }
 }

@@ -24,6 +24,7 @@ pub fn router() -> axum::Router<Arc<AppState>> {
     axum::Router::new()
         .route("/api/studies", get(studies::list).post(studies::create))
         .route("/api/executors", get(executors::list))
+        .route("/api/robots", get(robots))
         .route(
             "/api/studies/{id}",
             get(studies::detail).delete(studies::delete),
@@ -48,6 +49,13 @@ pub fn router() -> axum::Router<Arc<AppState>> {
         )
         .route("/api/{*rest}", axum::routing::any(unknown_route))
         .method_not_allowed_fallback(method_not_allowed)
+}
+
+/// `GET /api/robots`: the robots new studies may co-design (`robot` of `POST /api/studies`).
+async fn robots(
+    axum::extract::State(state): axum::extract::State<Arc<AppState>>,
+) -> axum::Json<Vec<crate::robots::RobotItem>> {
+    axum::Json(state.robots.items())
 }
 
 async fn method_not_allowed(request: Request) -> ApiError {

@@ -32,8 +32,9 @@ pub const MAX_GENERATIONS: usize = 1_000;
 pub const MAX_NAME_CHARS: usize = 200;
 
 /// The keys `POST /api/studies` accepts.
-pub const CREATE_KEYS: [&str; 10] = [
+pub const CREATE_KEYS: [&str; 11] = [
     "preset",
+    "robot",
     "k",
     "population",
     "generations",
@@ -63,6 +64,8 @@ pub struct StudyItem {
     pub population: usize,
     /// Generations after the initial population.
     pub generations: usize,
+    /// Which robot the study co-designs (`builtin` or the URDF path, with the record's hash).
+    pub robot: String,
     pub evaluations_done: usize,
     pub evaluations_total: usize,
     /// Closed generations, counting the initial population (of `generations + 1`).
@@ -149,6 +152,32 @@ pub struct RepresentativeItem {
     pub params: DesignParams,
 }
 
+/// The robot a new study names (`builtin` when not given): one the server was started with.
+fn parse_robot(
+    state: &AppState,
+    body: &Map<String, Value>,
+) -> Result<Arc<jc_design::Workbench>, ApiError> {
+    let name = match body.get("robot") {
+        None | Some(Value::Null) => crate::robots::BUILTIN,
+        Some(Value::String(s)) => s.as_str(),
+        Some(v) => {
+            return Err(ApiError::invalid(
+                "robot",
+                format!("robot must be a robot's name, not {v}"),
+            ));
+        }
+    };
+    state.robots.get(name).ok_or_else(|| {
+        ApiError::invalid(
+            "robot",
+            format!(
+                "no robot '{name}' on this server (it offers {}; start it with serve --model NAME=URDF for more)",
+                state.robots.names().join(", ")
+            ),
+        )
+    })
+}
+
 /// Opens the database read-only for a request.
 pub fn read_store(state: &AppState) -> Result<Store, ApiError> {
     Ok(Store::open_read_only(&state.db_path)?)
@@ -175,6 +204,7 @@ pub fn study_item(
         track: config.as_ref().map(|c| c.track_source.clone()),
         population: study.population_size,
         generations: study.generations,
+        robot: jc_study::runner::robot_label(study),
         evaluations_done: progress.evaluations,
         evaluations_total: study.total_evaluations(),
         generations_closed: progress.generations_closed,
@@ -387,11 +417,11 @@ pub async fn create(
 ) -> Result<Response, ApiError> {
     let (preset, overrides) = parse_create(&body)?;
     let executor = parse_executor(&body)?;
+    let robot = parse_robot(&state, &body)?;
     let id = blocking(move || {
         let config = StudyConfig::from_preset(preset, &overrides)?;
         let mut store = Store::open_writable(&state.db_path, false, StoreOptions::default())?;
-        // The API co-designs the built-in robot (studies of a URDF start from the CLI).
-        let id = create_study(&mut store, &config, &jc_design::Workbench::builtin())?;
+        let id = create_study(&mut store, &config, &robot)?;
         executor.save(&store, id)?;
         state.manager.enqueue(id)?;
         Ok(id)
