@@ -27,6 +27,9 @@ const CHROMIUM_ARGS = [
   '--disable-background-networking', '--disable-component-update', '--disable-sync',
 ];
 const ARTIFACTS = join(repo, 'artifacts', 'browser');
+// The public iRonCub-Mk3 CAD export, offered by the server as the robot `mk3`.
+const PUBLIC_ROOT = resolve(repo, '../shared/reference/ironcub-models');
+const PUBLIC_URDF = join(PUBLIC_ROOT, 'iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf');
 const TOTAL_TIMEOUT_MS = 6 * 60 * 1000;
 
 const binary = process.argv[2];
@@ -50,7 +53,8 @@ function check(name, ok, detail = '') {
 /** Starts the server on a free port; resolves with {child, url} once it prints its URL. */
 function startServer(db) {
   return new Promise((resolveStart, reject) => {
-    const child = spawn(binary, ['serve', '--port', '0', '--db', db], {
+    const child = spawn(binary, ['serve', '--port', '0', '--db', db,
+      '--model', `mk3=${PUBLIC_URDF}`, '--package-root', PUBLIC_ROOT], {
       cwd: repo, stdio: ['ignore', 'pipe', 'pipe'], env: { ...process.env, RUST_BACKTRACE: '1' },
     });
     let output = '';
@@ -110,6 +114,15 @@ async function fillForm(page, values) {
     if (name === 'preset' || name === 'track') continue;
     await page.fill(`#new-study [name="${name}"]`, String(value));
   }
+}
+
+/** Hovers and clicks the first feasible point of the Pareto plot (else the first infeasible one). */
+async function clickFirstPoint(page, feasible) {
+  const trace = feasible ? '.subplot.xy .scatterlayer .trace:first-of-type' : '.subplot.x2y2 .scatterlayer .trace';
+  const box = await page.locator(`#pareto-plot ${trace} path.point`).first().boundingBox();
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+  await page.waitForTimeout(200);
+  await page.mouse.click(box.x + box.width / 2, box.y + box.height / 2);
 }
 
 /** Points drawn in the Pareto plot: feasible (trace 0) and infeasible (trace 2). */
@@ -197,13 +210,7 @@ async function run() {
     await page.screenshot({ path: join(ARTIFACTS, '2-study.png'), fullPage: true });
 
     // 4. Click a point: the detail panel, the replay and its time series.
-    const trace = final.feasible > 0 ? '.subplot.xy .scatterlayer .trace:first-of-type'
-      : '.subplot.x2y2 .scatterlayer .trace';
-    const point = page.locator(`#pareto-plot ${trace} path.point`).first();
-    const box = await point.boundingBox();
-    await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
-    await page.waitForTimeout(200);
-    await page.mouse.click(box.x + box.width / 2, box.y + box.height / 2);
+    await clickFirstPoint(page, final.feasible > 0);
     await page.waitForSelector('#detail-body:not([hidden])');
     const title = await page.textContent('#detail-title');
     check('clicking a point opens its detail', /Evaluation \d+ · design \d+/.test(title), title);
@@ -286,6 +293,48 @@ async function run() {
     await page.waitForSelector(`#studies tr[data-id="${longId}"]`, { state: 'detached' });
     const gone = await fetch(`${url}/api/studies/${longId}`);
     check('deleting from the list removes the study', gone.status === 404, `GET -> ${gone.status}`);
+
+    // 7. A study of the public URDF (robot `mk3` in the form): its replay holds the model's
+    //    own meshes, one scene node per visual, and they cover part of the canvas.
+    await page.goto(`${url}/`);
+    await page.waitForFunction(() => [...document.querySelectorAll('#f-robot option')].some((o) => o.value === 'mk3'));
+    await fillForm(page, { preset: 'paper-50', k: 3, population: 4, generations: 1, design_count: 50, track: 'short' });
+    await page.selectOption('#f-robot', 'mk3');
+    await Promise.all([page.waitForURL(/\/studies\/\d+$/), page.click('#create-study')]);
+    const urdfId = Number(page.url().match(/\/studies\/(\d+)$/)[1]);
+    const head = await page.textContent('.study-head');
+    check('the study page names the URDF robot', head.includes('model_stl.urdf'), head.replace(/\s+/g, ' ').slice(0, 160));
+    await page.waitForFunction(() => document.getElementById('state-badge').textContent === 'finished', null, { timeout: 240000 });
+    await page.waitForTimeout(800);
+    const urdfCounts = await paretoCounts(page);
+    await clickFirstPoint(page, urdfCounts.feasible > 0);
+    await page.waitForFunction(() => /^evaluation \d+/.test(document.getElementById('replay-status').textContent),
+      null, { timeout: 120000 });
+    await page.waitForTimeout(1500);
+    const meshNodes = await page.evaluate(() => {
+      // meshcat's scene tree: nodes by path segment; the robot's visuals are `.../visual<k>`.
+      let n = 0;
+      const walk = (node) => {
+        for (const [name, child] of Object.entries(node.children ?? {})) {
+          if (/^visual\d+$/.test(name) && child.object) n += 1;
+          walk(child);
+        }
+      };
+      const robot = window.jcReplay?.viewer?.scene_tree?.find(['replay', 'robot']);
+      if (robot) walk(robot);
+      return n;
+    });
+    check('the URDF replay holds one mesh object per visual of the model', meshNodes === 41, `${meshNodes} visual nodes`);
+    const urdfCanvas = page.locator('#replay-viewer canvas').first();
+    await page.screenshot({ path: join(ARTIFACTS, '7-urdf-detail.png'), fullPage: true });
+    const withMeshes = await urdfCanvas.screenshot({ path: join(ARTIFACTS, '7-urdf-replay-canvas.png') });
+    const meshesHidden = await setRobotVisible(false);
+    await page.waitForTimeout(500);
+    const withoutMeshes = await urdfCanvas.screenshot({ path: join(ARTIFACTS, '7-urdf-replay-canvas-hidden.png') });
+    await setRobotVisible(true);
+    const urdfStats = await pixelStats(page, withMeshes, withoutMeshes);
+    check('the CAD meshes cover part of the canvas', meshesHidden && urdfStats.changed > 0.005 * urdfStats.pixels,
+      `${urdfStats.changed} of ${urdfStats.pixels} pixels change when the meshes are hidden (study ${urdfId})`);
     check('no script errors on the pages', errors.length === 0, errors.join(' | '));
   } finally {
     await context?.close().catch(() => {});

@@ -1,0 +1,155 @@
+//! A study of the public iRonCub-Mk3 URDF through the API (copied from ../shared/reference into
+//! a temporary package root): the server offers it by name, a study of it survives a server
+//! restart, its replay scene carries the model's meshes, and a changed mesh file makes the
+//! design endpoints refuse with 409 naming the file.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use axum::Router;
+use axum::body::Body;
+use axum::http::{Method, Request, StatusCode, header};
+use jc_design::{ModelSource, RobotSource, Workbench};
+use jc_web::robots::Robots;
+use jc_web::{AppState, Manager, Security};
+use serde_json::{Value, json};
+use tower::ServiceExt;
+
+const URDF: &str = "iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf";
+const MESH: &str = "iRonCub-Mk3/iRonCub/meshes/stl/sim_icub3_l_elbow_prosup.stl";
+
+fn copy_public_model(to: &Path) {
+    let from = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/ironcub-models");
+    assert!(from.is_dir(), "public model expected at {}", from.display());
+    std::fs::create_dir_all(to.join(URDF).parent().unwrap()).unwrap();
+    std::fs::copy(from.join(URDF), to.join(URDF)).unwrap();
+    let meshes = Path::new(MESH).parent().unwrap();
+    std::fs::create_dir_all(to.join(meshes)).unwrap();
+    for entry in std::fs::read_dir(from.join(meshes)).unwrap() {
+        let entry = entry.unwrap();
+        std::fs::copy(entry.path(), to.join(meshes).join(entry.file_name())).unwrap();
+    }
+}
+
+fn server(dir: &Path, robots: Robots) -> (Arc<AppState>, Router) {
+    let db = dir.join("studies.db");
+    let root = dir.join("static");
+    std::fs::create_dir_all(root.join("app")).unwrap();
+    let manager = Manager::start(&db, 1).unwrap();
+    let state = Arc::new(AppState::new(db, root, manager, Security::loopback()).with_robots(robots));
+    let app = jc_web::app(Arc::clone(&state));
+    (state, app)
+}
+
+async fn call(app: &Router, method: Method, uri: &str, body: Option<Value>) -> (StatusCode, Vec<u8>) {
+    let mut req = Request::builder()
+        .method(method)
+        .uri(uri)
+        .header(header::HOST, "localhost:8080");
+    if body.is_some() {
+        req = req.header(header::CONTENT_TYPE, "application/json");
+    }
+    let body = body.map_or(Body::empty(), |b| Body::from(b.to_string()));
+    let response = app.clone().oneshot(req.body(body).unwrap()).await.unwrap();
+    let status = response.status();
+    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX).await.unwrap();
+    (status, bytes.to_vec())
+}
+
+async fn json(app: &Router, uri: &str) -> Value {
+    let (status, body) = call(app, Method::GET, uri, None).await;
+    assert_eq!(status, StatusCode::OK, "{uri}: {}", String::from_utf8_lossy(&body));
+    serde_json::from_slice(&body).unwrap()
+}
+
+async fn wait_for(app: &Router, id: i64, done: impl Fn(&Value) -> bool) -> Value {
+    let start = Instant::now();
+    loop {
+        let s = json(app, &format!("/api/studies/{id}")).await;
+        if done(&s) {
+            return s;
+        }
+        assert!(start.elapsed() < Duration::from_secs(240), "timed out; study is {s}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_urdf_study_through_the_api() {
+    let dir = tempfile::tempdir().unwrap();
+    let models = dir.path().join("models");
+    copy_public_model(&models);
+    let bench = Workbench::build(&RobotSource {
+        model: ModelSource::Urdf {
+            path: models.join(URDF),
+            package_root: Some(models.clone()),
+        },
+        variation: None,
+    })
+    .unwrap();
+    let robots = || Robots::new(vec![("mk3".into(), bench.clone())]).unwrap();
+    let (state, app) = server(dir.path(), robots());
+
+    let list = json(&app, "/api/robots").await;
+    assert_eq!(list.as_array().unwrap().len(), 2, "{list}");
+    assert_eq!(list[1]["name"], "mk3");
+    assert_eq!(list[1]["meshes"], 41);
+    // Unknown names are refused by field; paths are never read.
+    let mut body = json!({"preset": "paper-50", "k": 3, "population": 4, "generations": 1,
+                          "design_count": 50, "track": "short", "robot": "/etc/passwd"});
+    let (status, reply) = call(&app, Method::POST, "/api/studies", Some(body.clone())).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+    let reply: Value = serde_json::from_slice(&reply).unwrap();
+    assert_eq!(reply["field"], "robot");
+    assert!(reply["error"].as_str().unwrap().contains("builtin, mk3"), "{reply}");
+
+    body["robot"] = json!("mk3");
+    let (status, reply) = call(&app, Method::POST, "/api/studies", Some(body)).await;
+    assert_eq!(status, StatusCode::CREATED, "{}", String::from_utf8_lossy(&reply));
+    let id = serde_json::from_slice::<Value>(&reply).unwrap()["id"].as_i64().unwrap();
+    wait_for(&app, id, |s| s["evaluations_done"].as_u64().unwrap() >= 1).await;
+    // Shut down mid-study and start a new server on the database: it resumes the study.
+    state.manager.shutdown();
+    drop((state, app));
+    let (state, app) = server(dir.path(), robots());
+    let s = wait_for(&app, id, |s| s["state"] == "finished").await;
+    assert_eq!(s["evaluations_done"], 8);
+    assert!(s["robot"].as_str().unwrap().contains("model_stl.urdf"), "{s}");
+
+    // The replay scene holds the model's own meshes (one STL per visual).
+    let evaluations = json(&app, &format!("/api/studies/{id}/evaluations")).await;
+    let e = evaluations
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["feasible"] == true)
+        .or_else(|| evaluations.as_array().unwrap().first())
+        .unwrap();
+    let eid = e["evaluation_id"].as_i64().unwrap();
+    let (status, scene) = call(
+        &app,
+        Method::GET,
+        &format!("/api/studies/{id}/evaluations/{eid}/scene"),
+        None,
+    )
+    .await;
+    assert_eq!(status, StatusCode::OK);
+    let needle = b"_meshfile_geometry";
+    let meshes = scene.windows(needle.len()).filter(|w| w == needle).count();
+    assert_eq!(meshes, 41, "one mesh per visual");
+
+    // A changed mesh: the design detail is refused, naming the file.
+    let design = e["design_id"].as_u64().unwrap();
+    let mesh = models.join(MESH);
+    let mut bytes = std::fs::read(&mesh).unwrap();
+    bytes[300] ^= 1;
+    std::fs::write(&mesh, &bytes).unwrap();
+    let (status, reply) =
+        call(&app, Method::GET, &format!("/api/studies/{id}/designs/{design}"), None).await;
+    let reply: Value = serde_json::from_slice(&reply).unwrap();
+    assert_eq!(status, StatusCode::CONFLICT, "{reply}");
+    assert_eq!(reply["field"], "robot");
+    assert!(reply["error"].as_str().unwrap().contains("sim_icub3_l_elbow_prosup.stl"), "{reply}");
+    state.manager.shutdown();
+}
