@@ -6,9 +6,9 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 use clap::Args;
-use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::flight::FlightSettings;
-use jc_flight::mpc::weights::{WEIGHT_NAMES, WeightMultipliers};
+use jc_flight::mpc::weights::WeightMultipliers;
+use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::trajectory::{BUILTIN_TRACKS, Track};
 use serde::Serialize;
 
@@ -76,8 +76,8 @@ fn weights(args: &FlyArgs) -> anyhow::Result<WeightMultipliers> {
         toml::from_str(&text)
             .with_context(|| format!("{}: not a TOML table of numbers", path.display()))?
     };
-    let joined: Vec<String> = table.iter().map(|(k, v)| format!("{k}={v}")).collect();
-    WeightMultipliers::parse(&joined.join(",")).with_context(|| format!("in {}", path.display()))
+    WeightMultipliers::from_named(table.iter().map(|(k, v)| (k.as_str(), *v)))
+        .with_context(|| format!("in {}", path.display()))
 }
 
 fn track(name: &str) -> anyhow::Result<Track> {
@@ -119,11 +119,7 @@ pub fn run(args: FlyArgs) -> anyhow::Result<()> {
     let out = FlyOut {
         design: label,
         track: args.track.clone(),
-        weights: WEIGHT_NAMES
-            .iter()
-            .zip(weights.0)
-            .map(|(n, v)| (n.to_string(), v))
-            .collect(),
+        weights: weights.by_name(),
         feasible: d.feasible,
         failure_reason: d.failure_reason.clone(),
         mse_x_m2: o.map(|o| o.mse_m2[0]),

@@ -8,8 +8,8 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::{Args, Subcommand, ValueEnum};
-use jc_flight::qp::QpBackend;
 use jc_flight::mpc::weights::WEIGHT_NAMES;
+use jc_flight::qp::QpBackend;
 use jc_store::{LockHolder, RunnerLock, SlurmTaskRow, Store, StoreOptions, StudyState};
 use jc_study::executor::slurm::sbatch_available;
 use jc_study::report::{EvaluationView, StudySummary, evaluation_views, summary, write_csv};

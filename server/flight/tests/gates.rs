@@ -5,9 +5,9 @@
 
 mod common;
 
-use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::flight::FlightSettings;
 use jc_flight::mpc::weights::WeightMultipliers;
+use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::trajectory::Track;
 
 #[test]

@@ -3,9 +3,9 @@
 
 mod common;
 
-use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::flight::{FlightSettings, Push};
 use jc_flight::mpc::weights::WeightMultipliers;
+use jc_flight::qp::{QpBackend, fly_with};
 
 #[test]
 fn lateral_push_during_hover_is_rejected() {

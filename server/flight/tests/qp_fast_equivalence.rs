@@ -4,7 +4,6 @@
 use std::cell::RefCell;
 use std::rc::Rc;
 
-use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::flight::{FlightSettings, fly};
 use jc_flight::mpc::model::NV;
 use jc_flight::mpc::problem::{ds_offset, v_offset};
@@ -12,6 +11,7 @@ use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::qp::{
     ClarabelQp, ClarabelQpSettings, QpError, QpProblem, QpSolver, QpStats, QpStatus, kkt_residuals,
 };
+use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::qp_fast::{FastQp, FastQpSettings};
 use jc_flight::trajectory::Track;
 

@@ -1,9 +1,9 @@
 //! One evaluation of a study: a candidate (representative design + weight multipliers) in,
 //! objectives or a failure out.
 
-use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::flight::{FlightResult, FlightSettings};
 use jc_flight::mpc::weights::WeightMultipliers;
+use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::trajectory::Track;
 use jc_model::DesignParams;
 use jc_model::variation::{Variation, VariationSpec};

@@ -1,9 +1,9 @@
 //! The flight evaluator on a tiny track: a success is exactly `fly_with`'s objectives, a
 //! failed flight is infeasible with the flight's own violation and no objective values.
 
-use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::flight::FlightSettings;
 use jc_flight::mpc::weights::WeightMultipliers;
+use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::trajectory::Track;
 use jc_model::DesignParams;
 use jc_model::variation::{VariationSpec, apply};

@@ -112,9 +112,7 @@ impl From<ManagerError> for ApiError {
         match e {
             ManagerError::Store(s) => s.into(),
             // Refused work while stopping: the client may retry against the next server.
-            ManagerError::ShuttingDown => {
-                Self::new(StatusCode::SERVICE_UNAVAILABLE, e.to_string())
-            }
+            ManagerError::ShuttingDown => Self::new(StatusCode::SERVICE_UNAVAILABLE, e.to_string()),
             // The action does not fit the study's state.
             ManagerError::NotActive { .. }
             | ManagerError::AlreadyRunning(_)
@@ -150,7 +148,11 @@ mod tests {
     #[test]
     fn manager_errors_map_to_their_statuses() {
         let cases = [
-            (ManagerError::ShuttingDown, StatusCode::SERVICE_UNAVAILABLE, None),
+            (
+                ManagerError::ShuttingDown,
+                StatusCode::SERVICE_UNAVAILABLE,
+                None,
+            ),
             (
                 ManagerError::NotActive {
                     id: 3,
@@ -159,10 +161,26 @@ mod tests {
                 StatusCode::CONFLICT,
                 Some("state"),
             ),
-            (ManagerError::AlreadyRunning(3), StatusCode::CONFLICT, Some("state")),
-            (ManagerError::AlreadyQueued(3), StatusCode::CONFLICT, Some("state")),
-            (ManagerError::AlreadyFinished(3), StatusCode::CONFLICT, Some("state")),
-            (ManagerError::MaxRunning(0), StatusCode::INTERNAL_SERVER_ERROR, None),
+            (
+                ManagerError::AlreadyRunning(3),
+                StatusCode::CONFLICT,
+                Some("state"),
+            ),
+            (
+                ManagerError::AlreadyQueued(3),
+                StatusCode::CONFLICT,
+                Some("state"),
+            ),
+            (
+                ManagerError::AlreadyFinished(3),
+                StatusCode::CONFLICT,
+                Some("state"),
+            ),
+            (
+                ManagerError::MaxRunning(0),
+                StatusCode::INTERNAL_SERVER_ERROR,
+                None,
+            ),
         ];
         for (e, status, field) in cases {
             let message = e.to_string();

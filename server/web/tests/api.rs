@@ -37,7 +37,12 @@ fn static_root(dir: &Path) -> std::path::PathBuf {
 fn server_on(dir: tempfile::TempDir, security: Security, max_running: usize) -> Server {
     let db = dir.path().join("studies.db");
     let manager = Manager::start(&db, max_running).unwrap();
-    let state = Arc::new(AppState::new(db, static_root(dir.path()), manager, security));
+    let state = Arc::new(AppState::new(
+        db,
+        static_root(dir.path()),
+        manager,
+        security,
+    ));
     let app = jc_web::app(Arc::clone(&state));
     Server {
         _dir: dir,

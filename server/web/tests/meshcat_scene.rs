@@ -402,7 +402,8 @@ fn empty_logs_and_bad_prefixes_are_errors() {
 fn replay_json_carries_the_time_series() {
     let f = fixture();
     let e = feasible(f);
-    let json: Json = serde_json::from_slice(&replay_json(&f.replays, &f.db, f.study, e.id).unwrap()).unwrap();
+    let json: Json =
+        serde_json::from_slice(&replay_json(&f.replays, &f.db, f.study, e.id).unwrap()).unwrap();
     let fl = flight(&f.replays, &f.db, f.study, e.id).unwrap();
     assert_eq!(json["evaluation_id"], e.id);
     assert_eq!(json["design_id"], e.design_id);

@@ -1,5 +1,7 @@
 //! The 8 tunable MPC weight groups (the paper's W_x … W_uth) and the fixed ones.
 
+use std::collections::BTreeMap;
+
 use serde::{Deserialize, Serialize};
 
 use crate::mpc::MpcError;
@@ -20,9 +22,9 @@ impl Default for WeightMultipliers {
 }
 
 impl WeightMultipliers {
-    /// Parses `NAME=VALUE,...` (unnamed groups stay at 1).
+    /// Parses `NAME=VALUE,...` (the command line's `--weights`; unnamed groups stay at 1).
     pub fn parse(text: &str) -> Result<Self, MpcError> {
-        let mut out = Self::default();
+        let mut pairs = Vec::new();
         for item in text.split(',').map(str::trim).filter(|s| !s.is_empty()) {
             let (name, value) = item
                 .split_once('=')
@@ -31,6 +33,19 @@ impl WeightMultipliers {
             let value: f64 = value.trim().parse().map_err(|_| {
                 MpcError::Weights(format!("{name}: '{}' is not a number", value.trim()))
             })?;
+            pairs.push((name, value));
+        }
+        Self::from_named(pairs)
+    }
+
+    /// Multipliers given by group name (a weights file, a JSON object of the API or a batch
+    /// request): unnamed groups stay at 1, a later value of a name wins; an unknown name or a
+    /// value that is not finite and positive is an error naming it.
+    pub fn from_named<'a>(
+        pairs: impl IntoIterator<Item = (&'a str, f64)>,
+    ) -> Result<Self, MpcError> {
+        let mut out = Self::default();
+        for (name, value) in pairs {
             let idx = WEIGHT_NAMES
                 .iter()
                 .position(|n| *n == name)
@@ -44,6 +59,15 @@ impl WeightMultipliers {
         }
         out.validate()?;
         Ok(out)
+    }
+
+    /// All 8 multipliers by group name (the form every output writes them in).
+    pub fn by_name(&self) -> BTreeMap<String, f64> {
+        WEIGHT_NAMES
+            .iter()
+            .zip(self.0)
+            .map(|(n, v)| (n.to_string(), v))
+            .collect()
     }
 
     /// Every multiplier must be finite and positive.
@@ -126,5 +150,29 @@ mod tests {
         assert!(WeightMultipliers::parse("w_x=inf").is_err());
         assert!(WeightMultipliers::parse("w_x=abc").is_err());
         assert!(WeightMultipliers::parse("w_x").is_err());
+    }
+
+    #[test]
+    fn by_name_round_trips() {
+        let m =
+            WeightMultipliers::from_named([("w_ds", 0.25), ("w_l", 3.0), ("w_ds", 0.5)]).unwrap();
+        assert_eq!(
+            m.0,
+            [1.0, 3.0, 1.0, 1.0, 1.0, 1.0, 0.5, 1.0],
+            "last value wins"
+        );
+        let named = m.by_name();
+        assert_eq!(named.len(), 8);
+        assert_eq!(named["w_l"], 3.0);
+        let back = WeightMultipliers::from_named(named.iter().map(|(k, v)| (k.as_str(), *v)));
+        assert_eq!(back.unwrap(), m);
+        let e = WeightMultipliers::from_named([("w_uth", 0.0)])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("w_uth = 0"), "{e}");
+        let e = WeightMultipliers::from_named([("x", 1.0)])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("unknown weight 'x'"), "{e}");
     }
 }

@@ -10,7 +10,6 @@ use serde::{Deserialize, Serialize};
 use super::lru::Lru;
 use super::{CscMatrix, QpError, QpProblem, QpSolver, QpStats, QpStatus, QpTermination};
 
-
 /// Tolerances and limits of the clarabel backend.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ClarabelQpSettings {

@@ -82,4 +82,3 @@ pub fn kkt_residuals(
     }
     Ok(r)
 }
-

@@ -214,8 +214,7 @@ fn malformed_input_is_an_error() {
         s.solve(&prob, &mut [0.0; 3]),
         Err(QpError::Dimension { field: "z_out", .. })
     ));
-    let lower =
-        CscMatrix::from_triplets(2, 2, &[(0, 0, 1.0), (1, 0, 0.5), (1, 1, 1.0)]).unwrap();
+    let lower = CscMatrix::from_triplets(2, 2, &[(0, 0, 1.0), (1, 0, 0.5), (1, 1, 1.0)]).unwrap();
     prob.p_upper = lower;
     let e = s.solve(&prob, &mut z).unwrap_err();
     assert!(e.to_string().contains("below the diagonal"), "{e}");
@@ -225,9 +224,8 @@ fn malformed_input_is_an_error() {
 /// fixed pattern may leave such rows.
 #[test]
 fn empty_rows_and_pins() {
-    let p =
-        CscMatrix::from_triplets(3, 3, &[(0, 0, 2.0), (0, 1, 0.5), (1, 1, 1.0), (2, 2, 1.0)])
-            .unwrap();
+    let p = CscMatrix::from_triplets(3, 3, &[(0, 0, 2.0), (0, 1, 0.5), (1, 1, 1.0), (2, 2, 1.0)])
+        .unwrap();
     let a = CscMatrix::from_triplets(2, 3, &[(0, 0, 1.0), (0, 2, 1.0), (1, 1, 0.0)]).unwrap();
     let mut prob = QpProblem::new(p, a);
     prob.q = vec![1.0, -2.0, 0.5];

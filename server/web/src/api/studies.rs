@@ -426,7 +426,9 @@ pub async fn resume(
 ) -> Result<Response, ApiError> {
     let id = parse_id(&id, "id")?;
     let manager: Arc<Manager> = Arc::clone(&state.manager);
-    Ok(state_reply(blocking(move || Ok(manager.resume(id)?)).await?))
+    Ok(state_reply(
+        blocking(move || Ok(manager.resume(id)?)).await?,
+    ))
 }
 
 /// `DELETE /api/studies/{id}`: 204; a running study is stopped first.

@@ -155,7 +155,11 @@ fn add_to_front(front: &mut Vec<[f64; 2]>, point: [f64; 2]) -> bool {
     true
 }
 
-pub(super) fn state_event(store: &Store, id: i64, managed: &Managed) -> Result<StateEvent, StoreError> {
+pub(super) fn state_event(
+    store: &Store,
+    id: i64,
+    managed: &Managed,
+) -> Result<StateEvent, StoreError> {
     let study = store.study(id)?;
     let progress = store.progress(id)?;
     Ok(StateEvent {
