@@ -18,11 +18,9 @@ use axum::routing::get;
 use jc_flight::mpc::weights::WEIGHT_NAMES;
 use jc_flight::trajectory::BUILTIN_TRACKS;
 use jc_model::PARAMETERS;
-use jc_optimize::study::Preset;
-use jc_optimize::study::config::{
-    DEFAULT_DESIGN_COUNT, DEFAULT_MPC_PERIOD_S, DEFAULT_SEED, DEFAULT_TRACK,
-};
 use jc_store::{Store, StoreError};
+use jc_study::Preset;
+use jc_study::config::{DEFAULT_DESIGN_COUNT, DEFAULT_MPC_PERIOD_S, DEFAULT_SEED, DEFAULT_TRACK};
 use serde::Serialize;
 use serde_json::json;
 
@@ -63,6 +61,8 @@ struct StudyPage {
     id: i64,
     name: String,
     preset: String,
+    /// Which robot it co-designs.
+    robot: String,
     /// JSON read by `study.js`.
     page_json: String,
 }
@@ -144,6 +144,7 @@ async fn study_page(State(state): State<Arc<AppState>>, Path(id): Path<String>) 
     match row {
         Ok(Ok(study)) => StudyPage {
             id,
+            robot: jc_study::runner::robot_label(&study),
             name: study.name,
             preset: study.preset,
             page_json: study_page_json(id),

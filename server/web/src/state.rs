@@ -3,7 +3,9 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use crate::api::replay::ReplayCache;
 use crate::manager::Manager;
+use crate::robots::Robots;
 use crate::security::Security;
 
 /// What every request handler can reach.
@@ -16,4 +18,32 @@ pub struct AppState {
     pub manager: Arc<Manager>,
     /// Loopback/token policy and Origin checks.
     pub security: Security,
+    /// Flights and scenes of recently replayed evaluations.
+    pub replays: ReplayCache,
+    /// The robots new studies may co-design, by name.
+    pub robots: Robots,
+}
+
+impl AppState {
+    /// The state of a server on `db_path` with an empty replay cache.
+    pub fn new(
+        db_path: PathBuf,
+        static_root: PathBuf,
+        manager: Arc<Manager>,
+        security: Security,
+    ) -> Self {
+        Self {
+            db_path,
+            static_root,
+            manager,
+            security,
+            replays: ReplayCache::new(),
+            robots: Robots::default(),
+        }
+    }
+
+    /// The same state offering `robots` to new studies (the built-in only by default).
+    pub fn with_robots(self, robots: Robots) -> Self {
+        Self { robots, ..self }
+    }
 }

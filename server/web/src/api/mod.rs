@@ -24,6 +24,7 @@ pub fn router() -> axum::Router<Arc<AppState>> {
     axum::Router::new()
         .route("/api/studies", get(studies::list).post(studies::create))
         .route("/api/executors", get(executors::list))
+        .route("/api/robots", get(robots))
         .route(
             "/api/studies/{id}",
             get(studies::detail).delete(studies::delete),
@@ -48,6 +49,13 @@ pub fn router() -> axum::Router<Arc<AppState>> {
         )
         .route("/api/{*rest}", axum::routing::any(unknown_route))
         .method_not_allowed_fallback(method_not_allowed)
+}
+
+/// `GET /api/robots`: the robots new studies may co-design (`robot` of `POST /api/studies`).
+async fn robots(
+    axum::extract::State(state): axum::extract::State<Arc<AppState>>,
+) -> axum::Json<Vec<crate::robots::RobotItem>> {
+    axum::Json(state.robots.items())
 }
 
 async fn method_not_allowed(request: Request) -> ApiError {
@@ -107,14 +115,16 @@ impl<S: Send + Sync> FromRequest<S> for JsonObject {
     }
 }
 
-/// A path segment that must be a non-negative integer id.
+/// A study or evaluation id from the path or query: a positive integer (SQLite row ids start
+/// at 1, so 0 or a sign is a malformed id, 400, not an unknown one, 404). Every route parses
+/// its ids with this one rule; `field` names the parameter in the error.
 pub fn parse_id(text: &str, field: &str) -> Result<i64, ApiError> {
     text.parse::<i64>()
         .ok()
-        .filter(|&id| id >= 0)
+        .filter(|&id| id > 0)
         .ok_or_else(|| {
             ApiError::bad_request(format!(
-                "{field} '{text}' is not an id (a non-negative integer)"
+                "{field} '{text}' is not an id (a positive integer)"
             ))
             .field(field)
         })

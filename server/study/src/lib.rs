@@ -1,0 +1,32 @@
+//! Co-design studies, the application built on `jc-optimize`: NSGA-II over (representative
+//! design, 8 MPC weight multipliers), every evaluation persisted in the study database as soon
+//! as it finishes; stoppable at any evaluation boundary, resumable, and deterministic whatever
+//! the thread count and stops.
+//!
+//! - [`config`]: presets, overrides, validation, the search space.
+//! - [`designs`]: the DoE and clustering a study searches, with content hashes.
+//! - [`evaluator`]: what one evaluation is (a flight, or any [`Evaluator`]).
+//! - [`executor`]: where evaluations run (the local thread pool or Slurm job arrays).
+//! - [`runner`]: create, run and resume studies.
+//! - [`report`]: fronts, summaries, export and flight logs.
+//! - [`persist`]: what the study needs from its database, over the plain [`records`]
+//!   (implemented by `jc-store`, which comes after this crate).
+
+pub mod config;
+pub mod designs;
+mod error;
+pub mod evaluator;
+pub mod executor;
+pub mod persist;
+pub mod records;
+pub mod report;
+pub mod runner;
+
+pub use config::{Overrides, Preset, StudyConfig};
+pub use designs::{DesignBasis, Representative};
+pub use error::StudyError;
+pub use evaluator::{Candidate, Evaluator, FlightEvaluator, Outcome};
+pub use executor::{ExecutorSettings, SlurmSettings};
+pub use runner::{
+    Event, RunOutcome, create_study, run_stored_study, run_study, run_study_with, study_robot,
+};
