@@ -3,18 +3,13 @@
 //! that line, and every flag on that line is one the binary accepts.
 
 use std::collections::BTreeSet;
-use std::process::Command;
+
+use jc_testkit::Cli;
 
 fn help(path: &[String]) -> String {
-    let out = Command::new(env!("CARGO_BIN_EXE_jetcodesign"))
-        .args(path)
-        .arg("--help")
-        .env("RUST_BACKTRACE", "0")
-        .output()
-        .expect("the jetcodesign binary runs");
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success() && !stderr.contains("panicked"), "jetcodesign {path:?} --help failed:\n{stderr}");
-    String::from_utf8(out.stdout).expect("help is UTF-8")
+    let mut args: Vec<String> = path.to_vec();
+    args.push("--help".into());
+    Cli::new(env!("CARGO_BIN_EXE_jetcodesign")).ok(&args)
 }
 
 /// The lines of one `Name:` section of clap's help (until the next unindented line).
