@@ -306,7 +306,8 @@ fn local_reference() -> &'static Value {
         let dir = tempfile::tempdir().unwrap();
         let db = dir.path().join("local.db").display().to_string();
         let started = Instant::now();
-        ok(&run_args(&db, &[]));
+        // Slurm studies fly every evaluation in full: compare with the same locally.
+        ok(&run_args(&db, &["--no-pruning"]));
         eprintln!("local reference: {:.1} s", started.elapsed().as_secs_f64());
         let reference = comparable(&db);
         assert_eq!(

@@ -28,6 +28,9 @@ pub struct BenchArgs {
 enum BenchCommand {
     /// Flight evaluation speed: nominal with both QP backends, then a batch of representatives.
     Flight(FlightBenchArgs),
+    /// A real study (paper-100 on gates) for a few generations: evaluations/s, pruning, cost
+    /// by outcome, and the projected wall time of the full preset.
+    Study(crate::bench_study::StudyBenchArgs),
 }
 
 #[derive(Args)]
@@ -104,6 +107,7 @@ struct Report {
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     match args.command {
         BenchCommand::Flight(a) => flight(&a),
+        BenchCommand::Study(a) => crate::bench_study::run(&a),
     }
 }
 

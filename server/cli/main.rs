@@ -1,6 +1,7 @@
 //! The `jetcodesign` command line: parses arguments and calls the library.
 
 mod bench;
+mod bench_study;
 mod designs;
 mod evaluate;
 mod fly;

@@ -94,6 +94,10 @@ struct RunArgs {
     /// Study name [default: "<preset> seed <seed> on <track>"].
     #[arg(long)]
     name: Option<String>,
+    /// Fly every offspring in full: no exact pruning of flights that cannot survive selection
+    /// (always so with `--executor slurm`).
+    #[arg(long)]
+    no_pruning: bool,
     #[command(flatten)]
     executor: ExecutorArgs,
     #[command(flatten)]
@@ -277,7 +281,9 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
 fn run_new(a: RunArgs) -> anyhow::Result<()> {
     // Everything is validated before the database is touched: bad input writes nothing.
     let preset: Preset = a.preset.parse()?;
+    let executor = a.executor.settings()?;
     let overrides = Overrides {
+        pruning: Some(executor.pruning(a.no_pruning.then_some(false))?),
         name: a.name,
         k: a.k,
         population: a.population,
@@ -289,7 +295,6 @@ fn run_new(a: RunArgs) -> anyhow::Result<()> {
         qp_backend: a.qp,
     };
     let config = StudyConfig::from_preset(preset, &overrides)?;
-    let executor = a.executor.settings()?;
     let path = a.db.path();
     let mut store = Store::open(&path)?;
     let lock = RunnerLock::acquire(&path)?;
@@ -459,6 +464,7 @@ impl Progress {
                 generation,
                 index,
                 feasible,
+                pruned,
                 wall_s,
                 evaluations_done,
                 evaluations_total,
@@ -481,7 +487,11 @@ impl Progress {
                     format!(
                         "generation {generation}/{} evaluation {evaluations_done}/{evaluations_total} (index {index}, {}, {wall_s:.1} s) ETA {eta} hypervolume {hv}",
                         self.generations,
-                        if feasible { "feasible" } else { "infeasible" }
+                        match (feasible, pruned) {
+                            (true, _) => "feasible",
+                            (false, true) => "pruned",
+                            (false, false) => "infeasible",
+                        }
                     )
                 };
                 self.line(&text, true);
@@ -729,6 +739,19 @@ fn print_summary(s: &StudySummary) {
         s.progress.generations_closed,
         c.nsga2.generations + 1
     );
+    let p = &s.pruning;
+    if p.enabled {
+        println!(
+            "pruning      on: {} of {} evaluations pruned, {:.1} s of {:.1} s of flight time saved ({:.1} %)",
+            p.pruned,
+            s.progress.evaluations,
+            p.flight_time_saved_s,
+            p.flight_time_s,
+            100.0 * p.flight_time_saved_s / p.flight_time_s.max(f64::MIN_POSITIVE)
+        );
+    } else {
+        println!("pruning      off (every evaluation flown in full)");
+    }
     match st.reference_point {
         Some(r) => println!(
             "reference    MSE_total {:.6e} m², E {:.6e} J ({} × worst feasible of the first population with any)",

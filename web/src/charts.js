@@ -7,6 +7,7 @@ export const PLOT_CONFIG = { responsive: true, displaylogo: false, modeBarButton
 
 const FONT = { family: 'system-ui, -apple-system, "Segoe UI", Roboto, Arial, sans-serif', size: 12, color: '#1f2933' };
 const FRONT_COLOR = '#111827';
+const PRUNED_COLOR = '#9ca3af';
 
 function baseLayout(extra) {
   return {
@@ -31,6 +32,9 @@ export function hoverText(e, weightNames) {
   ];
   if (hasObjectives(e)) {
     lines.push(`MSE ${fmtNum(e.mse_total_m2)} m² · E ${fmtNum(e.energy_j)} J`);
+  } else if (e.pruned) {
+    lines.push(`<b>pruned</b> after ${fmtNum(e.pruned.flown_s, 3)} s: could not survive selection`);
+    lines.push(`MSE ≥ ${fmtNum(e.pruned.mse_total_m2)} m² · E ≥ ${fmtNum(e.pruned.energy_j)} J`);
   } else {
     lines.push(`<b>infeasible</b>: ${esc(e.failure_reason ?? 'no reason recorded')}`);
     lines.push(`violation ${fmtNum(e.violation)}`);
@@ -39,12 +43,14 @@ export function hoverText(e, weightNames) {
 }
 
 /**
- * The Pareto view: feasible flights coloured by cluster, the front as a line, infeasible
- * flights hollow in a strip below (x = violation, y = cluster), the selection and pinned point.
+ * The Pareto view: feasible flights coloured by cluster, the front as a line, pruned flights
+ * hollow grey at their lower bounds (never on the front), infeasible flights hollow in a strip
+ * below (x = violation, y = cluster), the selection and pinned point.
  */
 export function paretoFigure({ evals, front, k, weightNames, logAxes, selectedId, pinnedId }) {
   const feasible = evals.filter(hasObjectives);
-  const infeasible = evals.filter((e) => !hasObjectives(e));
+  const pruned = evals.filter((e) => !hasObjectives(e) && e.pruned);
+  const infeasible = evals.filter((e) => !hasObjectives(e) && !e.pruned);
   const cmax = Math.max(1, k - 1);
   const marker = (list, extra) => ({
     color: list.map((e) => e.cluster),
@@ -57,10 +63,12 @@ export function paretoFigure({ evals, front, k, weightNames, logAxes, selectedId
   const mark = (id, name, symbol, color) => {
     const e = byId.get(id);
     if (!e) return null;
-    const onStrip = !hasObjectives(e);
+    const onStrip = !hasObjectives(e) && !e.pruned;
+    const [x, y] = onStrip ? [e.violation, e.cluster]
+      : e.pruned ? [e.pruned.mse_total_m2, e.pruned.energy_j] : [e.mse_total_m2, e.energy_j];
     return {
       type: 'scatter', mode: 'markers', name,
-      x: [onStrip ? e.violation : e.mse_total_m2], y: [onStrip ? e.cluster : e.energy_j],
+      x: [x], y: [y],
       xaxis: onStrip ? 'x2' : 'x', yaxis: onStrip ? 'y2' : 'y',
       customdata: [id], hoverinfo: 'skip',
       // Open symbols are stroked with marker.color.
@@ -98,6 +106,15 @@ export function paretoFigure({ evals, front, k, weightNames, logAxes, selectedId
       marker: marker(infeasible, {
         symbol: 'circle-open', size: 9, line: { width: 1.8, color: infeasible.map((e) => clusterColor(e.cluster, k)) },
       }),
+    },
+    {
+      // After the infeasible strip, so traces 0–2 keep their places (the browser test reads them).
+      type: 'scatter', mode: 'markers', name: 'pruned flights (lower bounds)',
+      x: pruned.map((e) => e.pruned.mse_total_m2), y: pruned.map((e) => e.pruned.energy_j),
+      customdata: pruned.map((e) => e.evaluation_id),
+      text: pruned.map((e) => hoverText(e, weightNames)),
+      hovertemplate: '%{text}<extra></extra>',
+      marker: { symbol: 'circle-open', size: 8, color: PRUNED_COLOR, line: { width: 1.5 } },
     },
   ];
   const pinned = mark(pinnedId, 'pinned', 'diamond-open', '#f59e0b');

@@ -86,6 +86,12 @@ export function createDetail({ studyId, page, onPinChange }) {
         ['on the front', e.on_front ? 'yes' : 'no'],
         ['flight wall time [s]', fmtNum(e.wall_s)],
       ])
+      : e.pruned ? kvRows([
+        ['pruned', `after ${fmtNum(e.pruned.flown_s, 3)} s: dominated by every parent, could not survive`],
+        ['MSE_total lower bound [m²]', fmtNum(e.pruned.mse_total_m2)],
+        ['E lower bound [J]', fmtNum(e.pruned.energy_j)],
+        ['flight wall time [s]', fmtNum(e.wall_s)],
+      ])
       : kvRows([
         ['feasible', '<strong>no</strong>'],
         ['reason', esc(e.failure_reason ?? '–')],

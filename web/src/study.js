@@ -200,9 +200,10 @@ function draw() {
   const front = nonDominated(shown);
   const k = state.study.k ?? state.study.config?.clustering?.k ?? 1;
   const logAxes = $('log-axes').checked;
-  const infeasible = shown.filter((e) => !e.feasible).length;
+  const pruned = shown.filter((e) => e.pruned).length;
+  const infeasible = shown.filter((e) => !e.feasible && !e.pruned).length;
   $('gen-label').textContent = `up to generation ${g} of ${newest}${state.shownGeneration === null ? ' (live)' : ''}`
-    + ` · ${shown.length} flights, ${infeasible} infeasible, ${front.length} on the front`;
+    + ` · ${shown.length} flights, ${infeasible} infeasible, ${pruned} pruned, ${front.length} on the front`;
 
   const pareto = paretoFigure({
     evals: shown, front, k, weightNames: page.weights, logAxes,

@@ -15,7 +15,8 @@ use crate::mpc::controller::{Measurement, Mpc, MpcConfig, TickReport};
 use crate::mpc::model::NS;
 use crate::mpc::weights::WeightMultipliers;
 use crate::objectives::{
-    OBJECTIVE_DT_S, ObjectiveAccumulator, ObjectiveSample, Objectives, thrust_power_w,
+    OBJECTIVE_DT_S, ObjectiveAccumulator, ObjectiveBound, ObjectiveSample, Objectives,
+    thrust_power_w,
 };
 use crate::plant::{ARM_JOINTS, JetDrive, PHYSICS_DT_S, Plant, PlantError};
 use crate::qp::{QpSolver, QpStatus};
@@ -297,6 +298,22 @@ pub fn fly<S: QpSolver>(
     settings: &FlightSettings,
     solver: S,
 ) -> Result<FlightResult, FlightError> {
+    fly_until(robot, settings, solver, |_| false)
+}
+
+/// The failure reason of a flight that [`fly_until`]'s `stop` ended; starts with this.
+pub const STOPPED_REASON: &str = "stopped early";
+
+/// [`fly`], asking `stop` at every objective sample with the running lower bound of the
+/// objectives ([`ObjectiveAccumulator::lower_bound`] over the track's full sample count). When
+/// it answers true the flight ends there, as a failure whose reason starts with
+/// [`STOPPED_REASON`]. `stop` runs in the closed loop: it must not allocate.
+pub fn fly_until<S: QpSolver>(
+    robot: &Robot,
+    settings: &FlightSettings,
+    solver: S,
+    mut stop: impl FnMut(&ObjectiveBound) -> bool,
+) -> Result<FlightResult, FlightError> {
     let started = Instant::now();
     let mut cl = ClosedLoop::new(robot, settings.weights, settings.mpc_period_s, solver)?;
     let duration = settings.duration_s.unwrap_or(settings.track.end_time_s());
@@ -307,6 +324,8 @@ pub fn fly<S: QpSolver>(
     }
     let total_ticks = (duration / settings.mpc_period_s).round() as u64;
     let objective_every = (OBJECTIVE_DT_S / settings.mpc_period_s).round() as u64;
+    // Samples are taken at ticks 0, every, 2·every, … below total_ticks.
+    let total_samples = total_ticks.div_ceil(objective_every.max(1)) as usize;
     let log_every = settings
         .log_rate_hz
         .map(|hz| ((1.0 / hz) / settings.mpc_period_s).floor().max(1.0) as u64);
@@ -364,6 +383,16 @@ pub fn fly<S: QpSolver>(
                     "non-finite objective sample at t = {:.2} s",
                     m.time_s
                 ));
+                break;
+            }
+            let [mse_total_m2, energy_j] = acc.lower_bound(total_samples, OBJECTIVE_DT_S);
+            let bound = ObjectiveBound {
+                time_s: m.time_s,
+                mse_total_m2,
+                energy_j,
+            };
+            if stop(&bound) {
+                failure = Some(format!("{STOPPED_REASON} at t = {:.2} s", m.time_s));
                 break;
             }
         }

@@ -90,6 +90,18 @@ pub fn thrust_power_w(
     Ok(force.dot(base_linear_velocity_m_s) + torque.dot(base_angular_velocity_rad_s))
 }
 
+/// A running lower bound of a flight's objectives, at one objective sample
+/// ([`ObjectiveAccumulator::lower_bound`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ObjectiveBound {
+    /// Simulation time of the sample (s).
+    pub time_s: f64,
+    /// MSE_total can only end at or above this (m²).
+    pub mse_total_m2: f64,
+    /// E can only end at or above this (J).
+    pub energy_j: f64,
+}
+
 /// Running sums for the objectives, so a simulator can feed samples without storing them.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct ObjectiveAccumulator {
@@ -139,14 +151,35 @@ impl ObjectiveAccumulator {
         if self.samples == 0 {
             return Err(ObjectiveError::Empty);
         }
-        let n = self.samples as f64;
-        let mse_m2 = self.sum_sq_m2.map(|s| s / n);
+        let (mse_m2, mse_total_m2, energy_j) = self.over(self.samples, dt_s);
         Ok(Objectives {
             mse_m2,
-            mse_total_m2: Vector3::from(mse_m2).norm(),
-            energy_j: self.sum_abs_power_w * dt_s,
+            mse_total_m2,
+            energy_j,
             samples: self.samples,
         })
+    }
+
+    /// Lower bounds (MSE_total m², E J) of the objectives of a flight that will have taken
+    /// `total_samples` samples once complete, from the samples so far: the sums only grow
+    /// (every term is ≥ 0, and rounding a sum of non-negative terms never makes it smaller), and
+    /// MSE divides by the final count, so the bound is ≤ the finished flight's objectives bit
+    /// for bit — at the last sample it *is* them (the same arithmetic as [`Self::finish`]).
+    /// Allocation-free.
+    pub fn lower_bound(&self, total_samples: usize, dt_s: f64) -> [f64; 2] {
+        let (_, mse_total_m2, energy_j) = self.over(total_samples.max(1), dt_s);
+        [mse_total_m2, energy_j]
+    }
+
+    /// (MSE per axis, MSE_total, E) with the squared errors averaged over `n` samples.
+    fn over(&self, n: usize, dt_s: f64) -> ([f64; 3], f64, f64) {
+        let n = n as f64;
+        let mse_m2 = self.sum_sq_m2.map(|s| s / n);
+        (
+            mse_m2,
+            Vector3::from(mse_m2).norm(),
+            self.sum_abs_power_w * dt_s,
+        )
     }
 }
 
@@ -301,5 +334,39 @@ mod tests {
             1,
             "rejected samples leave the sums unchanged"
         );
+    }
+
+    #[test]
+    fn lower_bounds_grow_to_the_objectives() {
+        // 50 samples with growing errors and powers of both signs: the bound over the final
+        // count never decreases, stays at or below the objectives, and ends equal to them.
+        let mut acc = ObjectiveAccumulator::new();
+        let total = 50;
+        let mut last = [0.0, 0.0];
+        let mut samples = Vec::new();
+        for k in 0..total {
+            let x = k as f64;
+            let s = ObjectiveSample {
+                time_s: x * OBJECTIVE_DT_S,
+                com_m: [0.01 * x, -0.003 * x * x, 0.2],
+                com_ref_m: [0.0, 0.001, 0.19],
+                thrust_power_w: if k % 3 == 0 { -40.0 * x } else { 25.0 + x },
+            };
+            acc.push(&s).unwrap();
+            samples.push(s);
+            let b = acc.lower_bound(total, OBJECTIVE_DT_S);
+            assert!(b[0] >= last[0] && b[1] >= last[1], "{b:?} after {last:?}");
+            last = b;
+        }
+        let o = compute_objectives(&samples, OBJECTIVE_DT_S).unwrap();
+        assert_eq!(last[0].to_bits(), o.mse_total_m2.to_bits());
+        assert_eq!(last[1].to_bits(), o.energy_j.to_bits());
+        // Halfway, the MSE bound is the partial sum over all 50 samples.
+        let half = compute_objectives(&samples[..25], OBJECTIVE_DT_S).unwrap();
+        let mut acc = ObjectiveAccumulator::new();
+        samples[..25].iter().for_each(|s| acc.push(s).unwrap());
+        let b = acc.lower_bound(total, OBJECTIVE_DT_S);
+        assert!((b[0] - half.mse_total_m2 * 0.5).abs() < 1e-15 * half.mse_total_m2.max(1.0));
+        assert_eq!(b[1].to_bits(), half.energy_j.to_bits());
     }
 }

@@ -5,6 +5,7 @@ use rusqlite::params;
 use crate::db::NOW;
 use crate::error::StoreError;
 use crate::records::{EvaluationRow, NewEvaluation};
+use jc_study::PrunedBound;
 use crate::store::Store;
 
 impl Store {
@@ -54,8 +55,9 @@ impl Store {
             &format!(
                 "INSERT INTO evaluations (study_id, generation, idx, genes_json, design_id, cluster,
                    weights_json, mse_total_m2, energy_j, feasible, violation, diagnostics_json,
-                   wall_s, finished_at)
-                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, {NOW})"
+                   wall_s, pruned_mse_total_m2, pruned_energy_j, pruned_flown_s, finished_at)
+                 VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16,
+                   {NOW})"
             ),
             params![
                 e.study_id,
@@ -70,7 +72,10 @@ impl Store {
                 e.objectives.is_some(),
                 e.violation,
                 e.diagnostics_json,
-                e.wall_s
+                e.wall_s,
+                e.pruned.map(|p| p.mse_total_m2),
+                e.pruned.map(|p| p.energy_j),
+                e.pruned.map(|p| p.flown_s)
             ],
         )
         .map_err(classify)?;
@@ -123,7 +128,7 @@ impl Store {
             .prepare(&format!(
                 "SELECT id, study_id, generation, idx, genes_json, design_id, cluster, weights_json,
                         mse_total_m2, energy_j, feasible, violation, diagnostics_json, wall_s,
-                        finished_at
+                        finished_at, pruned_mse_total_m2, pruned_energy_j, pruned_flown_s
                  FROM evaluations {filter}"
             ))
             .map_err(|e| self.db.err(e))?;
@@ -132,6 +137,14 @@ impl Store {
                 let weights: String = r.get(7)?;
                 let mse: Option<f64> = r.get(8)?;
                 let energy: Option<f64> = r.get(9)?;
+                let pruned = match (r.get(15)?, r.get(16)?, r.get(17)?) {
+                    (Some(mse_total_m2), Some(energy_j), Some(flown_s)) => Some(PrunedBound {
+                        mse_total_m2,
+                        energy_j,
+                        flown_s,
+                    }),
+                    _ => None,
+                };
                 Ok((
                     EvaluationRow {
                         id: r.get(0)?,
@@ -148,6 +161,7 @@ impl Store {
                         diagnostics_json: r.get(12)?,
                         wall_s: r.get(13)?,
                         finished_at: r.get(14)?,
+                        pruned,
                     },
                     weights,
                 ))

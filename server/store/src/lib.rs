@@ -34,4 +34,5 @@ pub use records::{
     NewEvaluation, NewGeneration, NewStudy, PopulationMember, SlurmTaskRow, SlurmTaskState,
     StudyProgress, StudyRow, StudyState,
 };
+pub use jc_study::PrunedBound;
 pub use store::{DEFAULT_BUSY_TIMEOUT, Store, StoreOptions};

@@ -7,4 +7,5 @@ pub const SCHEMA_VERSION: i64 = MIGRATIONS.len() as i64;
 pub(crate) const MIGRATIONS: &[&str] = &[
     include_str!("migrations/0001_initial.sql"),
     include_str!("migrations/0002_slurm.sql"),
+    include_str!("migrations/0003_pruning.sql"),
 ];

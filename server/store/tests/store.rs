@@ -62,6 +62,7 @@ fn feasible(study: i64, generation: u64, index: usize) -> NewEvaluation {
         violation: 0.0,
         diagnostics_json: r#"{"qp_failures":0}"#.into(),
         wall_s: 1.25,
+        pruned: None,
     }
 }
 

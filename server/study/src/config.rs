@@ -113,6 +113,8 @@ pub struct Overrides {
     pub seed: Option<u64>,
     pub mpc_period_s: Option<f64>,
     pub qp_backend: Option<QpBackend>,
+    /// Exact pruning of offspring that cannot survive ([`crate::pruning`]); on by default.
+    pub pruning: Option<bool>,
 }
 
 /// How the 9 genes map onto a candidate.
@@ -156,6 +158,11 @@ pub struct StudyConfig {
     pub nsga2: Nsga2Settings,
     /// See [`REFERENCE_SCALE`].
     pub reference_scale: f64,
+    /// Stop offspring flights that cannot survive selection ([`crate::pruning`]). Absent from
+    /// studies created before pruning existed (and written only when on), so those resume
+    /// without it, to the rows they already have.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub pruning: bool,
 }
 
 fn setting(field: &'static str, value: impl ToString, reason: impl Into<String>) -> StudyError {
@@ -228,6 +235,7 @@ impl StudyConfig {
                 ..Nsga2Settings::default()
             },
             reference_scale: REFERENCE_SCALE,
+            pruning: overrides.pruning.unwrap_or(true),
         };
         config.validate()?;
         Ok(config)

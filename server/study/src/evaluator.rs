@@ -1,7 +1,8 @@
 //! One evaluation of a study: a candidate (representative design + weight multipliers) in,
 //! objectives or a failure out.
 
-use jc_flight::qp::{QpBackend, fly_with};
+use jc_flight::objectives::ObjectiveBound;
+use jc_flight::qp::{QpBackend, fly_with, fly_with_until};
 use jc_flight::flight::{FlightResult, FlightSettings};
 use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::trajectory::Track;
@@ -14,6 +15,7 @@ use serde_json::Value;
 use crate::config::StudyConfig;
 use crate::designs::Representative;
 use crate::error::StudyError;
+use crate::pruning::{PruneRule, PrunedBound};
 
 /// Violation recorded for a flight that could not even start (trim or model failure): the
 /// largest a flight can accumulate (whole track unflown, every QP failed; see `Diagnostics::violation`).
@@ -56,6 +58,11 @@ pub struct Outcome {
     pub violation: f64,
     /// Stored as the evaluation's diagnostics; a top-level `failure_reason` string is shown in exports.
     pub diagnostics: serde_json::Value,
+    /// Set when the flight was stopped because it could not survive selection
+    /// ([`crate::pruning`]); `objectives` is then `None` and `violation` > 0, so that the
+    /// database's rule holds (a row has objectives or a positive violation).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pruned: Option<PrunedBound>,
 }
 
 impl Outcome {
@@ -65,6 +72,7 @@ impl Outcome {
             objectives: Some([mse_total_m2, energy_j]),
             violation: 0.0,
             diagnostics,
+            pruned: None,
         }
     }
 
@@ -74,6 +82,19 @@ impl Outcome {
             objectives: None,
             violation,
             diagnostics,
+            pruned: None,
+        }
+    }
+
+    /// A flight stopped because it could not survive selection: its lower bounds, no
+    /// objectives, and `violation` the fraction of the track it did not fly (at least
+    /// [`MIN_FAILED_VIOLATION`]).
+    pub fn pruned(bound: PrunedBound, violation: f64, diagnostics: serde_json::Value) -> Self {
+        Self {
+            objectives: None,
+            violation: violation.max(MIN_FAILED_VIOLATION),
+            diagnostics,
+            pruned: Some(bound),
         }
     }
 }
@@ -83,6 +104,14 @@ impl Outcome {
 pub trait Evaluator: Sync {
     /// Evaluates one candidate.
     fn evaluate(&self, candidate: &Candidate) -> Outcome;
+
+    /// Evaluates one candidate, stopping as soon as `rule` proves it cannot survive selection
+    /// (then a [`Outcome::pruned`]); must be deterministic too. By default the candidate is
+    /// evaluated in full (an evaluator without running bounds prunes nothing).
+    fn evaluate_pruned(&self, candidate: &Candidate, rule: &PruneRule) -> Outcome {
+        let _ = rule;
+        self.evaluate(candidate)
+    }
 }
 
 /// The real evaluation: realise the representative design and fly it along the study's track
@@ -133,8 +162,9 @@ impl FlightEvaluator {
     }
 }
 
-impl Evaluator for FlightEvaluator {
-    fn evaluate(&self, candidate: &Candidate) -> Outcome {
+impl FlightEvaluator {
+    /// Flies a candidate to its outcome, stopped early when `rule` proves it cannot survive.
+    fn outcome(&self, candidate: &Candidate, rule: Option<&PruneRule>) -> Outcome {
         // The messages of a flight that cannot start are the batch worker's
         // (`jc_flight::evaluate::evaluate_one`), so both executors store the same diagnostics.
         let robot = match self.variation.realise(&candidate.params) {
@@ -143,11 +173,57 @@ impl Evaluator for FlightEvaluator {
                 return flight_outcome(Some(&format!("design: {e}")), &Value::Null, &Value::Null);
             }
         };
-        match fly_with(&robot, &self.settings(candidate, None), self.backend) {
-            Ok(r) => flight_outcome(None, &to_json(&r.objectives), &to_json(&r.diagnostics)),
-            Err(e) => flight_outcome(Some(&e.to_string()), &Value::Null, &Value::Null),
+        let mut stopped: Option<ObjectiveBound> = None;
+        let settings = self.settings(candidate, None);
+        let flown = match rule {
+            None => fly_with(&robot, &settings, self.backend),
+            Some(rule) => fly_with_until(&robot, &settings, self.backend, |b| {
+                let stop = rule.cannot_survive([b.mse_total_m2, b.energy_j]);
+                if stop {
+                    stopped = Some(*b);
+                }
+                stop
+            }),
+        };
+        match (flown, stopped) {
+            (Ok(r), Some(b)) => {
+                pruned_outcome(&b, self.track.end_time_s(), &to_json(&r.diagnostics))
+            }
+            (Ok(r), None) => {
+                flight_outcome(None, &to_json(&r.objectives), &to_json(&r.diagnostics))
+            }
+            (Err(e), _) => flight_outcome(Some(&e.to_string()), &Value::Null, &Value::Null),
         }
     }
+}
+
+impl Evaluator for FlightEvaluator {
+    fn evaluate(&self, candidate: &Candidate) -> Outcome {
+        self.outcome(candidate, None)
+    }
+
+    fn evaluate_pruned(&self, candidate: &Candidate, rule: &PruneRule) -> Outcome {
+        self.outcome(candidate, Some(rule))
+    }
+}
+
+/// The outcome of a flight pruned at `bound` on a track of `track_s`: the bounds and flown
+/// time, the flight's diagnostics, and no objectives (those of the flown part are not the
+/// flight's).
+pub fn pruned_outcome(bound: &ObjectiveBound, track_s: f64, flight: &Value) -> Outcome {
+    let reason = format!(
+        "pruned at t = {:.1} s: dominated by every parent (MSE_total >= {:.6} m², E >= {:.1} J)",
+        bound.time_s, bound.mse_total_m2, bound.energy_j
+    );
+    Outcome::pruned(
+        PrunedBound {
+            mse_total_m2: bound.mse_total_m2,
+            energy_j: bound.energy_j,
+            flown_s: bound.time_s,
+        },
+        1.0 - (bound.time_s / track_s).min(1.0),
+        diagnostics_json(Some(reason), Value::Null, flight.clone()),
+    )
 }
 
 /// The outcome of a flight given as JSON: `objectives` a serialised

@@ -8,6 +8,7 @@
 //! - [`evaluator`]: what one evaluation is (a flight, or any [`Evaluator`]).
 //! - [`executor`]: where evaluations run (the local thread pool or Slurm job arrays).
 //! - [`runner`]: create, run and resume studies.
+//! - [`pruning`]: exact early stops of offspring flights that cannot survive selection.
 //! - [`report`]: fronts, summaries, export and flight logs.
 //! - [`persist`]: what the study needs from its database, over the plain [`records`]
 //!   (implemented by `jc-store`, which comes after this crate).
@@ -18,6 +19,7 @@ mod error;
 pub mod evaluator;
 pub mod executor;
 pub mod persist;
+pub mod pruning;
 pub mod records;
 pub mod report;
 pub mod runner;
@@ -27,4 +29,5 @@ pub use designs::{DesignBasis, Representative};
 pub use error::StudyError;
 pub use evaluator::{Candidate, Evaluator, FlightEvaluator, Outcome};
 pub use executor::{ExecutorSettings, SlurmSettings};
+pub use pruning::{PruneRule, PrunedBound};
 pub use runner::{Event, RunOutcome, create_study, run_stored_study, run_study, run_study_with};

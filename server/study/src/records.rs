@@ -5,6 +5,8 @@ use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
+use crate::pruning::PrunedBound;
+
 /// Life cycle of a study.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -144,15 +146,27 @@ pub struct NewEvaluation {
     pub weights: [f64; 8],
     /// (MSE_total m², E J) of a feasible evaluation; `None` for a failed one.
     pub objectives: Option<[f64; 2]>,
-    /// 0 for a feasible evaluation, > 0 for an infeasible one.
+    /// 0 for a feasible evaluation, > 0 for an infeasible or pruned one.
     pub violation: f64,
     pub diagnostics_json: String,
     pub wall_s: f64,
+    /// A flight stopped because it could not survive selection: its lower bounds and flown
+    /// time (then `objectives` is `None` and `violation` the unflown fraction of the track).
+    pub pruned: Option<PrunedBound>,
 }
 
 impl NewEvaluation {
     /// Checks the feasibility, objectives and violation agree; `Err` names the problem.
     pub fn check(&self) -> Result<(), String> {
+        if let Some(p) = &self.pruned {
+            p.check()?;
+            if self.objectives.is_some() {
+                return Err(format!(
+                    "a pruned evaluation has no objectives (got {:?})",
+                    self.objectives
+                ));
+            }
+        }
         match self.objectives {
             Some(o) => {
                 if !o.iter().all(|v| v.is_finite()) {
@@ -205,6 +219,8 @@ pub struct EvaluationRow {
     pub wall_s: f64,
     /// UTC, ISO 8601.
     pub finished_at: String,
+    /// Set for a pruned evaluation (see [`NewEvaluation::pruned`]).
+    pub pruned: Option<PrunedBound>,
 }
 
 /// One member of a closed generation's population.

@@ -11,6 +11,7 @@ use crate::config::StudyConfig;
 use crate::error::StudyError;
 use crate::evaluator::{Candidate, FlightEvaluator};
 use crate::persist::StudyStore;
+use crate::pruning::PrunedBound;
 use crate::records::{EvaluationRow, StudyProgress, StudyRow};
 use crate::runner::study_config;
 
@@ -63,6 +64,9 @@ pub struct EvaluationView {
     pub wall_s: f64,
     pub finished_at: String,
     pub diagnostics: serde_json::Value,
+    /// Lower bounds and flown time of a flight stopped because it could not survive
+    /// selection (no objectives then; never on a front).
+    pub pruned: Option<PrunedBound>,
 }
 
 /// Every evaluation of a study as views, flagged with front membership.
@@ -97,6 +101,7 @@ pub fn evaluation_views(rows: &[EvaluationRow]) -> Vec<EvaluationView> {
                 wall_s: r.wall_s,
                 finished_at: r.finished_at.clone(),
                 diagnostics,
+                pruned: r.pruned,
             }
         })
         .collect()
@@ -123,6 +128,51 @@ pub struct StudySummary {
     pub generations: Vec<GenerationSummary>,
     /// The front of all feasible evaluations so far, by increasing MSE_total.
     pub front: Vec<EvaluationView>,
+    pub pruning: PruningSummary,
+}
+
+/// What exact pruning did in a study.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PruningSummary {
+    /// Whether the study prunes.
+    pub enabled: bool,
+    /// Evaluations stopped early.
+    pub pruned: usize,
+    /// Simulated flight time they did not fly (s): the track's duration minus each one's
+    /// flown time.
+    pub flight_time_saved_s: f64,
+    /// Simulated flight time the study would fly without pruning (s), for the fraction saved;
+    /// evaluations that failed early count with what they flew.
+    pub flight_time_s: f64,
+}
+
+impl PruningSummary {
+    /// The pruning record of a study's evaluations; `track_s` is the duration of its track.
+    pub fn of(config: &StudyConfig, rows: &[EvaluationRow]) -> Self {
+        let track_s = config.track.end_time_s();
+        let pruned: Vec<&PrunedBound> = rows.iter().filter_map(|r| r.pruned.as_ref()).collect();
+        let saved: f64 = pruned.iter().map(|p| (track_s - p.flown_s).max(0.0)).sum();
+        let flown: f64 = rows
+            .iter()
+            .map(|r| flown_s(r).unwrap_or(0.0))
+            .sum::<f64>();
+        Self {
+            enabled: config.pruning,
+            pruned: pruned.len(),
+            flight_time_saved_s: saved,
+            flight_time_s: flown + saved,
+        }
+    }
+}
+
+/// The simulated time an evaluation flew (s): a pruned one's, or the flight diagnostics'
+/// `flown_s`; `None` when neither is recorded.
+pub fn flown_s(row: &EvaluationRow) -> Option<f64> {
+    if let Some(p) = &row.pruned {
+        return Some(p.flown_s);
+    }
+    let diagnostics: serde_json::Value = serde_json::from_str(&row.diagnostics_json).ok()?;
+    diagnostics.get("flight")?.get("flown_s")?.as_f64()
 }
 
 /// The summary of one study.
@@ -134,6 +184,7 @@ pub fn summary(store: &dyn StudyStore, id: i64) -> Result<StudySummary, StudyErr
     let views = evaluation_views(&rows);
     let front = front(&rows).into_iter().map(|i| views[i].clone()).collect();
     Ok(StudySummary {
+        pruning: PruningSummary::of(&config, &rows),
         progress: store.progress(id)?,
         evaluations_total: study.total_evaluations(),
         design_set_hash: clustering.design_hash,
@@ -173,6 +224,10 @@ pub fn csv_header() -> String {
         "wall_s",
         "finished_at",
         "failure_reason",
+        "pruned",
+        "mse_total_lower_bound_m2",
+        "energy_lower_bound_j",
+        "pruned_flown_s",
     ]);
     cols.join(",")
 }
@@ -199,6 +254,10 @@ pub fn write_csv(views: &[EvaluationView], out: &mut dyn Write) -> std::io::Resu
             v.wall_s.to_string(),
             v.finished_at.clone(),
             csv_quote(v.failure_reason.as_deref().unwrap_or("")),
+            v.pruned.is_some().to_string(),
+            opt(v.pruned.map(|p| p.mse_total_m2)),
+            opt(v.pruned.map(|p| p.energy_j)),
+            opt(v.pruned.map(|p| p.flown_s)),
         ]);
         writeln!(out, "{}", fields.join(","))?;
     }

@@ -22,6 +22,7 @@ use crate::error::StudyError;
 use crate::evaluator::{Candidate, Evaluator, FlightEvaluator, Outcome};
 use crate::executor::{Executor, ExecutorSettings, LocalExecutor, Sink, SlurmExecutor, Work};
 use crate::persist::{RunnerLease, StudyRecords, StudyStore};
+use crate::pruning::PruneRule;
 use crate::records::{
     EvaluationRow, NewEvaluation, NewGeneration, NewStudy, PopulationMember, StudyRow, StudyState,
 };
@@ -55,6 +56,8 @@ pub enum Event {
         /// The id of the stored evaluation row.
         evaluation_id: i64,
         feasible: bool,
+        /// Stopped early: it could not survive selection.
+        pruned: bool,
         wall_s: f64,
         evaluations_done: usize,
         evaluations_total: usize,
@@ -201,6 +204,13 @@ pub fn run_study_with(
             ),
         });
     }
+    if config.pruning && !executor.prunes() {
+        return Err(StudyError::Inconsistent {
+            study: study_id,
+            reason: "the study prunes flights but its executor cannot (create it without pruning)"
+                .into(),
+        });
+    }
     store.mark_running(study_id, std::process::id())?;
     let mut run = Run {
         store,
@@ -243,6 +253,8 @@ struct Run<'a> {
 struct Member {
     individual: Individual,
     evaluation_id: i64,
+    /// A pruned flight: it has no objectives and never enters selection.
+    pruned: bool,
 }
 
 impl Run<'_> {
@@ -256,7 +268,7 @@ impl Run<'_> {
             generations: self.config.nsga2.generations,
         });
         let initial = self.nsga2.initial_population();
-        let Some(evaluated) = self.evaluate_generation(0, &initial)? else {
+        let Some(evaluated) = self.evaluate_generation(0, &initial, None)? else {
             return Ok(RunOutcome::Stopped);
         };
         let mut population = self.survive(Vec::new(), evaluated)?;
@@ -268,13 +280,32 @@ impl Run<'_> {
             let parents: Vec<Individual> =
                 population.iter().map(|m| m.individual.clone()).collect();
             let children = self.nsga2.offspring(&parents, g)?;
-            let Some(evaluated) = self.evaluate_generation(g + 1, &children)? else {
+            let rule = self.prune_rule(&population);
+            let Some(evaluated) = self.evaluate_generation(g + 1, &children, rule.as_ref())?
+            else {
                 return Ok(RunOutcome::Stopped);
             };
             population = self.survive(population, evaluated)?;
             stop = self.close_generation(g + 1, &population)?;
         }
         Ok(RunOutcome::Finished)
+    }
+
+    /// The pruning rule for the offspring of `parents`, when the study prunes: the parents
+    /// alone decide, so that it is the same in every run of the study ([`crate::pruning`]).
+    fn prune_rule(&self, parents: &[Member]) -> Option<PruneRule> {
+        if !self.config.pruning {
+            return None;
+        }
+        let objectives: Vec<Option<[f64; 2]>> = parents
+            .iter()
+            .map(|m| {
+                let e = &m.individual.evaluation;
+                e.is_feasible()
+                    .then(|| [e.objectives[0], e.objectives[1]])
+            })
+            .collect();
+        PruneRule::from_parents(&objectives, self.config.nsga2.population_size)
     }
 
     fn stop_requested(&self) -> Result<bool, StudyError> {
@@ -287,6 +318,9 @@ impl Run<'_> {
         parents: Vec<Member>,
         offspring: Vec<Member>,
     ) -> Result<Vec<Member>, StudyError> {
+        // A pruned offspring is strictly dominated by every parent: it can neither survive nor
+        // change a survivor's rank or crowding, so selection runs without it.
+        let offspring: Vec<Member> = offspring.into_iter().filter(|m| !m.pruned).collect();
         let individuals = |ms: &[Member]| ms.iter().map(|m| m.individual.clone()).collect();
         let survivors = self
             .nsga2
@@ -403,6 +437,7 @@ impl Run<'_> {
         &mut self,
         generation: u64,
         genomes: &[Genome],
+        prune: Option<&PruneRule>,
     ) -> Result<Option<Vec<Member>>, StudyError> {
         let study = self.study;
         let mut genes_json = Vec::with_capacity(genomes.len());
@@ -431,6 +466,15 @@ impl Run<'_> {
                     ),
                 });
             }
+            if row.pruned.is_some() && prune.is_none() {
+                return Err(StudyError::Inconsistent {
+                    study,
+                    reason: format!(
+                        "stored evaluation (generation {generation}, index {}) is pruned, but this generation prunes nothing",
+                        row.index
+                    ),
+                });
+            }
             rows.insert(row.index, row);
         }
         let missing: Vec<usize> = (0..genomes.len())
@@ -441,7 +485,8 @@ impl Run<'_> {
                 (self.observer)(&Event::Stopping);
                 return Ok(None);
             }
-            let fresh = self.evaluate_missing(generation, &missing, &candidates, &genes_json)?;
+            let fresh =
+                self.evaluate_missing(generation, &missing, &candidates, &genes_json, prune)?;
             rows.extend(fresh);
         }
         if rows.len() < genomes.len() {
@@ -455,10 +500,12 @@ impl Run<'_> {
                     genome: genome.clone(),
                     evaluation: match row.objectives {
                         Some(o) if row.feasible => Evaluation::feasible(o.to_vec()),
+                        // Also a pruned row's (its unflown fraction): it never reaches selection.
                         _ => Evaluation::infeasible(row.violation),
                     },
                 },
                 evaluation_id: row.id,
+                pruned: row.pruned.is_some(),
             })
             .collect();
         Ok(Some(members))
@@ -472,6 +519,7 @@ impl Run<'_> {
         missing: &[usize],
         candidates: &[Candidate],
         genes_json: &[String],
+        prune: Option<&PruneRule>,
     ) -> Result<Vec<(usize, EvaluationRow)>, StudyError> {
         let mut collector = Collector {
             store: &mut *self.store,
@@ -494,6 +542,7 @@ impl Run<'_> {
             generation,
             missing,
             candidates,
+            prune,
         };
         self.executor.evaluate(&work, &mut collector)?;
         Ok(collector.stored)
@@ -541,6 +590,7 @@ impl Sink for Collector<'_> {
             index,
             evaluation_id: row.id,
             feasible: row.feasible,
+            pruned: row.pruned.is_some(),
             wall_s,
             evaluations_done: *self.done,
             evaluations_total: self.total,
@@ -603,6 +653,7 @@ fn store_outcome(
         violation: outcome.violation,
         diagnostics_json: outcome.diagnostics.to_string(),
         wall_s,
+        pruned: outcome.pruned,
     };
     record.check().map_err(|reason| StudyError::Outcome {
         study,

@@ -5,7 +5,8 @@ use serde::{Deserialize, Serialize};
 use jc_model::Robot;
 
 use super::{ClarabelQp, ClarabelQpSettings};
-use crate::flight::{FlightError, FlightResult, FlightSettings, fly};
+use crate::flight::{FlightError, FlightResult, FlightSettings, fly_until};
+use crate::objectives::ObjectiveBound;
 use crate::qp_fast::{FastQp, FastQpSettings};
 
 /// Which QP solver the MPC uses.
@@ -54,12 +55,28 @@ pub fn fly_with(
     settings: &FlightSettings,
     backend: QpBackend,
 ) -> Result<FlightResult, FlightError> {
+    fly_with_until(robot, settings, backend, |_| false)
+}
+
+/// [`fly_with`] with [`fly_until`]'s early stop.
+pub fn fly_with_until(
+    robot: &Robot,
+    settings: &FlightSettings,
+    backend: QpBackend,
+    stop: impl FnMut(&ObjectiveBound) -> bool,
+) -> Result<FlightResult, FlightError> {
     match backend {
-        QpBackend::Fast => fly(robot, settings, FastQp::new(FastQpSettings::default())),
-        QpBackend::Clarabel => fly(
+        QpBackend::Fast => fly_until(
+            robot,
+            settings,
+            FastQp::new(FastQpSettings::default()),
+            stop,
+        ),
+        QpBackend::Clarabel => fly_until(
             robot,
             settings,
             ClarabelQp::new(ClarabelQpSettings::default()),
+            stop,
         ),
     }
 }

@@ -24,7 +24,7 @@ pub(crate) mod lru;
 mod problem;
 mod solver;
 
-pub use backend::{QpBackend, fly_with};
+pub use backend::{QpBackend, fly_with, fly_with_until};
 pub use clarabel::{ClarabelQp, ClarabelQpSettings};
 pub use csc::CscMatrix;
 pub use error::QpError;

@@ -25,6 +25,10 @@ impl<'a, E: Evaluator> LocalExecutor<'a, E> {
 }
 
 impl<E: Evaluator> Executor for LocalExecutor<'_, E> {
+    fn prunes(&self) -> bool {
+        true
+    }
+
     fn evaluate(&mut self, work: &Work<'_>, sink: &mut dyn Sink) -> Result<(), StudyError> {
         let halt = AtomicBool::new(false);
         let (tx, rx) = mpsc::channel::<(usize, Outcome, f64)>();
@@ -62,7 +66,11 @@ impl<E: Evaluator> Executor for LocalExecutor<'_, E> {
                         return;
                     }
                     let started = std::time::Instant::now();
-                    let outcome = evaluator.evaluate(&work.candidates[index]);
+                    let candidate = &work.candidates[index];
+                    let outcome = match work.prune {
+                        Some(rule) => evaluator.evaluate_pruned(candidate, rule),
+                        None => evaluator.evaluate(candidate),
+                    };
                     // A closed channel means the writer failed; its error is reported.
                     let _ = tx.send((index, outcome, started.elapsed().as_secs_f64()));
                 })

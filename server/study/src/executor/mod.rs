@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::StudyError;
 use crate::evaluator::{Candidate, Outcome};
 use crate::persist::{ExecutorRecords, StudyStore};
+use crate::pruning::PruneRule;
 use crate::records::ExecutorRow;
 
 pub use local::LocalExecutor;
@@ -26,6 +27,10 @@ pub struct Work<'a> {
     pub missing: &'a [usize],
     /// Every candidate of the generation, by index.
     pub candidates: &'a [Candidate],
+    /// When set, flights that cannot survive selection are stopped early
+    /// ([`crate::pruning`]); executors that cannot prune must refuse the work (see
+    /// [`Executor::prunes`]).
+    pub prune: Option<&'a PruneRule>,
 }
 
 /// The runner's side of an executor: stores outcomes, says when to stop.
@@ -51,6 +56,12 @@ pub trait Executor {
     /// Evaluates `work.missing`, delivering each outcome to `sink` as soon as it is known.
     /// Returns when all are delivered, or earlier (some undelivered) when the sink asks to stop.
     fn evaluate(&mut self, work: &Work<'_>, sink: &mut dyn Sink) -> Result<(), StudyError>;
+
+    /// Whether the executor honours [`Work::prune`]. The runner never hands a pruning rule to
+    /// one that does not: a study's rows must not depend on where it ran.
+    fn prunes(&self) -> bool {
+        false
+    }
 }
 
 /// The executor a study runs on, stored with the study (not in its configuration: it does
@@ -71,6 +82,22 @@ impl ExecutorSettings {
         match self {
             Self::Local => "local",
             Self::Slurm(_) => "slurm",
+        }
+    }
+
+    /// Whether a study on this executor prunes ([`crate::pruning`]), given what was asked
+    /// (`None`: on wherever the executor can prune). The Slurm worker flies whole flights, so
+    /// asking for pruning there is an error.
+    pub fn pruning(&self, requested: Option<bool>) -> Result<bool, StudyError> {
+        match (self, requested) {
+            (Self::Local, r) => Ok(r.unwrap_or(true)),
+            (Self::Slurm(_), Some(true)) => Err(StudyError::Setting {
+                field: "pruning",
+                value: "true".into(),
+                reason: "the Slurm executor flies every evaluation in full (turn pruning off)"
+                    .into(),
+            }),
+            (Self::Slurm(_), _) => Ok(false),
         }
     }
 

@@ -32,7 +32,7 @@ pub const MAX_GENERATIONS: usize = 1_000;
 pub const MAX_NAME_CHARS: usize = 200;
 
 /// The keys `POST /api/studies` accepts.
-pub const CREATE_KEYS: [&str; 10] = [
+pub const CREATE_KEYS: [&str; 11] = [
     "preset",
     "k",
     "population",
@@ -43,6 +43,7 @@ pub const CREATE_KEYS: [&str; 10] = [
     "mpc_period_ms",
     "name",
     "qp",
+    "pruning",
 ];
 
 /// One study in the list (and the head of its detail).
@@ -365,7 +366,18 @@ pub fn parse_create(body: &Map<String, Value>) -> Result<(Preset, Overrides), Ap
             }
         }),
     };
+    let pruning = match get("pruning") {
+        None => None,
+        Some(Value::Bool(b)) => Some(*b),
+        Some(v) => {
+            return Err(ApiError::invalid(
+                "pruning",
+                format!("pruning must be true or false, not {v}"),
+            ));
+        }
+    };
     let overrides = Overrides {
+        pruning,
         name,
         k: count("k", MAX_DESIGN_COUNT)?,
         population: count("population", MAX_POPULATION)?,
@@ -385,8 +397,9 @@ pub async fn create(
     State(state): State<Arc<AppState>>,
     JsonObject(body): JsonObject,
 ) -> Result<Response, ApiError> {
-    let (preset, overrides) = parse_create(&body)?;
+    let (preset, mut overrides) = parse_create(&body)?;
     let executor = parse_executor(&body)?;
+    overrides.pruning = Some(executor.pruning(overrides.pruning)?);
     let id = blocking(move || {
         let config = StudyConfig::from_preset(preset, &overrides)?;
         let mut store = Store::open_writable(&state.db_path, false, StoreOptions::default())?;
