@@ -6,6 +6,7 @@ mod designs;
 mod evaluate;
 mod fly;
 mod model;
+mod robot;
 mod serve;
 mod sim;
 mod study;
