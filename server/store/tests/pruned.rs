@@ -61,7 +61,8 @@ fn pruned_rows_round_trip_exactly() {
     let mut store = Store::open(dir.path().join("p.db")).unwrap();
     let id = study(&mut store);
     let e = pruned(id, 0);
-    let row = store.evaluation(store.insert_evaluation(&e).unwrap()).unwrap();
+    let id_e = store.insert_evaluation(&e).unwrap();
+    let row = store.evaluation(id_e).unwrap();
     assert!(!row.feasible);
     assert_eq!(row.objectives, None);
     let (got, want) = (row.pruned.unwrap(), e.pruned.unwrap());

@@ -98,8 +98,7 @@ mod tests {
         // Dominated by all three (≥ the componentwise worst, strictly in one objective).
         assert!(rule.cannot_survive([3.0, 10.5]));
         assert!(rule.cannot_survive([3.5, 10.0]));
-        // Equal to the worst parent in both: (3, 10) is not dominated by (3, 1)? It is (1 < 10),
-        // and by (1, 10) (1 < 3): all three dominate it.
+        // At the componentwise worst, (3, 10): each parent is < in one objective.
         assert!(rule.cannot_survive([3.0, 10.0]));
         // Only two dominate it.
         assert!(!rule.cannot_survive([2.5, 10.0]));
@@ -117,6 +116,19 @@ mod tests {
         assert_eq!(PruneRule::from_parents(&parents, 4), None);
         assert!(PruneRule::from_parents(&parents, 3).is_some());
         assert_eq!(PruneRule::from_parents(&[], 0), None);
+    }
+
+    #[test]
+    fn only_the_local_executor_prunes() {
+        use crate::executor::{ExecutorSettings, SlurmSettings};
+        let local = ExecutorSettings::Local;
+        assert_eq!(local.pruning(None).unwrap(), true);
+        assert_eq!(local.pruning(Some(false)).unwrap(), false);
+        let slurm = ExecutorSettings::Slurm(SlurmSettings::default());
+        assert_eq!(slurm.pruning(None).unwrap(), false);
+        assert_eq!(slurm.pruning(Some(false)).unwrap(), false);
+        let e = slurm.pruning(Some(true)).unwrap_err().to_string();
+        assert!(e.contains("pruning") && e.contains("Slurm"), "{e}");
     }
 
     #[test]

@@ -251,6 +251,11 @@ async fn creating_a_study_checks_every_key() {
             Some("qp"),
         ),
         (
+            json!({"preset": "paper-50", "pruning": "yes"}),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            Some("pruning"),
+        ),
+        (
             json!({"preset": "paper-50", "populaton": 4}),
             StatusCode::BAD_REQUEST,
             Some("populaton"),
