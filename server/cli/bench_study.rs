@@ -8,12 +8,15 @@ use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use clap::Args;
+use jc_design::Workbench;
 use jc_store::{EvaluationRow, RunnerLock, Store};
 use jc_study::report::{PruningSummary, flown_s};
 use jc_study::{
     Event, FlightEvaluator, Overrides, Preset, RunOutcome, StudyConfig, create_study, run_study,
 };
 use serde::Serialize;
+
+use crate::robot::RobotArgs;
 
 /// What the paper reports for its full paper-100 study (26 h).
 const PAPER_WALL_S: f64 = 26.0 * 3600.0;
@@ -53,6 +56,8 @@ pub struct StudyBenchArgs {
     /// Print the figures as JSON.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    robot: RobotArgs,
 }
 
 /// The cost of one kind of evaluation.
@@ -134,7 +139,8 @@ pub fn run(a: &StudyBenchArgs) -> anyhow::Result<()> {
             true,
         ),
     };
-    let result = pool.install(|| measure(&path, &config, threads, a.json));
+    let robot = a.robot.workbench()?;
+    let result = pool.install(|| measure(&path, &config, &robot, threads, a.json));
     if temporary {
         remove_database(&path);
     }
@@ -147,7 +153,13 @@ pub fn run(a: &StudyBenchArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn measure(path: &Path, config: &StudyConfig, threads: usize, quiet: bool) -> anyhow::Result<Figures> {
+fn measure(
+    path: &Path,
+    config: &StudyConfig,
+    robot: &Workbench,
+    threads: usize,
+    quiet: bool,
+) -> anyhow::Result<Figures> {
     let mut store = Store::open(path)?;
     let lock = RunnerLock::acquire(path)?;
     if !quiet {
@@ -164,9 +176,9 @@ fn measure(path: &Path, config: &StudyConfig, threads: usize, quiet: bool) -> an
         );
     }
     let started = Instant::now();
-    let id = create_study(&mut store, config)?;
+    let id = create_study(&mut store, config, robot)?;
     let prepare_s = started.elapsed().as_secs_f64();
-    let evaluator = FlightEvaluator::new(config)?;
+    let evaluator = FlightEvaluator::new(config, robot)?;
     let run_started = Instant::now();
     let mut last = run_started;
     let mut generation_wall_s = Vec::new();

@@ -29,6 +29,7 @@ fn study(store: &mut Store) -> i64 {
                 seed: 1,
                 population_size: 4,
                 generations: 1,
+                robot_json: "{}".into(),
             },
         )
         .unwrap()
@@ -125,7 +126,7 @@ fn a_version_2_database_migrates_unpruned() {
     }
     let mut store = Store::open(&path).unwrap();
     assert_eq!(store.schema_version().unwrap(), SCHEMA_VERSION);
-    assert!(SCHEMA_VERSION >= 3);
+    assert!(SCHEMA_VERSION >= 4);
     let id = study(&mut store);
     let feasible = NewEvaluation {
         objectives: Some([0.01, 6000.0]),

@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use jc_design::Workbench;
 use jc_flight::trajectory::Track;
 use jc_store::{EvaluationRow, RunnerLock, Store};
 use jc_study::report::{PruningSummary, front};
@@ -203,7 +204,7 @@ fn assert_same_selection(pruned: (&Path, i64), full: (&Path, i64)) -> usize {
 fn new_study(dir: &Path, name: &str, config: &StudyConfig) -> (std::path::PathBuf, i64) {
     let path = dir.join(name);
     let mut store = Store::open(&path).unwrap();
-    let id = create_study(&mut store, config).unwrap();
+    let id = create_study(&mut store, config, &Workbench::builtin()).unwrap();
     (path, id)
 }
 
@@ -304,7 +305,7 @@ fn flown_studies_select_the_same_with_pruning() {
     for (track, seed, population, generations) in [("short", 2, 6, 2), ("gates", 3, 4, 1)] {
         let file = cut_track(dir.path(), track, 3);
         let full_cfg = flight_config(&file, seed, population, generations, false);
-        let evaluator = FlightEvaluator::new(&full_cfg).unwrap();
+        let evaluator = FlightEvaluator::new(&full_cfg, &Workbench::builtin()).unwrap();
         let (full_db, full_id) = new_study(dir.path(), &format!("{track}-full.db"), &full_cfg);
         run(&full_db, full_id, &evaluator, 2, None);
         let cfg = flight_config(&file, seed, population, generations, true);
