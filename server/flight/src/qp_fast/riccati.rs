@@ -589,22 +589,13 @@ fn combine_blocks<const B: usize, const ACC: bool>(
 ) {
     let mut even = [[0.0f64; 4]; B];
     let mut odd = [[0.0f64; 4]; B];
-    let add = |acc: &mut [[f64; 4]; B], c: f64, r: u32| {
-        let base = r as usize * stride + off;
-        let s = &src[base..base + 4 * B];
-        for (b, a) in acc.iter_mut().enumerate() {
-            for l in 0..4 {
-                a[l] += c * s[4 * b + l];
-            }
-        }
-    };
     let mut pairs = terms.chunks_exact(2);
     for pair in &mut pairs {
-        add(&mut even, pair[0].0, pair[0].1);
-        add(&mut odd, pair[1].0, pair[1].1);
+        add_term(&mut even, pair[0].0, pair[0].1, src, stride, off);
+        add_term(&mut odd, pair[1].0, pair[1].1, src, stride, off);
     }
     if let [(c, r)] = pairs.remainder() {
-        add(&mut even, *c, *r);
+        add_term(&mut even, *c, *r, src, stride, off);
     }
     for b in 0..B {
         let out = &mut dst[4 * b..4 * b + 4];
@@ -612,6 +603,27 @@ fn combine_blocks<const B: usize, const ACC: bool>(
             let sum = even[b][l] + odd[b][l];
             out[l] = if ACC { out[l] + sum } else { sum };
         }
+    }
+}
+
+/// acc += c · src[r·stride + off ..][..4B]. A function rather than a closure: a closure is compiled
+/// on its own, without the caller's AVX2 target feature, and was called per term with the
+/// accumulators spilled to memory (≈ 20 % of a flight's time before this was a function).
+#[inline(always)]
+fn add_term<const B: usize>(
+    acc: &mut [[f64; 4]; B],
+    c: f64,
+    r: u32,
+    src: &[f64],
+    stride: usize,
+    off: usize,
+) {
+    let base = r as usize * stride + off;
+    // Whole 4-blocks without per-element bounds checks, so that the compiler keeps each block in
+    // one vector register (a multiply, then an add: no fused multiply-add, same rounding).
+    for (a, s) in acc.iter_mut().zip(src[base..base + 4 * B].chunks_exact(4)) {
+        let [s0, s1, s2, s3] = [s[0], s[1], s[2], s[3]];
+        *a = [a[0] + c * s0, a[1] + c * s1, a[2] + c * s2, a[3] + c * s3];
     }
 }
 
@@ -640,9 +652,15 @@ fn load_tile(a: &[f64], ld: usize, r0: usize, c0: usize) -> [[f64; 4]; 4] {
 /// Writes the transpose of `t` (4 columns) at rows r0…, columns c0… (leading dimension ld).
 #[inline(always)]
 fn store_tile_transposed(a: &mut [f64], ld: usize, r0: usize, c0: usize, t: &[[f64; 4]; 4]) {
+    // Element by element: gathering a row into a temporary array first made the compiler build it
+    // on the stack with scalar stores and reload it as one vector, a store-forwarding stall on
+    // every row (≈ 15 % of a flight's time).
     for r in 0..4 {
         let at = (c0 + r) * ld + r0;
-        a[at..at + 4].copy_from_slice(&[t[0][r], t[1][r], t[2][r], t[3][r]]);
+        let row = &mut a[at..at + 4];
+        for (c, v) in row.iter_mut().enumerate() {
+            *v = t[c][r];
+        }
     }
 }
 
