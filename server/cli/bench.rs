@@ -1,6 +1,9 @@
 //! `jetcodesign bench flight`: the flight evaluation benchmark — the nominal design flown with
 //! both QP backends in the same run (wall time, real-time factor, per-component split, answers and
-//! their differences), and the 100 cluster representatives × default weights on all cores.
+//! their differences), side by side with our physics alone and MuJoCo's bare physics on the same
+//! design (`side_by_side`), and the 100 cluster representatives × default weights on all cores.
+
+mod side_by_side;
 
 use std::time::Instant;
 
@@ -46,6 +49,9 @@ struct FlightBenchArgs {
     /// Skip the batch of cluster representatives.
     #[arg(long)]
     no_batch: bool,
+    /// Skip the side-by-side runs of our physics alone and of MuJoCo (one of each per flight).
+    #[arg(long)]
+    no_mujoco: bool,
     /// Designs sampled for the batch.
     #[arg(long, default_value_t = 5000)]
     count: usize,
@@ -99,6 +105,7 @@ struct Report {
     speedup: Option<f64>,
     mse_total_rel_diff: Option<f64>,
     energy_rel_diff: Option<f64>,
+    side_by_side: Option<side_by_side::SideBySideFigures>,
     batch: Option<BatchFigures>,
 }
 
@@ -177,15 +184,33 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
             "backend", "wall s", "RT", "physics", "lin.", "QP", "solve µs", "MSE_total m²", "E J"
         );
     }
+    let duration_s = track.end_time_s();
+    let mujoco = if a.no_mujoco {
+        None
+    } else {
+        Some(side_by_side::MujocoSide::prepare(&robot)?)
+    };
+    let (mut physics_runs, mut mujoco_runs, mut flight_cpus) = (Vec::new(), Vec::new(), Vec::new());
     let mut fast = Vec::new();
     for _ in 0..a.reps {
-        let r = fly_with(&robot, &settings, QpBackend::Fast)?;
+        let (t, r) = side_by_side::timed(|| fly_with(&robot, &settings, QpBackend::Fast));
+        let r = r?;
+        flight_cpus.push(t.cpu_s);
         let f = figures(QpBackend::Fast, &r);
         if !a.json {
             print_flight(&f);
         }
         fast.push((f, r));
+        // The yardsticks right after each flight, so that all three see the same machine load.
+        if let Some(side) = &mujoco {
+            let (t, ours) = side_by_side::our_physics(&robot, duration_s)?;
+            physics_runs.push(t);
+            if let side_by_side::MujocoSide::Ready(m) = side {
+                mujoco_runs.push(m.run(&ours, &robot)?);
+            }
+        }
     }
+    let flight_walls: Vec<f64> = fast.iter().map(|(f, _)| f.wall_s).collect();
     fast.sort_by(|x, y| x.0.wall_s.total_cmp(&y.0.wall_s));
     let clarabel = if a.no_clarabel {
         None
@@ -218,6 +243,16 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
             median.0.wall_s,
             fast.len()
         );
+        let m = &median.0;
+        let ticks = (m.flown_s / settings.mpc_period_s).round().max(1.0);
+        let steps = (m.flown_s / jc_flight::plant::PHYSICS_DT_S).round().max(1.0);
+        println!(
+            "per tick of the median flight: MPC {:.1} µs (of which QP solve {:.1} µs), measurement {:.1} µs, physics {:.2} µs per 1 ms step",
+            m.qp_s / ticks * 1e6,
+            m.mean_solve_us,
+            m.linearisation_s / ticks * 1e6,
+            m.physics_s / steps * 1e6
+        );
         if let (Some(s), Some((c, _))) = (speedup, &clarabel) {
             println!(
                 "clarabel / fast (median) wall time: {s:.1}× ({:.2} s / {:.2} s)",
@@ -230,6 +265,58 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
                 pct(e_diff)
             );
         }
+    }
+
+    let side = mujoco.map(|side| {
+        let steps = (duration_s / jc_flight::plant::PHYSICS_DT_S).round() as u64;
+        let flight_median_s = side_by_side::median(&flight_walls);
+        let flight_cpu_median_s = side_by_side::median(&flight_cpus);
+        let physics_walls: Vec<f64> = physics_runs.iter().map(|t| t.wall_s).collect();
+        let physics_cpus: Vec<f64> = physics_runs.iter().map(|t| t.cpu_s).collect();
+        let physics_median_s = side_by_side::median(&physics_walls);
+        let physics_cpu_median_s = side_by_side::median(&physics_cpus);
+        let physics_step_us = physics_median_s / steps as f64 * 1e6;
+        let (version, missing) = match &side {
+            side_by_side::MujocoSide::Ready(m) => (m.version().map(str::to_string), None),
+            side_by_side::MujocoSide::Missing(why) => (None, Some(why.clone())),
+        };
+        let mj = (!mujoco_runs.is_empty()).then(|| {
+            let walls: Vec<f64> = mujoco_runs.iter().map(|r| r.wall_s).collect();
+            let cpus: Vec<f64> = mujoco_runs.iter().map(|r| r.cpu_s).collect();
+            let median_s = side_by_side::median(&walls);
+            let steps = mujoco_runs[0].steps.max(1);
+            let constrained = mujoco_runs.iter().map(|r| r.constrained_chunks).max();
+            (
+                median_s,
+                median_s / steps as f64 * 1e6,
+                constrained,
+                side_by_side::median(&cpus),
+            )
+        });
+        side_by_side::SideBySideFigures {
+            reps: flight_walls.len(),
+            duration_s,
+            steps,
+            flight_median_s,
+            flight_cpu_median_s,
+            physics_median_s,
+            physics_cpu_median_s,
+            physics_step_us,
+            mujoco_version: version,
+            mujoco_median_s: mj.map(|m| m.0),
+            mujoco_cpu_median_s: mj.map(|m| m.3),
+            mujoco_step_us: mj.map(|m| m.1),
+            mujoco_constrained_chunks: mj.and_then(|m| m.2),
+            mujoco_missing: missing,
+            flight_over_mujoco: mj.map(|m| flight_median_s / m.0),
+            flight_over_mujoco_cpu: mj.map(|m| flight_cpu_median_s / m.3),
+            physics_step_over_mujoco: mj.map(|m| physics_step_us / m.1),
+            // Same step count on both sides, so the per-step ratio is the run-time ratio.
+            physics_step_over_mujoco_cpu: mj.map(|m| physics_cpu_median_s / m.3),
+        }
+    });
+    if let (Some(f), false) = (&side, a.json) {
+        side_by_side::print(f, track.name());
     }
 
     let batch = if a.no_batch {
@@ -247,6 +334,7 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
             speedup,
             mse_total_rel_diff: mse_diff,
             energy_rel_diff: e_diff,
+            side_by_side: side,
             batch,
         };
         println!("{}", serde_json::to_string_pretty(&report)?);

@@ -343,7 +343,7 @@ impl Kernel {
             // SAFETY: the processor supports AVX2 (checked just above).
             return unsafe { self.numeric_avx2(sym, s, p_nz, a_nz, grad, delta) };
         }
-        self.numeric(sym, s, p_nz, a_nz, grad, delta)
+        self.numeric::<false>(sym, s, p_nz, a_nz, grad, delta)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -357,12 +357,13 @@ impl Kernel {
         grad: &[f64],
         delta: &mut [f64],
     ) -> Result<(), KernelFailure> {
-        self.numeric(sym, s, p_nz, a_nz, grad, delta)
+        self.numeric::<true>(sym, s, p_nz, a_nz, grad, delta)
     }
 
-    /// Backward elimination and forward sweep with the maps' values in place.
+    /// Backward elimination and forward sweep with the maps' values in place; AVX only from
+    /// [`Self::numeric_avx2`] (explicit 4-wide arithmetic in the term accumulations).
     #[inline(always)]
-    fn numeric(
+    fn numeric<const AVX: bool>(
         &mut self,
         sym: &Symbolic,
         s: &Structure,
@@ -411,7 +412,7 @@ impl Kernel {
             let x = &mut self.x[..ld1 * ldy];
             for c in 0..ny {
                 let terms = &map.terms[map.colptr[c] as usize..map.colptr[c + 1] as usize];
-                combine4::<false>(&mut x[c * ld1..(c + 1) * ld1], terms, p1, ld1, 0);
+                combine4::<AVX, false>(&mut x[c * ld1..(c + 1) * ld1], terms, p1, ld1, 0);
             }
             x[ny * ld1..].fill(0.0);
             let xt = &mut self.xt[..ldy * ld1];
@@ -423,7 +424,7 @@ impl Kernel {
             for a in 0..ny {
                 let start = a & !3;
                 let terms = &map.terms[map.colptr[a] as usize..map.colptr[a + 1] as usize];
-                combine4::<false>(
+                combine4::<AVX, false>(
                     &mut mm[a * ldy + start..(a + 1) * ldy],
                     terms,
                     xt,
@@ -457,7 +458,7 @@ impl Kernel {
                 mm[lo * ldy + hi] += p_nz[e.pos as usize];
             }
 
-            eliminate(
+            eliminate::<AVX>(
                 mm,
                 ldy,
                 ny,
@@ -555,7 +556,7 @@ struct Elimination<'a> {
 /// same whatever the vector width. Up to four 4-blocks are carried at once so that the additions
 /// do not wait on each other.
 #[inline(always)]
-fn combine4<const ACC: bool>(
+fn combine4<const AVX: bool, const ACC: bool>(
     dst: &mut [f64],
     terms: &[(f64, u32)],
     src: &[f64],
@@ -565,16 +566,36 @@ fn combine4<const ACC: bool>(
     let mut done = 0;
     let len = dst.len();
     while len - done >= 16 {
-        combine_blocks::<4, ACC>(&mut dst[done..done + 16], terms, src, stride, start + done);
+        blocks::<AVX, 4, ACC>(&mut dst[done..done + 16], terms, src, stride, start + done);
         done += 16;
     }
     let rest = &mut dst[done..];
     match rest.len() / 4 {
-        3 => combine_blocks::<3, ACC>(rest, terms, src, stride, start + done),
-        2 => combine_blocks::<2, ACC>(rest, terms, src, stride, start + done),
-        1 => combine_blocks::<1, ACC>(rest, terms, src, stride, start + done),
+        3 => blocks::<AVX, 3, ACC>(rest, terms, src, stride, start + done),
+        2 => blocks::<AVX, 2, ACC>(rest, terms, src, stride, start + done),
+        1 => blocks::<AVX, 1, ACC>(rest, terms, src, stride, start + done),
         _ => {}
     }
+}
+
+/// `combine_blocks`, in explicit AVX2 arithmetic when AVX (the compiler keeps the portable
+/// version's accumulators in scalar registers: a multiply-add chain per lane).
+#[inline(always)]
+fn blocks<const AVX: bool, const B: usize, const ACC: bool>(
+    dst: &mut [f64],
+    terms: &[(f64, u32)],
+    src: &[f64],
+    stride: usize,
+    off: usize,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX {
+        // SAFETY: AVX is true only inside `Kernel::numeric_avx2`, which runs after the processor
+        // was found to support AVX2.
+        unsafe { avx2::combine_blocks::<B, ACC>(dst, terms, src, stride, off) };
+        return;
+    }
+    combine_blocks::<B, ACC>(dst, terms, src, stride, off)
 }
 
 /// `combine4` on exactly B 4-blocks; even and odd terms go to separate partial sums (added at
@@ -602,6 +623,64 @@ fn combine_blocks<const B: usize, const ACC: bool>(
         for l in 0..4 {
             let sum = even[b][l] + odd[b][l];
             out[l] = if ACC { out[l] + sum } else { sum };
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use std::arch::x86_64::{_mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd};
+    use std::arch::x86_64::{_mm256_set1_pd, _mm256_setzero_pd, _mm256_storeu_pd};
+
+    /// acc += c · src[r·stride + off ..][..4B], 4 lanes at a time. A macro: a target-feature
+    /// function cannot be forced inline, and as a call per term it cost more than it saved.
+    macro_rules! add_term {
+        ($acc:expr, $c:expr, $r:expr, $src:expr, $stride:expr, $off:expr) => {{
+            let base = $r as usize * $stride + $off;
+            let s = &$src[base..base + 4 * B];
+            let c = _mm256_set1_pd($c);
+            for (b, a) in $acc.iter_mut().enumerate() {
+                // SAFETY: s holds 4·B values, so the 4 from 4·b are in bounds.
+                let v = unsafe { _mm256_loadu_pd(s.as_ptr().add(4 * b)) };
+                *a = _mm256_add_pd(*a, _mm256_mul_pd(c, v));
+            }
+        }};
+    }
+
+    /// [`super::combine_blocks`] 4 lanes at a time: the same products and sums in the same order
+    /// (a multiply, then an add; no fused multiply-add), so bit-identical to it.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) fn combine_blocks<const B: usize, const ACC: bool>(
+        dst: &mut [f64],
+        terms: &[(f64, u32)],
+        src: &[f64],
+        stride: usize,
+        off: usize,
+    ) {
+        let mut even = [_mm256_setzero_pd(); B];
+        let mut odd = [_mm256_setzero_pd(); B];
+        let mut pairs = terms.chunks_exact(2);
+        for pair in &mut pairs {
+            add_term!(even, pair[0].0, pair[0].1, src, stride, off);
+            add_term!(odd, pair[1].0, pair[1].1, src, stride, off);
+        }
+        if let [(c, r)] = pairs.remainder() {
+            add_term!(even, *c, *r, src, stride, off);
+        }
+        let out = &mut dst[..4 * B];
+        for b in 0..B {
+            let sum = _mm256_add_pd(even[b], odd[b]);
+            let p = out[4 * b..4 * b + 4].as_mut_ptr();
+            // SAFETY: p points at 4 values of `out`.
+            unsafe {
+                let v = if ACC {
+                    _mm256_add_pd(_mm256_loadu_pd(p), sum)
+                } else {
+                    sum
+                };
+                _mm256_storeu_pd(p, v);
+            }
         }
     }
 }
@@ -729,7 +808,7 @@ fn dot4(a: &[f64], b: &[f64]) -> f64 {
 /// ldm): Cholesky L of their block, KT = M_ξu L⁻ᵀ, kk = L⁻¹ m_u, and the Schur complement P
 /// (full symmetric, leading dimension pad4(n), padding zero) with linear term pv.
 #[inline(always)]
-fn eliminate(
+fn eliminate<const AVX: bool>(
     mm: &[f64],
     ldm: usize,
     ny: usize,
@@ -780,7 +859,7 @@ fn eliminate(
         for k in 0..j {
             terms.push((-chol[k * m + j], k as u32));
         }
-        combine4::<true>(col, terms, done, ld, 0);
+        combine4::<AVX, true>(col, terms, done, ld, 0);
         let inv = inv_diag[j];
         for v in col[..n].iter_mut() {
             *v *= inv;
@@ -803,7 +882,7 @@ fn eliminate(
         for j in 0..m {
             terms.push((-kt[j * ld + c], j as u32));
         }
-        combine4::<true>(col, terms, kt, ld, start);
+        combine4::<AVX, true>(col, terms, kt, ld, start);
     }
     p[n * ld..].fill(0.0);
     mirror_lower(p, n, ld);

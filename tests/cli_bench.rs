@@ -1,0 +1,106 @@
+//! Integration test of `jetcodesign bench flight` (the real binary) on the short track: the
+//! side-by-side figures of our flight, our physics alone and MuJoCo's bare physics, and bad input.
+
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn jetcodesign(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_jetcodesign"))
+        .args(args)
+        .env("RUST_BACKTRACE", "0")
+        .output()
+        .expect("the jetcodesign binary runs")
+}
+
+fn mujoco_installed() -> bool {
+    Command::new("python3")
+        .args(["-c", "import mujoco"])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * b.abs().max(1e-300)
+}
+
+#[test]
+fn bench_flight_prints_our_flight_and_physics_beside_mujoco() {
+    let out = jetcodesign(&[
+        "bench",
+        "flight",
+        "--track",
+        "short",
+        "--reps",
+        "1",
+        "--no-clarabel",
+        "--no-batch",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).expect("bench flight --json prints JSON");
+    let duration = v["track_duration_s"].as_f64().unwrap();
+    let flight = &v["fast"][0];
+    assert_eq!(flight["feasible"], true, "{flight}");
+    let s = &v["side_by_side"];
+    let f = |k: &str| s[k].as_f64().unwrap_or_else(|| panic!("{k} missing: {s}"));
+    // One 1 ms step per millisecond of the track, on both sides.
+    assert_eq!(s["steps"].as_u64().unwrap(), (duration * 1e3).round() as u64);
+    assert_eq!(s["reps"], 1);
+    assert_eq!(f("flight_median_s"), flight["wall_s"].as_f64().unwrap());
+    assert!(f("physics_median_s") > 0.0 && f("physics_cpu_median_s") > 0.0);
+    assert!(close(
+        f("physics_step_us"),
+        f("physics_median_s") / f("steps") * 1e6,
+        1e-12
+    ));
+    // The closed loop does the physics and more, so it takes longer in CPU time.
+    assert!(f("flight_cpu_median_s") > f("physics_cpu_median_s"), "{s}");
+
+    let required = std::env::var("CI").is_ok_and(|v| v == "true");
+    if !mujoco_installed() {
+        assert!(!required, "MuJoCo is required under CI (tests/requirements.txt)");
+        assert_eq!(s["mujoco_missing"], "MuJoCo not installed");
+        assert!(s["flight_over_mujoco"].is_null());
+        eprintln!("skipped MuJoCo's side: MuJoCo not installed");
+        return;
+    }
+    assert!(s["mujoco_missing"].is_null(), "{s}");
+    assert!(!s["mujoco_version"].as_str().unwrap().is_empty());
+    assert!(f("mujoco_median_s") > 0.0 && f("mujoco_cpu_median_s") > 0.0);
+    assert!(close(
+        f("mujoco_step_us"),
+        f("mujoco_median_s") / f("steps") * 1e6,
+        1e-12
+    ));
+    assert!(close(
+        f("flight_over_mujoco"),
+        f("flight_median_s") / f("mujoco_median_s"),
+        1e-12
+    ));
+    assert!(close(
+        f("flight_over_mujoco_cpu"),
+        f("flight_cpu_median_s") / f("mujoco_cpu_median_s"),
+        1e-12
+    ));
+    assert!(close(
+        f("physics_step_over_mujoco_cpu"),
+        f("physics_cpu_median_s") / f("mujoco_cpu_median_s"),
+        1e-12
+    ));
+    // From the settled trim with the servos holding home, no joint limit becomes active.
+    assert_eq!(s["mujoco_constrained_chunks"], 0, "{s}");
+}
+
+#[test]
+fn bench_flight_rejects_zero_repetitions() {
+    let out = jetcodesign(&["bench", "flight", "--reps", "0", "--no-mujoco"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--reps must be at least 1"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
