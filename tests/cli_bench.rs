@@ -1,16 +1,13 @@
 //! Integration test of `jetcodesign bench flight` (the real binary) on the short track: the
 //! side-by-side figures of our flight, our physics alone and MuJoCo's bare physics, and bad input.
 
-use std::process::{Command, Output};
+use std::process::Command;
 
+use jc_testkit::Cli;
 use serde_json::Value;
 
-fn jetcodesign(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_jetcodesign"))
-        .args(args)
-        .env("RUST_BACKTRACE", "0")
-        .output()
-        .expect("the jetcodesign binary runs")
+fn cli() -> Cli {
+    Cli::new(env!("CARGO_BIN_EXE_jetcodesign"))
 }
 
 fn mujoco_installed() -> bool {
@@ -26,7 +23,7 @@ fn close(a: f64, b: f64, rel: f64) -> bool {
 
 #[test]
 fn bench_flight_prints_our_flight_and_physics_beside_mujoco() {
-    let out = jetcodesign(&[
+    let out = cli().ok([
         "bench",
         "flight",
         "--track",
@@ -37,12 +34,7 @@ fn bench_flight_prints_our_flight_and_physics_beside_mujoco() {
         "--no-batch",
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Value = serde_json::from_slice(&out.stdout).expect("bench flight --json prints JSON");
+    let v: Value = serde_json::from_str(&out).expect("bench flight --json prints JSON");
     let duration = v["track_duration_s"].as_f64().unwrap();
     let flight = &v["fast"][0];
     assert_eq!(flight["feasible"], true, "{flight}");
@@ -98,9 +90,6 @@ fn bench_flight_prints_our_flight_and_physics_beside_mujoco() {
 
 #[test]
 fn bench_flight_rejects_zero_repetitions() {
-    let out = jetcodesign(&["bench", "flight", "--reps", "0", "--no-mujoco"]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = cli().fails(["bench", "flight", "--reps", "0", "--no-mujoco"]);
     assert!(err.contains("--reps must be at least 1"), "{err}");
-    assert!(!err.contains("panicked"), "{err}");
 }

@@ -698,8 +698,8 @@ fn add_term<const B: usize>(
     off: usize,
 ) {
     let base = r as usize * stride + off;
-    // Whole 4-blocks without per-element bounds checks, so that the compiler keeps each block in
-    // one vector register (a multiply, then an add: no fused multiply-add, same rounding).
+    // Whole 4-blocks without per-element bounds checks; a multiply, then an add (no fused
+    // multiply-add), the rounding of `avx2::combine_blocks`.
     for (a, s) in acc.iter_mut().zip(src[base..base + 4 * B].chunks_exact(4)) {
         let [s0, s1, s2, s3] = [s[0], s[1], s[2], s[3]];
         *a = [a[0] + c * s0, a[1] + c * s1, a[2] + c * s2, a[3] + c * s3];
