@@ -3,51 +3,15 @@
 //! mesh files is changed (the message names the file, nothing is written), and resumed to the
 //! end once the file is back.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::path::Path;
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 use rusqlite::{Connection, OpenFlags};
+use jc_testkit::Cli;
 use serde_json::Value;
 
-const URDF: &str = "iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf";
 const MESH: &str = "iRonCub-Mk3/iRonCub/meshes/stl/sim_icub3_l_elbow_prosup.stl";
-
-fn jetcodesign(args: &[&str]) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_jetcodesign"));
-    c.args(args)
-        .env("RAYON_NUM_THREADS", "2")
-        .env_remove("RUST_BACKTRACE");
-    c
-}
-
-fn run(args: &[&str]) -> Output {
-    jetcodesign(args).output().expect("the jetcodesign binary runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = run(args);
-    assert!(
-        out.status.success(),
-        "jetcodesign {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-fn copy_public_model(to: &Path) {
-    let from = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/ironcub-models");
-    assert!(from.is_dir(), "public model expected at {}", from.display());
-    let urdf = to.join(URDF);
-    std::fs::create_dir_all(urdf.parent().unwrap()).unwrap();
-    std::fs::copy(from.join(URDF), &urdf).unwrap();
-    let meshes = Path::new(MESH).parent().unwrap();
-    std::fs::create_dir_all(to.join(meshes)).unwrap();
-    for entry in std::fs::read_dir(from.join(meshes)).unwrap() {
-        let entry = entry.unwrap();
-        std::fs::copy(entry.path(), to.join(meshes).join(entry.file_name())).unwrap();
-    }
-}
 
 fn evaluations(db: &Path) -> i64 {
     let Ok(c) = Connection::open_with_flags(db, OpenFlags::SQLITE_OPEN_READ_ONLY) else {
@@ -57,8 +21,9 @@ fn evaluations(db: &Path) -> i64 {
         .unwrap_or(0)
 }
 
-fn state(db: &str) -> String {
-    let list: Value = serde_json::from_str(&ok(&["study", "list", "--json", "--db", db])).unwrap();
+fn state(cli: &Cli, db: &str) -> String {
+    let list: Value =
+        serde_json::from_str(&cli.ok(["study", "list", "--json", "--db", db])).unwrap();
     list[0]["state"].as_str().unwrap().to_string()
 }
 
@@ -66,13 +31,13 @@ fn state(db: &str) -> String {
 fn urdf_study_is_killed_refused_with_a_changed_mesh_and_resumed() {
     let tmp = tempfile::tempdir().unwrap();
     let root = tmp.path().join("models");
-    copy_public_model(&root);
+    let urdf = jc_testkit::copy_reference_model(&root);
     let db_path = tmp.path().join("studies.db");
     let db = db_path.to_str().unwrap().to_string();
-    let urdf = root.join(URDF);
-    let mut child = jetcodesign(&[
+    let cli = Cli::new(env!("CARGO_BIN_EXE_jetcodesign")).threads(2);
+    let mut child = cli.command([
         "study", "run", "--preset", "paper-50", "--k", "3", "--population", "4",
-        "--generations", "1", "--design-count", "50", "--track", "short", "--db", &db,
+        "--generations", "1", "--design-count", "50", "--track", "short", "--db", db.as_str(),
         "--model", urdf.to_str().unwrap(), "--package-root", root.to_str().unwrap(),
     ])
     .stdout(Stdio::null())
@@ -93,9 +58,9 @@ fn urdf_study_is_killed_refused_with_a_changed_mesh_and_resumed() {
     child.wait().unwrap();
     let after_kill = evaluations(&db_path);
     assert!((1..8).contains(&after_kill), "{after_kill} of 8 stored when killed");
-    ok(&["study", "stop", "1", "--db", &db]);
-    assert_eq!(state(&db), "stopped");
-    let show = ok(&["study", "show", "1", "--db", &db]);
+    cli.ok(["study", "stop", "1", "--db", db.as_str()]);
+    assert_eq!(state(&cli, &db), "stopped");
+    let show = cli.ok(["study", "show", "1", "--db", db.as_str()]);
     assert!(show.contains("model_stl.urdf"), "study show names the robot:\n{show}");
 
     // One mesh changes by one bit: the resume is refused naming it, nothing is written.
@@ -104,16 +69,14 @@ fn urdf_study_is_killed_refused_with_a_changed_mesh_and_resumed() {
     let mut changed = original.clone();
     changed[200] ^= 1;
     std::fs::write(&mesh, &changed).unwrap();
-    let out = run(&["study", "resume", "1", "--db", &db]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "a changed mesh must be refused");
+    let err = cli.fails(["study", "resume", "1", "--db", db.as_str()]);
     assert!(err.contains("sim_icub3_l_elbow_prosup.stl") && err.contains("changed"), "{err}");
     assert_eq!(evaluations(&db_path), after_kill);
-    assert_eq!(state(&db), "stopped", "the study is left untouched");
+    assert_eq!(state(&cli, &db), "stopped", "the study is left untouched");
 
     // The file back: the study resumes to all 8 evaluations.
     std::fs::write(&mesh, &original).unwrap();
-    let out = ok(&["study", "resume", "1", "--db", &db]);
+    let out = cli.ok(["study", "resume", "1", "--db", db.as_str()]);
     assert!(out.contains("study 1 finished: 8 evaluations"), "{out}");
     assert_eq!(evaluations(&db_path), 8);
 }

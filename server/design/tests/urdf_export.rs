@@ -18,11 +18,10 @@ fn repo() -> PathBuf {
 }
 
 fn public_model() -> Workbench {
-    let root = repo().join("../shared/reference/ironcub-models");
-    assert!(root.is_dir(), "public model expected at {}", root.display());
+    let root = jc_testkit::reference_root();
     Workbench::build(&RobotSource {
         model: ModelSource::Urdf {
-            path: root.join("iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf"),
+            path: jc_testkit::reference_urdf(),
             package_root: Some(root),
         },
         variation: None,

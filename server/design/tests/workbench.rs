@@ -2,21 +2,10 @@
 //! ../shared/reference, never copied into the repository): its record names every file, and a
 //! rebuild from the record refuses a changed or missing mesh, naming it.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use jc_design::{ModelSource, RobotError, RobotSource, Workbench};
 use jc_model::{DesignParams, Geometry};
-
-fn reference_root() -> PathBuf {
-    let root =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/ironcub-models");
-    assert!(
-        root.is_dir(),
-        "the public iRonCub-Mk3 model is expected at {} (../shared/reference beside the repository)",
-        root.display()
-    );
-    root
-}
 
 const URDF: &str = "iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf";
 
@@ -30,23 +19,9 @@ fn public_source(root: &Path) -> RobotSource {
     }
 }
 
-/// A copy of the URDF and its STL meshes in a temporary package root (same layout).
-fn copy_public_model(to: &Path) {
-    let from = reference_root();
-    let urdf = to.join(URDF);
-    std::fs::create_dir_all(urdf.parent().unwrap()).unwrap();
-    std::fs::copy(from.join(URDF), &urdf).unwrap();
-    let meshes = "iRonCub-Mk3/iRonCub/meshes/stl";
-    std::fs::create_dir_all(to.join(meshes)).unwrap();
-    for entry in std::fs::read_dir(from.join(meshes)).unwrap() {
-        let entry = entry.unwrap();
-        std::fs::copy(entry.path(), to.join(meshes).join(entry.file_name())).unwrap();
-    }
-}
-
 #[test]
 fn public_model_record_names_the_urdf_every_mesh_and_the_spec() {
-    let root = reference_root();
+    let root = jc_testkit::reference_root();
     let bench = Workbench::build(&public_source(&root)).unwrap();
     let record = bench.record();
     let roles = |r: &str| record.files.iter().filter(|f| f.role == r).count();
@@ -77,7 +52,7 @@ fn public_model_record_names_the_urdf_every_mesh_and_the_spec() {
 #[test]
 fn a_changed_or_missing_mesh_is_refused_by_name() {
     let tmp = tempfile::tempdir().unwrap();
-    copy_public_model(tmp.path());
+    jc_testkit::copy_reference_model(tmp.path());
     let bench = Workbench::build(&public_source(tmp.path())).unwrap();
     let record = bench.record().clone();
     assert!(Workbench::from_record(&record).is_ok());

@@ -17,5 +17,7 @@ pub mod tracks;
 
 pub use cli::{Cli, assert_no_panic};
 pub use python::Python;
-pub use reference::{reference_dir, reference_file, reference_root, reference_urdf};
+pub use reference::{
+    copy_reference_model, reference_dir, reference_file, reference_root, reference_urdf,
+};
 pub use tracks::TrackFile;

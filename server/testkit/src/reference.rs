@@ -27,6 +27,27 @@ pub fn reference_urdf() -> PathBuf {
     checked(reference_root().join(MK3_URDF), "the public iRonCub-Mk3 URDF")
 }
 
+/// A copy of the public iRonCub-Mk3 URDF and its STL meshes under `to`, laid out as in the
+/// reference data so that `to` is its package root (for tests that change a file); returns the
+/// copied URDF.
+pub fn copy_reference_model(to: &Path) -> PathBuf {
+    let from = reference_root();
+    let urdf = to.join(MK3_URDF);
+    let meshes = "iRonCub-Mk3/iRonCub/meshes/stl";
+    let copy = || -> std::io::Result<()> {
+        std::fs::create_dir_all(urdf.parent().expect("the URDF sits in a folder"))?;
+        std::fs::copy(from.join(MK3_URDF), &urdf)?;
+        std::fs::create_dir_all(to.join(meshes))?;
+        for entry in std::fs::read_dir(from.join(meshes))? {
+            let entry = entry?;
+            std::fs::copy(entry.path(), to.join(meshes).join(entry.file_name()))?;
+        }
+        Ok(())
+    };
+    copy().unwrap_or_else(|e| panic!("cannot copy the public model to {}: {e}", to.display()));
+    urdf
+}
+
 /// A file or folder of the reference data, e.g. `trajectories/lab_minimum_jerk_148s.csv`.
 pub fn reference_file(relative: &str) -> PathBuf {
     let path = reference_dir().join(relative);

@@ -16,21 +16,7 @@ use jc_web::{AppState, Manager, Security};
 use serde_json::{Value, json};
 use tower::ServiceExt;
 
-const URDF: &str = "iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf";
 const MESH: &str = "iRonCub-Mk3/iRonCub/meshes/stl/sim_icub3_l_elbow_prosup.stl";
-
-fn copy_public_model(to: &Path) {
-    let from = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/ironcub-models");
-    assert!(from.is_dir(), "public model expected at {}", from.display());
-    std::fs::create_dir_all(to.join(URDF).parent().unwrap()).unwrap();
-    std::fs::copy(from.join(URDF), to.join(URDF)).unwrap();
-    let meshes = Path::new(MESH).parent().unwrap();
-    std::fs::create_dir_all(to.join(meshes)).unwrap();
-    for entry in std::fs::read_dir(from.join(meshes)).unwrap() {
-        let entry = entry.unwrap();
-        std::fs::copy(entry.path(), to.join(meshes).join(entry.file_name())).unwrap();
-    }
-}
 
 fn server(dir: &Path, robots: Robots) -> (Arc<AppState>, Router) {
     let db = dir.join("studies.db");
@@ -79,10 +65,10 @@ async fn wait_for(app: &Router, id: i64, done: impl Fn(&Value) -> bool) -> Value
 async fn a_urdf_study_through_the_api() {
     let dir = tempfile::tempdir().unwrap();
     let models = dir.path().join("models");
-    copy_public_model(&models);
+    let urdf = jc_testkit::copy_reference_model(&models);
     let bench = Workbench::build(&RobotSource {
         model: ModelSource::Urdf {
-            path: models.join(URDF),
+            path: urdf,
             package_root: Some(models.clone()),
         },
         variation: None,

@@ -3,7 +3,6 @@
 //! sent once per scene (the animation moves nodes, never resends geometry).
 
 use std::io::Cursor;
-use std::path::PathBuf;
 use std::time::Instant;
 
 use jc_design::{ModelSource, RobotSource, Workbench};
@@ -16,13 +15,10 @@ use jc_web::meshcat::Value;
 use jc_web::meshcat::scene::replay_scene;
 
 fn public_model() -> Workbench {
-    let root =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/ironcub-models");
-    assert!(root.is_dir(), "public model expected at {}", root.display());
     Workbench::build(&RobotSource {
         model: ModelSource::Urdf {
-            path: root.join("iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf"),
-            package_root: Some(root),
+            path: jc_testkit::reference_urdf(),
+            package_root: Some(jc_testkit::reference_root()),
         },
         variation: None,
     })
