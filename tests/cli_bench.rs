@@ -41,7 +41,10 @@ fn bench_flight_prints_our_flight_and_physics_beside_mujoco() {
     let s = &v["side_by_side"];
     let f = |k: &str| s[k].as_f64().unwrap_or_else(|| panic!("{k} missing: {s}"));
     // One 1 ms step per millisecond of the track, on both sides.
-    assert_eq!(s["steps"].as_u64().unwrap(), (duration * 1e3).round() as u64);
+    assert_eq!(
+        s["steps"].as_u64().unwrap(),
+        (duration * 1e3).round() as u64
+    );
     assert_eq!(s["reps"], 1);
     assert_eq!(f("flight_median_s"), flight["wall_s"].as_f64().unwrap());
     assert!(f("physics_median_s") > 0.0 && f("physics_cpu_median_s") > 0.0);
@@ -55,7 +58,10 @@ fn bench_flight_prints_our_flight_and_physics_beside_mujoco() {
 
     let required = std::env::var("CI").is_ok_and(|v| v == "true");
     if !mujoco_installed() {
-        assert!(!required, "MuJoCo is required under CI (tests/requirements.txt)");
+        assert!(
+            !required,
+            "MuJoCo is required under CI (tests/requirements.txt)"
+        );
         assert_eq!(s["mujoco_missing"], "MuJoCo not installed");
         assert!(s["flight_over_mujoco"].is_null());
         eprintln!("skipped MuJoCo's side: MuJoCo not installed");

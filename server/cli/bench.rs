@@ -245,7 +245,9 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
         );
         let m = &median.0;
         let ticks = (m.flown_s / settings.mpc_period_s).round().max(1.0);
-        let steps = (m.flown_s / jc_flight::plant::PHYSICS_DT_S).round().max(1.0);
+        let steps = (m.flown_s / jc_flight::plant::PHYSICS_DT_S)
+            .round()
+            .max(1.0);
         println!(
             "per tick of the median flight: MPC {:.1} µs (of which QP solve {:.1} µs), measurement {:.1} µs, physics {:.2} µs per 1 ms step",
             m.qp_s / ticks * 1e6,

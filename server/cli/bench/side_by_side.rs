@@ -145,8 +145,8 @@ impl Mujoco {
                 String::from_utf8_lossy(&out.stderr).trim()
             );
         }
-        let v: Value = serde_json::from_slice(&out.stdout)
-            .context("the MuJoCo benchmark printed no JSON")?;
+        let v: Value =
+            serde_json::from_slice(&out.stdout).context("the MuJoCo benchmark printed no JSON")?;
         let field = |name: &str| {
             v[name]
                 .as_f64()
@@ -249,7 +249,10 @@ pub fn print(f: &SideBySideFigures, track: &str) {
     );
     println!(
         "  {:<34} {:>8.2} {:>8.2} {:>9.2}",
-        "our physics alone (open loop)", f.physics_median_s, f.physics_cpu_median_s, f.physics_step_us
+        "our physics alone (open loop)",
+        f.physics_median_s,
+        f.physics_cpu_median_s,
+        f.physics_step_us
     );
     match (&f.mujoco_missing, f.mujoco_median_s, f.mujoco_step_us) {
         (None, Some(s), Some(us)) => {
