@@ -209,8 +209,8 @@ fn comparable_show(db: &str) -> Value {
         .collect();
     serde_json::json!({
         "config": s["config"],
-        "reference": s["study"]["reference_point"],
-        "state": s["study"]["state"],
+        "reference": s["reference_point"],
+        "state": s["state"],
         "design_set_hash": s["design_set_hash"],
         "clustering_hash": s["clustering_hash"],
         "generations": generations,

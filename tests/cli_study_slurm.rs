@@ -293,8 +293,8 @@ fn comparable(db: &str) -> Value {
     serde_json::json!({
         "evaluations": rows,
         "generations": generations,
-        "reference": show["study"]["reference_point"],
-        "state": show["study"]["state"],
+        "reference": show["reference_point"],
+        "state": show["state"],
         "config": show["config"],
     })
 }

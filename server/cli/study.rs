@@ -8,17 +8,14 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::{Args, Subcommand, ValueEnum};
-use jc_flight::qp::QpBackend;
 use jc_flight::mpc::weights::WEIGHT_NAMES;
-use jc_store::{LockHolder, RunnerLock, SlurmTaskRow, Store, StoreOptions, StudyState};
-use jc_study::executor::slurm::sbatch_available;
-use jc_study::report::{EvaluationView, StudySummary, evaluation_views, summary, write_csv};
+use jc_flight::qp::QpBackend;
+use jc_store::{LockHolder, RunnerLock, Store, StoreOptions, StudyState};
+use jc_study::executor::{ExecutorRequest, ExecutorSettings, Origin};
+use jc_study::report::{EvaluationView, evaluation_views, write_csv};
 use jc_study::runner::study_config;
-use jc_study::{
-    Event, ExecutorSettings, Overrides, Preset, RunOutcome, SlurmSettings, StudyConfig,
-    create_study, run_stored_study,
-};
-use serde::Serialize;
+use jc_study::summary::{ExecutorView, StudyDetail, study_detail, study_items};
+use jc_study::{Event, Overrides, Preset, RunOutcome, StudyConfig, create_study, run_stored_study};
 
 /// Co-design studies: NSGA-II over (representative design, 8 MPC weights), persisted.
 #[derive(Args)]
@@ -138,64 +135,33 @@ struct ExecutorArgs {
 }
 
 impl ExecutorArgs {
-    /// The executor settings, checked (Slurm options need `--executor slurm`).
+    /// The executor settings, checked as the API checks its keys ([`ExecutorRequest`]).
     fn settings(&self) -> anyhow::Result<ExecutorSettings> {
-        let slurm_options = [
-            ("--slurm-partition", self.slurm_partition.is_some()),
-            ("--slurm-chunk", self.slurm_chunk.is_some()),
-            ("--slurm-cpus-per-task", self.slurm_cpus_per_task.is_some()),
-            ("--slurm-extra", self.slurm_extra.is_some()),
-            ("--slurm-retries", self.slurm_retries.is_some()),
-            ("--slurm-worker", self.slurm_worker.is_some()),
-            ("--workdir", self.workdir.is_some()),
-        ];
-        if self.executor == ExecutorKind::Local {
-            if let Some((flag, _)) = slurm_options.iter().find(|(_, given)| *given) {
-                anyhow::bail!("{flag} needs --executor slurm");
-            }
-            return Ok(ExecutorSettings::Local);
-        }
-        let defaults = SlurmSettings::default();
-        let worker = match &self.slurm_worker {
-            Some(w) => Some(
-                std::path::absolute(w)
-                    .with_context(|| format!("--slurm-worker {}", w.display()))?,
+        // Relative paths are the user's, from this directory; the study stores them absolute.
+        let absolute = |flag: &str, p: &Option<PathBuf>| -> anyhow::Result<Option<PathBuf>> {
+            p.as_ref()
+                .map(|p| std::path::absolute(p).with_context(|| format!("{flag} {}", p.display())))
+                .transpose()
+        };
+        let request = ExecutorRequest {
+            executor: Some(
+                match self.executor {
+                    ExecutorKind::Local => "local",
+                    ExecutorKind::Slurm => "slurm",
+                }
+                .into(),
             ),
-            None => None,
+            slurm_partition: self.slurm_partition.clone(),
+            slurm_chunk: self.slurm_chunk.map(|n| n as u64),
+            slurm_cpus_per_task: self.slurm_cpus_per_task.map(|n| n as u64),
+            slurm_extra: self.slurm_extra.clone(),
+            slurm_retries: self.slurm_retries.map(u64::from),
+            slurm_worker: absolute("--slurm-worker", &self.slurm_worker)?,
+            workdir: absolute("--workdir", &self.workdir)?,
         };
-        let workdir = match &self.workdir {
-            Some(d) => {
-                Some(std::path::absolute(d).with_context(|| format!("--workdir {}", d.display()))?)
-            }
-            None => None,
-        };
-        let settings = SlurmSettings {
-            partition: self.slurm_partition.clone(),
-            chunk: self.slurm_chunk.unwrap_or(defaults.chunk),
-            cpus_per_task: self.slurm_cpus_per_task.unwrap_or(defaults.cpus_per_task),
-            extra_args: self
-                .slurm_extra
-                .as_deref()
-                .map(SlurmSettings::split_extra)
-                .unwrap_or_default(),
-            workdir,
-            worker,
-            retries: self.slurm_retries.unwrap_or(defaults.retries),
-        };
-        settings.validate().map_err(|(field, reason)| {
-            anyhow::anyhow!("--{}: {reason}", field.replace('_', "-"))
-        })?;
-        if let Some(w) = &settings.worker
-            && !w.is_file()
-        {
-            anyhow::bail!("--slurm-worker {}: no such file", w.display());
-        }
-        if !sbatch_available() {
-            anyhow::bail!(
-                "--executor slurm: sbatch is not on the PATH (run on a Slurm submit host, or see scripts/slurm.sh for a one-node test cluster)"
-            );
-        }
-        Ok(ExecutorSettings::Slurm(settings))
+        request
+            .resolve(Origin::CommandLine)
+            .map_err(|e| anyhow::anyhow!(e.message(Origin::CommandLine)))
     }
 }
 
@@ -371,12 +337,12 @@ fn execute(
     let db = store.path().display().to_string();
     match outcome? {
         RunOutcome::Finished => {
-            let s = summary(store, id)?;
+            let s = study_detail(store, id)?;
             println!(
                 "study {id} finished: {} evaluations, front of {} points, hypervolume {}",
-                s.progress.evaluations,
+                s.item.evaluations_done,
                 s.front.len(),
-                s.progress
+                s.item
                     .hypervolume
                     .map(|h| format!("{h:.6e}"))
                     .unwrap_or("-".into())
@@ -526,23 +492,6 @@ fn duration(seconds: f64) -> String {
     format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
 }
 
-#[derive(Serialize)]
-struct ListRow {
-    id: i64,
-    name: String,
-    preset: String,
-    state: StudyState,
-    seed: u64,
-    evaluations: usize,
-    evaluations_total: usize,
-    generations_closed: usize,
-    generations: usize,
-    hypervolume: Option<f64>,
-    created_at: String,
-    updated_at: String,
-    error: Option<String>,
-}
-
 fn list(a: ListArgs) -> anyhow::Result<()> {
     let path = a.db.path();
     if !path.exists() {
@@ -554,31 +503,12 @@ fn list(a: ListArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     let store = Store::open_read_only(&path)?;
-    let mut rows = Vec::new();
-    for s in store.studies()? {
-        let p = store.progress(s.id)?;
-        rows.push(ListRow {
-            id: s.id,
-            evaluations_total: s.total_evaluations(),
-            name: s.name,
-            preset: s.preset,
-            state: s.state,
-            seed: s.seed,
-            evaluations: p.evaluations,
-            generations_closed: p.generations_closed,
-            // The initial population counts as a generation to close.
-            generations: s.generations + 1,
-            hypervolume: p.hypervolume,
-            created_at: s.created_at,
-            updated_at: s.updated_at,
-            error: s.error,
-        });
-    }
+    let items = study_items(&store, &store.studies()?)?;
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
+        println!("{}", serde_json::to_string_pretty(&items)?);
         return Ok(());
     }
-    if rows.is_empty() {
+    if items.is_empty() {
         println!("no studies in {}", path.display());
         return Ok(());
     }
@@ -586,14 +516,15 @@ fn list(a: ListArgs) -> anyhow::Result<()> {
         "{:>4}  {:<10} {:<9} {:>13} {:>11} {:>12}  {:<24} name",
         "id", "preset", "state", "evaluations", "generations", "hypervolume", "created"
     );
-    for r in rows {
+    for r in items {
         println!(
             "{:>4}  {:<10} {:<9} {:>13} {:>11} {:>12}  {:<24} {}",
             r.id,
             r.preset,
             r.state.as_str(),
-            format!("{}/{}", r.evaluations, r.evaluations_total),
-            format!("{}/{}", r.generations_closed, r.generations),
+            format!("{}/{}", r.evaluations_done, r.evaluations_total),
+            // The initial population counts as a generation to close.
+            format!("{}/{}", r.generations_closed, r.generations + 1),
             r.hypervolume
                 .map(|h| format!("{h:.4e}"))
                 .unwrap_or("-".into()),
@@ -604,38 +535,21 @@ fn list(a: ListArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `study show --json`: the summary with where its evaluations run.
-#[derive(Serialize)]
-struct ShowJson<'a> {
-    #[serde(flatten)]
-    summary: &'a StudySummary,
-    executor: ExecutorSettings,
-    /// Every Slurm array task of the study (empty for a local one).
-    slurm_tasks: Vec<SlurmTaskRow>,
-}
-
 fn show(a: ShowArgs) -> anyhow::Result<()> {
     let store = Store::open_read_only(a.db.path())?;
-    let s = summary(&store, a.id)?;
-    let executor = ExecutorSettings::load(&store, a.id)?;
-    let tasks = store.slurm_tasks(a.id, None)?;
+    let detail = study_detail(&store, a.id)?;
     if a.json {
-        let json = ShowJson {
-            summary: &s,
-            executor,
-            slurm_tasks: tasks,
-        };
-        println!("{}", serde_json::to_string_pretty(&json)?);
+        println!("{}", serde_json::to_string_pretty(&detail)?);
         return Ok(());
     }
-    print_summary(&s);
-    print_executor(&executor, &tasks);
+    print_summary(&detail);
+    print_executor(&detail.executor);
     Ok(())
 }
 
-fn print_executor(executor: &ExecutorSettings, tasks: &[SlurmTaskRow]) {
+fn print_executor(executor: &ExecutorView) {
     println!();
-    let ExecutorSettings::Slurm(s) = executor else {
+    let Some(s) = &executor.slurm else {
         println!("executor     local thread pool");
         return;
     };
@@ -655,14 +569,11 @@ fn print_executor(executor: &ExecutorSettings, tasks: &[SlurmTaskRow]) {
             format!(", sbatch {}", s.extra_args.join(" "))
         }
     );
-    let Some(last) = tasks.iter().map(|t| t.generation).max() else {
+    let Some(last) = executor.slurm_generation else {
         println!("slurm        no job submitted yet");
         return;
     };
-    let current: Vec<&SlurmTaskRow> = tasks.iter().filter(|t| t.generation == last).collect();
-    let mut jobs: Vec<&str> = current.iter().filter_map(|t| t.job_id.as_deref()).collect();
-    jobs.sort();
-    jobs.dedup();
+    let jobs = &executor.slurm_jobs;
     println!(
         "slurm        generation {last}: job{} {}",
         if jobs.len() == 1 { "" } else { "s" },
@@ -672,7 +583,7 @@ fn print_executor(executor: &ExecutorSettings, tasks: &[SlurmTaskRow]) {
             jobs.join(", ")
         }
     );
-    for t in current {
+    for t in &executor.slurm_tasks {
         println!(
             "             task {:>3} (job {}): {}{}, evaluations {:?}, {} submission{}, {} failure{}",
             t.chunk,
@@ -691,9 +602,9 @@ fn print_executor(executor: &ExecutorSettings, tasks: &[SlurmTaskRow]) {
     }
 }
 
-fn print_summary(s: &StudySummary) {
+fn print_summary(s: &StudyDetail) {
     let c = &s.config;
-    let st = &s.study;
+    let st = &s.item;
     println!("study {} '{}'", st.id, st.name);
     println!(
         "state        {}{}",
@@ -724,15 +635,15 @@ fn print_summary(s: &StudySummary) {
     );
     println!(
         "progress     {}/{} evaluations, {}/{} generations closed",
-        s.progress.evaluations,
-        s.evaluations_total,
-        s.progress.generations_closed,
+        st.evaluations_done,
+        st.evaluations_total,
+        st.generations_closed,
         c.nsga2.generations + 1
     );
-    match st.reference_point {
+    match s.reference_point {
         Some(r) => println!(
             "reference    MSE_total {:.6e} m², E {:.6e} J ({} × worst feasible of the first population with any)",
-            r[0], r[1], c.reference_scale
+            r.mse_total_m2, r.energy_j, c.reference_scale
         ),
         None => {
             println!("reference    not fixed yet (no feasible evaluation in a closed generation)")

@@ -8,7 +8,8 @@
 //! - [`evaluator`]: what one evaluation is (a flight, or any [`Evaluator`]).
 //! - [`executor`]: where evaluations run (the local thread pool or Slurm job arrays).
 //! - [`runner`]: create, run and resume studies.
-//! - [`report`]: fronts, summaries, export and flight logs.
+//! - [`report`]: fronts, the export of every evaluation, flight logs.
+//! - [`summary`]: the list item and detail of a study, as the CLI and the API print them.
 //! - [`persist`]: what the study needs from its database, over the plain [`records`]
 //!   (implemented by `jc-store`, which comes after this crate).
 
@@ -21,6 +22,7 @@ pub mod persist;
 pub mod records;
 pub mod report;
 pub mod runner;
+pub mod summary;
 
 pub use config::{Overrides, Preset, StudyConfig};
 pub use designs::{DesignBasis, Representative};

@@ -7,11 +7,10 @@ use jc_flight::mpc::weights::WEIGHT_NAMES;
 use jc_optimize::pareto::non_dominated;
 use serde::Serialize;
 
-use crate::config::StudyConfig;
 use crate::error::StudyError;
 use crate::evaluator::{Candidate, FlightEvaluator};
 use crate::persist::StudyStore;
-use crate::records::{EvaluationRow, StudyProgress, StudyRow};
+use crate::records::EvaluationRow;
 use crate::runner::study_config;
 
 /// Rate of the replay logs recorded on demand (Hz).
@@ -100,58 +99,6 @@ pub fn evaluation_views(rows: &[EvaluationRow]) -> Vec<EvaluationView> {
             }
         })
         .collect()
-}
-
-/// A closed generation in a summary.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct GenerationSummary {
-    pub generation: u64,
-    pub hypervolume: f64,
-    pub front_size: usize,
-    pub closed_at: String,
-}
-
-/// Everything `study show` prints.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct StudySummary {
-    pub study: StudyRow,
-    pub config: StudyConfig,
-    pub progress: StudyProgress,
-    pub evaluations_total: usize,
-    pub design_set_hash: String,
-    pub clustering_hash: String,
-    pub generations: Vec<GenerationSummary>,
-    /// The front of all feasible evaluations so far, by increasing MSE_total.
-    pub front: Vec<EvaluationView>,
-}
-
-/// The summary of one study.
-pub fn summary(store: &dyn StudyStore, id: i64) -> Result<StudySummary, StudyError> {
-    let study = store.study(id)?;
-    let config = study_config(&study)?;
-    let clustering = store.clustering(study.clustering_id)?;
-    let rows = store.evaluations(id)?;
-    let views = evaluation_views(&rows);
-    let front = front(&rows).into_iter().map(|i| views[i].clone()).collect();
-    Ok(StudySummary {
-        progress: store.progress(id)?,
-        evaluations_total: study.total_evaluations(),
-        design_set_hash: clustering.design_hash,
-        clustering_hash: clustering.content_hash,
-        generations: store
-            .generations(id)?
-            .into_iter()
-            .map(|g| GenerationSummary {
-                generation: g.generation,
-                hypervolume: g.hypervolume,
-                front_size: g.front_size,
-                closed_at: g.closed_at,
-            })
-            .collect(),
-        front,
-        study,
-        config,
-    })
 }
 
 /// Header of the CSV export.

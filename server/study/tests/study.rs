@@ -1,12 +1,23 @@
 //! Persisted studies with a cheap synthetic evaluator: the runner reproduces the in-memory
-//! NSGA-II exactly, and results do not depend on thread count, stops or lost rows.
+//! NSGA-II exactly, and results do not depend on thread count, stops or lost rows, nor on
+//! the database behind the persistence interface (SQLite or memory).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use jc_optimize::{Evaluation, Genome, hypervolume_2d, non_dominated, run_with_observer};
-use jc_store::{EvaluationRow, RunnerLock, Store, StudyState};
+use jc_store::{RunnerLock, Store};
+use jc_study::persist::{
+    EvaluationRecords, ExecutorRecords, PersistError, PersistResult, RunnerLease, StudyRecords,
+    StudyStore,
+};
+use jc_study::records::{
+    ClusteringRow, EvaluationRow, ExecutorRow, GenerationRow, NewClustering, NewDesignSet,
+    NewEvaluation, NewGeneration, NewStudy, SlurmTaskRow, SlurmTaskState, StudyProgress, StudyRow,
+    StudyState,
+};
 use jc_study::runner::{representatives, study_config};
 use jc_study::{
     Candidate, Evaluator, Event, Outcome, Overrides, Preset, RunOutcome, StudyConfig, StudyError,
@@ -127,7 +138,10 @@ struct Results {
 }
 
 fn results(path: &Path, id: i64) -> Results {
-    let store = Store::open_read_only(path).unwrap();
+    results_in(&Store::open_read_only(path).unwrap(), id)
+}
+
+fn results_in(store: &dyn StudyStore, id: i64) -> Results {
     let rows = store.evaluations(id).unwrap();
     let slot: BTreeMap<i64, (u64, usize)> = rows
         .iter()
@@ -523,4 +537,333 @@ fn a_finished_study_is_not_rerun_and_the_lock_must_match() {
     )
     .unwrap_err();
     assert!(err.to_string().contains("runner lock"), "{err}");
+}
+
+/// The persistence interface held in memory: what the runner needs from a database and
+/// nothing of SQLite. Slurm task records are not kept (the local executor never asks).
+#[derive(Default)]
+struct MemoryStore(Mutex<Memory>);
+
+#[derive(Default)]
+struct Memory {
+    studies: Vec<StudyRow>,
+    clusterings: Vec<ClusteringRow>,
+    evaluations: Vec<EvaluationRow>,
+    generations: Vec<GenerationRow>,
+    logs: BTreeMap<i64, (String, Vec<u8>)>,
+    executors: BTreeMap<i64, ExecutorRow>,
+}
+
+#[derive(Debug)]
+struct MemoryError(String);
+
+impl std::fmt::Display for MemoryError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for MemoryError {}
+
+fn missing(what: String) -> PersistError {
+    PersistError::new(MemoryError(what))
+}
+
+/// A fixed clock: the runner never reads the timestamps.
+const NOW: &str = "2026-01-01T00:00:00.000Z";
+
+impl MemoryStore {
+    fn with<T>(&self, f: impl FnOnce(&mut Memory) -> PersistResult<T>) -> PersistResult<T> {
+        f(&mut self.0.lock().unwrap())
+    }
+
+    fn with_study<T>(&self, id: i64, f: impl FnOnce(&mut StudyRow) -> T) -> PersistResult<T> {
+        self.with(|m| {
+            m.studies
+                .iter_mut()
+                .find(|s| s.id == id)
+                .map(f)
+                .ok_or_else(|| missing(format!("no study {id}")))
+        })
+    }
+}
+
+impl StudyRecords for MemoryStore {
+    fn create_study(
+        &mut self,
+        design_set: &NewDesignSet,
+        clustering: &NewClustering,
+        study: &NewStudy,
+    ) -> PersistResult<i64> {
+        self.with(|m| {
+            let clustering_id = m.clusterings.len() as i64 + 1;
+            m.clusterings.push(ClusteringRow {
+                id: clustering_id,
+                design_set_id: clustering_id,
+                design_settings_json: design_set.settings_json.clone(),
+                design_count: design_set.design_count,
+                design_hash: design_set.content_hash.clone(),
+                settings_json: clustering.settings_json.clone(),
+                cluster_count: clustering.cluster_count,
+                content_hash: clustering.content_hash.clone(),
+                representatives_json: clustering.representatives_json.clone(),
+            });
+            let id = m.studies.len() as i64 + 1;
+            m.studies.push(StudyRow {
+                id,
+                name: study.name.clone(),
+                preset: study.preset.clone(),
+                config_json: study.config_json.clone(),
+                seed: study.seed,
+                state: StudyState::Queued,
+                stop_requested: false,
+                clustering_id,
+                population_size: study.population_size,
+                generations: study.generations,
+                reference_point: None,
+                runner_pid: None,
+                error: None,
+                created_at: NOW.into(),
+                updated_at: NOW.into(),
+            });
+            Ok(id)
+        })
+    }
+    fn study(&self, id: i64) -> PersistResult<StudyRow> {
+        self.with_study(id, |s| s.clone())
+    }
+    fn mark_running(&self, id: i64, pid: u32) -> PersistResult<()> {
+        self.with_study(id, |s| {
+            s.state = StudyState::Running;
+            s.stop_requested = false;
+            s.error = None;
+            s.runner_pid = Some(pid);
+        })
+    }
+    fn set_state(&self, id: i64, state: StudyState, error: Option<&str>) -> PersistResult<()> {
+        self.with_study(id, |s| {
+            s.state = state;
+            s.error = error.map(String::from);
+        })
+    }
+    fn stop_requested(&self, id: i64) -> PersistResult<bool> {
+        self.with_study(id, |s| s.stop_requested)
+    }
+    fn fix_reference_point(&self, id: i64, point: [f64; 2]) -> PersistResult<[f64; 2]> {
+        self.with_study(id, |s| *s.reference_point.get_or_insert(point))
+    }
+    fn progress(&self, id: i64) -> PersistResult<StudyProgress> {
+        self.with(|m| {
+            let generations: Vec<&GenerationRow> =
+                m.generations.iter().filter(|g| g.study_id == id).collect();
+            Ok(StudyProgress {
+                evaluations: m.evaluations.iter().filter(|e| e.study_id == id).count(),
+                generations_closed: generations.len(),
+                hypervolume: generations.last().map(|g| g.hypervolume),
+            })
+        })
+    }
+    fn clustering(&self, id: i64) -> PersistResult<ClusteringRow> {
+        self.with(|m| {
+            m.clusterings
+                .iter()
+                .find(|c| c.id == id)
+                .cloned()
+                .ok_or_else(|| missing(format!("no clustering {id}")))
+        })
+    }
+}
+
+impl EvaluationRecords for MemoryStore {
+    fn insert_evaluation(&mut self, e: &NewEvaluation) -> PersistResult<i64> {
+        e.check().map_err(|reason| missing(reason))?;
+        self.with(|m| {
+            if m.evaluations
+                .iter()
+                .any(|r| (r.study_id, r.generation, r.index) == (e.study_id, e.generation, e.index))
+            {
+                return Err(missing(format!("duplicate {} {}", e.generation, e.index)));
+            }
+            let id = m.evaluations.len() as i64 + 1;
+            m.evaluations.push(EvaluationRow {
+                id,
+                study_id: e.study_id,
+                generation: e.generation,
+                index: e.index,
+                genes_json: e.genes_json.clone(),
+                design_id: e.design_id,
+                cluster: e.cluster,
+                weights: e.weights,
+                objectives: e.objectives,
+                feasible: e.objectives.is_some(),
+                violation: e.violation,
+                diagnostics_json: e.diagnostics_json.clone(),
+                wall_s: e.wall_s,
+                finished_at: NOW.into(),
+            });
+            Ok(id)
+        })
+    }
+    fn evaluations(&self, study: i64) -> PersistResult<Vec<EvaluationRow>> {
+        self.with(|m| {
+            let mut rows: Vec<EvaluationRow> = m
+                .evaluations
+                .iter()
+                .filter(|e| e.study_id == study)
+                .cloned()
+                .collect();
+            rows.sort_by_key(|r| (r.generation, r.index));
+            Ok(rows)
+        })
+    }
+    fn generation_evaluations(
+        &self,
+        study: i64,
+        generation: u64,
+    ) -> PersistResult<Vec<EvaluationRow>> {
+        let mut rows = self.evaluations(study)?;
+        rows.retain(|r| r.generation == generation);
+        Ok(rows)
+    }
+    fn evaluation(&self, id: i64) -> PersistResult<EvaluationRow> {
+        self.with(|m| {
+            m.evaluations
+                .iter()
+                .find(|e| e.id == id)
+                .cloned()
+                .ok_or_else(|| missing(format!("no evaluation {id}")))
+        })
+    }
+    fn close_generation(&self, g: &NewGeneration) -> PersistResult<bool> {
+        self.with(|m| {
+            if m.generations
+                .iter()
+                .any(|r| (r.study_id, r.generation) == (g.study_id, g.generation))
+            {
+                return Ok(false);
+            }
+            m.generations.push(GenerationRow {
+                study_id: g.study_id,
+                generation: g.generation,
+                population: g.population.clone(),
+                rng: g.rng.clone(),
+                hypervolume: g.hypervolume,
+                front_size: g.front_size,
+                closed_at: NOW.into(),
+            });
+            m.generations.sort_by_key(|r| (r.study_id, r.generation));
+            Ok(true)
+        })
+    }
+    fn generations(&self, study: i64) -> PersistResult<Vec<GenerationRow>> {
+        self.with(|m| {
+            Ok(m.generations
+                .iter()
+                .filter(|g| g.study_id == study)
+                .cloned()
+                .collect())
+        })
+    }
+    fn put_flight_log(&self, evaluation: i64, format: &str, data: &[u8]) -> PersistResult<()> {
+        self.with(|m| {
+            m.logs.insert(evaluation, (format.into(), data.to_vec()));
+            Ok(())
+        })
+    }
+    fn flight_log(&self, evaluation: i64) -> PersistResult<Option<(String, Vec<u8>)>> {
+        self.with(|m| Ok(m.logs.get(&evaluation).cloned()))
+    }
+}
+
+impl ExecutorRecords for MemoryStore {
+    fn set_executor(&self, study: i64, executor: &ExecutorRow) -> PersistResult<()> {
+        self.with(|m| {
+            m.executors.insert(study, executor.clone());
+            Ok(())
+        })
+    }
+    fn executor(&self, study: i64) -> PersistResult<Option<ExecutorRow>> {
+        self.with(|m| Ok(m.executors.get(&study).cloned()))
+    }
+    fn define_slurm_tasks(&mut self, _: i64, _: u64, _: &[(u32, Vec<usize>)]) -> PersistResult<()> {
+        Err(missing("no Slurm tasks in memory".into()))
+    }
+    fn record_slurm_submission(&mut self, _: i64, _: u64, _: &[u32], _: &str) -> PersistResult<()> {
+        Err(missing("no Slurm tasks in memory".into()))
+    }
+    fn update_slurm_task(
+        &self,
+        _: i64,
+        _: u64,
+        _: u32,
+        _: SlurmTaskState,
+        _: Option<&str>,
+        _: bool,
+    ) -> PersistResult<()> {
+        Err(missing("no Slurm tasks in memory".into()))
+    }
+    fn slurm_tasks(&self, _: i64, _: Option<u64>) -> PersistResult<Vec<SlurmTaskRow>> {
+        Ok(Vec::new())
+    }
+}
+
+impl StudyStore for MemoryStore {
+    fn location(&self) -> &Path {
+        Path::new(":memory:")
+    }
+}
+
+/// The memory store's lease: it is the only runner by construction.
+struct MemoryLease;
+
+impl RunnerLease for MemoryLease {
+    fn covers(&self, location: &Path) -> bool {
+        location == Path::new(":memory:")
+    }
+    fn describe(&self) -> String {
+        "the in-memory lease".into()
+    }
+}
+
+#[test]
+fn the_runner_needs_only_the_persistence_interface() {
+    let cfg = config(9, 6, 3);
+    let mut memory = MemoryStore::default();
+    let id = create_study(&mut memory, &cfg).unwrap();
+    let evaluator = Synthetic::new();
+    let outcome = run_study(
+        &mut memory,
+        &MemoryLease,
+        id,
+        &evaluator,
+        &AtomicBool::new(false),
+        &mut |_| {},
+    )
+    .unwrap();
+    assert_eq!(outcome, RunOutcome::Finished);
+    assert_eq!(memory.study(id).unwrap().state, StudyState::Finished);
+    // A lease of another database is refused before anything runs.
+    let dir = tempfile::tempdir().unwrap();
+    let other = RunnerLock::acquire(&dir.path().join("other.db")).unwrap();
+    let err = run_study(
+        &mut memory,
+        &other,
+        id,
+        &evaluator,
+        &AtomicBool::new(false),
+        &mut |_| {},
+    )
+    .unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("is not the one of database :memory:"),
+        "{err}"
+    );
+
+    // The same study on SQLite: every stored value identical, bit for bit.
+    let (path, sqlite_id) = new_db(dir.path(), "a.db", &cfg);
+    finish(&path, sqlite_id, 2);
+    let want = results(&path, sqlite_id);
+    assert_eq!(want.evaluations.len(), cfg.total_evaluations());
+    assert_eq!(results_in(&memory, id), want);
 }

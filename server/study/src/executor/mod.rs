@@ -5,16 +5,15 @@
 
 pub mod batch;
 pub mod local;
+pub mod settings;
 pub mod slurm;
-
-use serde::{Deserialize, Serialize};
 
 use crate::error::StudyError;
 use crate::evaluator::{Candidate, Outcome};
-use crate::persist::{ExecutorRecords, StudyStore};
-use crate::records::ExecutorRow;
+use crate::persist::StudyStore;
 
 pub use local::LocalExecutor;
+pub use settings::{ExecutorRequest, ExecutorSettings, Origin};
 pub use slurm::{SlurmExecutor, SlurmSettings};
 
 /// The evaluations one generation still needs.
@@ -51,62 +50,4 @@ pub trait Executor {
     /// Evaluates `work.missing`, delivering each outcome to `sink` as soon as it is known.
     /// Returns when all are delivered, or earlier (some undelivered) when the sink asks to stop.
     fn evaluate(&mut self, work: &Work<'_>, sink: &mut dyn Sink) -> Result<(), StudyError>;
-}
-
-/// The executor a study runs on, stored with the study (not in its configuration: it does
-/// not take part in the results), so that a resume uses the same one.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ExecutorSettings {
-    /// The local thread pool.
-    #[default]
-    Local,
-    /// Job arrays on a Slurm cluster.
-    Slurm(SlurmSettings),
-}
-
-impl ExecutorSettings {
-    /// `local` or `slurm`.
-    pub fn kind(&self) -> &'static str {
-        match self {
-            Self::Local => "local",
-            Self::Slurm(_) => "slurm",
-        }
-    }
-
-    /// The executor stored with a study (the local pool when none is).
-    pub fn load(store: &dyn ExecutorRecords, study: i64) -> Result<Self, StudyError> {
-        let Some(row) = store.executor(study)? else {
-            return Ok(Self::Local);
-        };
-        let what = || format!("study {study} executor settings");
-        match row.kind.as_str() {
-            "local" => Ok(Self::Local),
-            "slurm" => Ok(Self::Slurm(
-                serde_json::from_str(&row.settings_json).map_err(StudyError::json(what()))?,
-            )),
-            other => Err(StudyError::Inconsistent {
-                study,
-                reason: format!("unknown executor '{other}'"),
-            }),
-        }
-    }
-
-    /// Stores these settings with a study.
-    pub fn save(&self, store: &dyn ExecutorRecords, study: i64) -> Result<(), StudyError> {
-        let settings_json = match self {
-            Self::Local => "{}".to_string(),
-            Self::Slurm(s) => {
-                serde_json::to_string(s).map_err(StudyError::json("Slurm settings"))?
-            }
-        };
-        store.set_executor(
-            study,
-            &ExecutorRow {
-                kind: self.kind().into(),
-                settings_json,
-            },
-        )?;
-        Ok(())
-    }
 }

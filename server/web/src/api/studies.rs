@@ -8,14 +8,12 @@ use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use jc_flight::qp::QpBackend;
 use jc_flight::trajectory::BUILTIN_TRACKS;
-use jc_model::DesignParams;
 use jc_store::{Store, StoreOptions, StudyRow, StudyState};
-use jc_study::runner::{representatives, study_config};
-use jc_study::{Overrides, Preset, StudyConfig, create_study};
+use jc_study::{Overrides, Preset, StudyConfig, create_study, summary};
 use serde::Serialize;
 use serde_json::{Map, Value};
 
-use crate::api::executors::{EXECUTOR_KEYS, ExecutorView, executor_view, parse_executor};
+use crate::api::executors::{EXECUTOR_KEYS, parse_executor};
 use crate::api::{JsonObject, parse_id};
 use crate::error::{ApiError, blocking};
 use crate::manager::{Managed, Manager};
@@ -45,108 +43,27 @@ pub const CREATE_KEYS: [&str; 10] = [
     "qp",
 ];
 
-/// One study in the list (and the head of its detail).
+/// One study in the list: the study's own [`summary::StudyItem`] (the fields `study list
+/// --json` prints too) and what only this server knows.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StudyItem {
-    pub id: i64,
-    pub name: String,
-    pub preset: String,
-    pub state: StudyState,
-    pub created_at: String,
-    pub updated_at: String,
-    pub seed: u64,
-    /// Clusters (representative designs); `None` if the stored configuration is unreadable.
-    pub k: Option<usize>,
-    pub design_count: Option<usize>,
-    /// `gates`, `short` or the track file the study was created with.
-    pub track: Option<String>,
-    pub population: usize,
-    /// Generations after the initial population.
-    pub generations: usize,
-    pub evaluations_done: usize,
-    pub evaluations_total: usize,
-    /// Closed generations, counting the initial population (of `generations + 1`).
-    pub generations_closed: usize,
-    /// The last closed generation (0 = the initial population).
-    pub generation_done: Option<u64>,
-    /// Hypervolume of the last closed generation.
-    pub hypervolume: Option<f64>,
-    pub error: Option<String>,
+    #[serde(flatten)]
+    pub study: summary::StudyItem,
     /// Seconds to finish at this run's pace (running studies only).
     pub eta_s: Option<f64>,
-    pub stop_requested: bool,
     /// 0 = next to start (queued studies only).
     pub queue_position: Option<usize>,
 }
 
-/// One study in full: the list item's fields, except that `generations` is the list of closed
-/// generations and the planned number moves to `generations_planned`.
-#[derive(Debug, Clone, PartialEq)]
+/// One study in full: [`summary::StudyDetail`] (as `study show --json`) and what only this
+/// server knows.
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StudyDetail {
-    pub item: StudyItem,
-    /// The stored configuration.
-    pub config: Value,
-    pub generations: Vec<GenerationItem>,
-    /// Hypervolume reference point, once fixed.
-    pub reference_point: Option<ReferencePoint>,
-    pub representatives: Vec<RepresentativeItem>,
-    /// Where its evaluations run (with the Slurm job and task states).
-    pub executor: ExecutorView,
-}
-
-impl Serialize for StudyDetail {
-    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        use serde::ser::Error;
-        let mut map = match serde_json::to_value(&self.item).map_err(S::Error::custom)? {
-            Value::Object(map) => map,
-            _ => return Err(S::Error::custom("a study item is a JSON object")),
-        };
-        map.insert("generations_planned".into(), self.item.generations.into());
-        let mut put = |key: &str, value: Result<Value, serde_json::Error>| {
-            value
-                .map(|v| map.insert(key.into(), v))
-                .map_err(S::Error::custom)
-        };
-        put("generations", serde_json::to_value(&self.generations))?;
-        put("config", Ok(self.config.clone()))?;
-        put(
-            "reference_point",
-            serde_json::to_value(self.reference_point),
-        )?;
-        put(
-            "representatives",
-            serde_json::to_value(&self.representatives),
-        )?;
-        put("executor", serde_json::to_value(&self.executor))?;
-        Value::Object(map).serialize(serializer)
-    }
-}
-
-/// A closed generation.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct GenerationItem {
-    pub generation: u64,
-    pub hypervolume: f64,
-    pub front_size: usize,
-    pub closed_at: String,
-}
-
-/// The hypervolume reference point.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct ReferencePoint {
-    pub mse_total_m2: f64,
-    pub energy_j: f64,
-}
-
-/// A representative design (what gene 0 = `cluster` stands for).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct RepresentativeItem {
-    pub cluster: usize,
-    pub design_id: u32,
-    /// Designs in the cluster.
-    pub cluster_size: usize,
-    /// The 8 parameters (increments, deg and mm as in the paper's Table III).
-    pub params: DesignParams,
+    #[serde(flatten)]
+    pub study: summary::StudyDetail,
+    /// As in [`StudyItem`].
+    pub eta_s: Option<f64>,
+    pub queue_position: Option<usize>,
 }
 
 /// Opens the database read-only for a request.
@@ -154,36 +71,18 @@ pub fn read_store(state: &AppState) -> Result<Store, ApiError> {
     Ok(Store::open_read_only(&state.db_path)?)
 }
 
-/// The list item of a stored study.
+/// The list item of a stored study, with the manager's view of it (a stop asked of the
+/// manager counts as requested before the database flag is seen).
 pub fn study_item(
     store: &Store,
     study: &StudyRow,
     managed: &Managed,
 ) -> Result<StudyItem, ApiError> {
-    let progress = store.progress(study.id)?;
-    let config: Option<StudyConfig> = serde_json::from_str(&study.config_json).ok();
+    let mut item = summary::study_item(store, study)?;
+    item.stop_requested |= managed.stop_requested;
     Ok(StudyItem {
-        id: study.id,
-        name: study.name.clone(),
-        preset: study.preset.clone(),
-        state: study.state,
-        created_at: study.created_at.clone(),
-        updated_at: study.updated_at.clone(),
-        seed: study.seed,
-        k: config.as_ref().map(|c| c.clustering.k),
-        design_count: config.as_ref().map(|c| c.doe.count),
-        track: config.as_ref().map(|c| c.track_source.clone()),
-        population: study.population_size,
-        generations: study.generations,
-        evaluations_done: progress.evaluations,
-        evaluations_total: study.total_evaluations(),
-        generations_closed: progress.generations_closed,
-        generation_done: progress.generations_closed.checked_sub(1).map(|g| g as u64),
-        hypervolume: progress.hypervolume,
-        error: study.error.clone(),
+        study: item,
         eta_s: managed.eta_s,
-        stop_requested: managed.stop_requested
-            || (study.stop_requested && study.state == StudyState::Running),
         queue_position: managed.queue_position,
     })
 }
@@ -210,38 +109,13 @@ pub async fn detail(
     let id = parse_id(&id, "id")?;
     blocking(move || {
         let store = read_store(&state)?;
-        let study = store.study(id)?;
-        let item = study_item(&store, &study, &state.manager.managed(id))?;
-        let config = study_config(&study)?;
-        let reps = representatives(&store, &study)?;
+        let managed = state.manager.managed(id);
+        let mut study = summary::study_detail(&store, id)?;
+        study.item.stop_requested |= managed.stop_requested;
         Ok(Json(StudyDetail {
-            item,
-            config: serde_json::to_value(&config)
-                .map_err(|e| ApiError::internal(format!("study {id} configuration: {e}")))?,
-            generations: store
-                .generations(id)?
-                .into_iter()
-                .map(|g| GenerationItem {
-                    generation: g.generation,
-                    hypervolume: g.hypervolume,
-                    front_size: g.front_size,
-                    closed_at: g.closed_at,
-                })
-                .collect(),
-            reference_point: study.reference_point.map(|[m, e]| ReferencePoint {
-                mse_total_m2: m,
-                energy_j: e,
-            }),
-            representatives: reps
-                .into_iter()
-                .map(|r| RepresentativeItem {
-                    cluster: r.cluster,
-                    design_id: r.design_id,
-                    cluster_size: r.cluster_size,
-                    params: r.params,
-                })
-                .collect(),
-            executor: executor_view(&store, id)?,
+            study,
+            eta_s: managed.eta_s,
+            queue_position: managed.queue_position,
         }))
     })
     .await
@@ -426,7 +300,9 @@ pub async fn resume(
 ) -> Result<Response, ApiError> {
     let id = parse_id(&id, "id")?;
     let manager: Arc<Manager> = Arc::clone(&state.manager);
-    Ok(state_reply(blocking(move || Ok(manager.resume(id)?)).await?))
+    Ok(state_reply(
+        blocking(move || Ok(manager.resume(id)?)).await?,
+    ))
 }
 
 /// `DELETE /api/studies/{id}`: 204; a running study is stopped first.
