@@ -17,6 +17,8 @@ use jc_study::runner::study_config;
 use jc_study::summary::{ExecutorView, StudyDetail, study_detail, study_items};
 use jc_study::{Event, Overrides, Preset, RunOutcome, StudyConfig, create_study, run_stored_study};
 
+use crate::robot::RobotArgs;
+
 /// Co-design studies: NSGA-II over (representative design, 8 MPC weights), persisted.
 #[derive(Args)]
 pub struct StudyArgs {
@@ -91,6 +93,8 @@ struct RunArgs {
     /// Study name [default: "<preset> seed <seed> on <track>"].
     #[arg(long)]
     name: Option<String>,
+    #[command(flatten)]
+    robot: RobotArgs,
     #[command(flatten)]
     executor: ExecutorArgs,
     #[command(flatten)]
@@ -255,6 +259,7 @@ fn run_new(a: RunArgs) -> anyhow::Result<()> {
         qp_backend: a.qp,
     };
     let config = StudyConfig::from_preset(preset, &overrides)?;
+    let robot = a.robot.workbench()?;
     let executor = a.executor.settings()?;
     let path = a.db.path();
     let mut store = Store::open(&path)?;
@@ -263,7 +268,7 @@ fn run_new(a: RunArgs) -> anyhow::Result<()> {
         "sampling {} designs and clustering them into {} (seed {})",
         config.doe.count, config.clustering.k, config.seed
     );
-    let id = create_study(&mut store, &config)?;
+    let id = create_study(&mut store, &config, &robot)?;
     executor.save(&store, id)?;
     println!(
         "created study {id} '{}' in {}: {} evaluations (population {}, the initial one and {} generation{} of offspring)",
@@ -543,6 +548,7 @@ fn show(a: ShowArgs) -> anyhow::Result<()> {
         return Ok(());
     }
     print_summary(&detail);
+    println!("robot        {}", detail.item.robot);
     print_executor(&detail.executor);
     Ok(())
 }

@@ -15,7 +15,7 @@ use crate::executor::{ExecutorSettings, SlurmSettings};
 use crate::persist::StudyStore;
 use crate::records::{SlurmTaskRow, StudyRow, StudyState};
 use crate::report::{EvaluationView, evaluation_views, front};
-use crate::runner::{representatives, study_config};
+use crate::runner::{representatives, robot_label, study_config};
 
 /// One study in a list (and the head of its detail).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -38,6 +38,9 @@ pub struct StudyItem {
     /// `gates`, `short` or the track file the study was created with; `None` as for `k`.
     pub track: Option<String>,
     pub population: usize,
+    /// Which robot the study co-designs: `builtin` or the URDF path, with the first 12 hex
+    /// digits of the robot record's hash.
+    pub robot: String,
     /// Generations planned after the initial population (the detail calls it
     /// `generations_planned`).
     pub generations: usize,
@@ -180,6 +183,7 @@ pub fn study_item(store: &dyn StudyStore, study: &StudyRow) -> Result<StudyItem,
         design_count: config.as_ref().map(|c| c.doe.count),
         track: config.as_ref().map(|c| c.track_source.clone()),
         population: study.population_size,
+        robot: robot_label(study),
         generations: study.generations,
         evaluations_done: progress.evaluations,
         evaluations_total: study.total_evaluations(),

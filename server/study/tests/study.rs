@@ -83,7 +83,7 @@ fn config(seed: u64, population: usize, generations: usize) -> StudyConfig {
 fn new_db(dir: &Path, name: &str, config: &StudyConfig) -> (PathBuf, i64) {
     let path = dir.join(name);
     let mut store = Store::open(&path).unwrap();
-    let id = create_study(&mut store, config).unwrap();
+    let id = create_study(&mut store, config, &jc_design::Workbench::builtin()).unwrap();
     (path, id)
 }
 
@@ -620,6 +620,7 @@ impl StudyRecords for MemoryStore {
                 clustering_id,
                 population_size: study.population_size,
                 generations: study.generations,
+                robot_json: Some(study.robot_json.clone()),
                 reference_point: None,
                 runner_pid: None,
                 error: None,
@@ -829,7 +830,7 @@ impl RunnerLease for MemoryLease {
 fn the_runner_needs_only_the_persistence_interface() {
     let cfg = config(9, 6, 3);
     let mut memory = MemoryStore::default();
-    let id = create_study(&mut memory, &cfg).unwrap();
+    let id = create_study(&mut memory, &cfg, &jc_design::Workbench::builtin()).unwrap();
     let evaluator = Synthetic::new();
     let outcome = run_study(
         &mut memory,

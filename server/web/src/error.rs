@@ -101,6 +101,8 @@ impl From<StudyError> for ApiError {
             StudyError::Preset(_) => Self::invalid("preset", e.to_string()),
             StudyError::Setting { field, .. } => Self::invalid(field, e.to_string()),
             StudyError::Track(_) => Self::invalid("track", e.to_string()),
+            // The study's robot files changed or vanished: nothing is run or written.
+            StudyError::Robot { .. } => Self::new(StatusCode::CONFLICT, e.to_string()).field("robot"),
             // The study's database is this crate's SQLite store: map its errors as the store's.
             StudyError::Store(p) => match p.downcast::<StoreError>() {
                 Ok(s) => s.into(),
@@ -116,9 +118,7 @@ impl From<ManagerError> for ApiError {
         match e {
             ManagerError::Store(s) => s.into(),
             // Refused work while stopping: the client may retry against the next server.
-            ManagerError::ShuttingDown => {
-                Self::new(StatusCode::SERVICE_UNAVAILABLE, e.to_string())
-            }
+            ManagerError::ShuttingDown => Self::new(StatusCode::SERVICE_UNAVAILABLE, e.to_string()),
             // The action does not fit the study's state.
             ManagerError::NotActive { .. }
             | ManagerError::AlreadyRunning(_)
@@ -154,7 +154,11 @@ mod tests {
     #[test]
     fn manager_errors_map_to_their_statuses() {
         let cases = [
-            (ManagerError::ShuttingDown, StatusCode::SERVICE_UNAVAILABLE, None),
+            (
+                ManagerError::ShuttingDown,
+                StatusCode::SERVICE_UNAVAILABLE,
+                None,
+            ),
             (
                 ManagerError::NotActive {
                     id: 3,
@@ -163,10 +167,26 @@ mod tests {
                 StatusCode::CONFLICT,
                 Some("state"),
             ),
-            (ManagerError::AlreadyRunning(3), StatusCode::CONFLICT, Some("state")),
-            (ManagerError::AlreadyQueued(3), StatusCode::CONFLICT, Some("state")),
-            (ManagerError::AlreadyFinished(3), StatusCode::CONFLICT, Some("state")),
-            (ManagerError::MaxRunning(0), StatusCode::INTERNAL_SERVER_ERROR, None),
+            (
+                ManagerError::AlreadyRunning(3),
+                StatusCode::CONFLICT,
+                Some("state"),
+            ),
+            (
+                ManagerError::AlreadyQueued(3),
+                StatusCode::CONFLICT,
+                Some("state"),
+            ),
+            (
+                ManagerError::AlreadyFinished(3),
+                StatusCode::CONFLICT,
+                Some("state"),
+            ),
+            (
+                ManagerError::MaxRunning(0),
+                StatusCode::INTERNAL_SERVER_ERROR,
+                None,
+            ),
         ];
         for (e, status, field) in cases {
             let message = e.to_string();

@@ -30,8 +30,9 @@ pub const MAX_GENERATIONS: usize = 1_000;
 pub const MAX_NAME_CHARS: usize = 200;
 
 /// The keys `POST /api/studies` accepts.
-pub const CREATE_KEYS: [&str; 10] = [
+pub const CREATE_KEYS: [&str; 11] = [
     "preset",
+    "robot",
     "k",
     "population",
     "generations",
@@ -64,6 +65,32 @@ pub struct StudyDetail {
     /// As in [`StudyItem`].
     pub eta_s: Option<f64>,
     pub queue_position: Option<usize>,
+}
+
+/// The robot a new study names (`builtin` when not given): one the server was started with.
+fn parse_robot(
+    state: &AppState,
+    body: &Map<String, Value>,
+) -> Result<Arc<jc_design::Workbench>, ApiError> {
+    let name = match body.get("robot") {
+        None | Some(Value::Null) => crate::robots::BUILTIN,
+        Some(Value::String(s)) => s.as_str(),
+        Some(v) => {
+            return Err(ApiError::invalid(
+                "robot",
+                format!("robot must be a robot's name, not {v}"),
+            ));
+        }
+    };
+    state.robots.get(name).ok_or_else(|| {
+        ApiError::invalid(
+            "robot",
+            format!(
+                "no robot '{name}' on this server (it offers {}; start it with serve --model NAME=URDF for more)",
+                state.robots.names().join(", ")
+            ),
+        )
+    })
 }
 
 /// Opens the database read-only for a request.
@@ -261,10 +288,11 @@ pub async fn create(
 ) -> Result<Response, ApiError> {
     let (preset, overrides) = parse_create(&body)?;
     let executor = parse_executor(&body)?;
+    let robot = parse_robot(&state, &body)?;
     let id = blocking(move || {
         let config = StudyConfig::from_preset(preset, &overrides)?;
         let mut store = Store::open_writable(&state.db_path, false, StoreOptions::default())?;
-        let id = create_study(&mut store, &config)?;
+        let id = create_study(&mut store, &config, &robot)?;
         executor.save(&store, id)?;
         state.manager.enqueue(id)?;
         Ok(id)
