@@ -9,7 +9,8 @@
 //! - [`executor`]: where evaluations run (the local thread pool or Slurm job arrays).
 //! - [`runner`]: create, run and resume studies.
 //! - [`pruning`]: exact early stops of offspring flights that cannot survive selection.
-//! - [`report`]: fronts, summaries, export and flight logs.
+//! - [`report`]: fronts, the export of every evaluation, flight logs.
+//! - [`summary`]: the list item and detail of a study, as the CLI and the API print them.
 //! - [`persist`]: what the study needs from its database, over the plain [`records`]
 //!   (implemented by `jc-store`, which comes after this crate).
 
@@ -23,6 +24,7 @@ pub mod pruning;
 pub mod records;
 pub mod report;
 pub mod runner;
+pub mod summary;
 
 pub use config::{Overrides, Preset, StudyConfig};
 pub use designs::{DesignBasis, Representative};
