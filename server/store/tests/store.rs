@@ -119,15 +119,19 @@ fn a_version_2_database_migrates_its_studies_as_built_in_ones() {
     let (_dir, path, store, id) = fresh();
     drop(store);
     {
-        // Back to the version 2 shape: no robot column.
+        // Back to the version 2 shape: no robot column (version 3), no pruning columns (4).
         let raw = Connection::open(&path).unwrap();
         raw.execute_batch(
-            "ALTER TABLE studies DROP COLUMN robot_json; UPDATE schema_version SET version = 2;",
+            "ALTER TABLE studies DROP COLUMN robot_json;
+             ALTER TABLE evaluations DROP COLUMN pruned_mse_total_m2;
+             ALTER TABLE evaluations DROP COLUMN pruned_energy_j;
+             ALTER TABLE evaluations DROP COLUMN pruned_flown_s;
+             UPDATE schema_version SET version = 2;",
         )
         .unwrap();
     }
     let store = Store::open(&path).unwrap();
-    assert_eq!(store.schema_version().unwrap(), 3);
+    assert_eq!(store.schema_version().unwrap(), SCHEMA_VERSION);
     let study = store.study(id).unwrap();
     assert_eq!(study.robot_json, None, "NULL: the built-in robot");
     assert_eq!(study.name, "a");
