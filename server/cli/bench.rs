@@ -167,6 +167,7 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
         log_rate_hz: None,
         push: None,
         duration_s: None,
+        options: Default::default(),
     };
     if !a.json {
         println!(

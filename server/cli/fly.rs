@@ -9,6 +9,7 @@ use clap::Args;
 use jc_flight::evaluate::{QpBackend, fly_with};
 use jc_flight::flight::FlightSettings;
 use jc_flight::mpc::weights::{WEIGHT_NAMES, WeightMultipliers};
+use jc_flight::options::{FlightOptions, JetPlantKind, MpcModel};
 use jc_flight::trajectory::{BUILTIN_TRACKS, Track};
 use serde::Serialize;
 
@@ -33,6 +34,17 @@ pub struct FlyArgs {
     /// QP backend of the MPC: `fast` (structure-exploiting) or `clarabel` (reference).
     #[arg(long, default_value = "fast")]
     qp: QpBackend,
+    /// Plant jet: `polynomial` (the MPC's own model, exact feedback) or `lab-nn` (the lab's
+    /// network with its EKF; needs --jet-nn).
+    #[arg(long, default_value = "polynomial")]
+    jet_plant: JetPlantKind,
+    /// The lab's jet network checkpoint (PyTorch zip, e.g. model_7.pth) for `--jet-plant lab-nn`.
+    #[arg(long)]
+    jet_nn: Option<PathBuf>,
+    /// MPC prediction model: `attitude` (ours) or `lab` (frozen chest rotation, chest pose and
+    /// rate as measured).
+    #[arg(long, default_value = "attitude")]
+    mpc_model: MpcModel,
     /// Write the replay log (JSON, 50 Hz) to this file.
     #[arg(long)]
     log: Option<PathBuf>,
@@ -46,6 +58,7 @@ struct FlyOut {
     design: String,
     track: String,
     weights: BTreeMap<String, f64>,
+    options: FlightOptions,
     feasible: bool,
     failure_reason: Option<String>,
     mse_x_m2: Option<f64>,
@@ -100,6 +113,12 @@ pub fn run(args: FlyArgs) -> anyhow::Result<()> {
     let picked = pick(&args.source)?;
     let robot = picked.realise()?;
     let label = picked.label;
+    let options = FlightOptions {
+        jet_plant: args.jet_plant,
+        jet_nn: args.jet_nn.clone(),
+        mpc_model: args.mpc_model,
+    };
+    options.validate()?;
     let settings = FlightSettings {
         track,
         weights,
@@ -107,6 +126,7 @@ pub fn run(args: FlyArgs) -> anyhow::Result<()> {
         log_rate_hz: args.log.as_ref().map(|_| 50.0),
         push: None,
         duration_s: None,
+        options: options.clone(),
     };
     let result = fly_with(&robot, &settings, args.qp)?;
     if let (Some(path), Some(log)) = (&args.log, &result.log) {
@@ -124,6 +144,7 @@ pub fn run(args: FlyArgs) -> anyhow::Result<()> {
             .zip(weights.0)
             .map(|(n, v)| (n.to_string(), v))
             .collect(),
+        options,
         feasible: d.feasible,
         failure_reason: d.failure_reason.clone(),
         mse_x_m2: o.map(|o| o.mse_m2[0]),
@@ -140,7 +161,12 @@ pub fn run(args: FlyArgs) -> anyhow::Result<()> {
     if args.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
-        println!("design {} on track {}", out.design, out.track);
+        println!(
+            "design {} on track {} ({})",
+            out.design,
+            out.track,
+            out.options.label()
+        );
         println!(
             "feasible        {}{}",
             out.feasible,
@@ -158,6 +184,11 @@ pub fn run(args: FlyArgs) -> anyhow::Result<()> {
         );
         println!("MSE_total (m²)  {}", f(out.mse_total_m2));
         println!("energy (J)      {}", f(out.energy_j));
+        println!(
+            "  at 1 ms        {:.1} (0.1 s samples shifted by 0.05 s: {})",
+            d.energy_physics_rate_j,
+            f(d.energy_shifted_j)
+        );
         println!("max CoM error   {:.4} m", out.max_com_error_m);
         println!("QP failures     {} of {}", out.qp_failures, d.qp_solves);
         println!(

@@ -477,6 +477,7 @@ pub fn evaluate_one(
         log_rate_hz: None,
         push: None,
         duration_s: request.settings.duration_s,
+        options: Default::default(),
     };
     match fly_with(&robot, &settings, request.settings.qp) {
         Ok(flight) => {

@@ -10,14 +10,16 @@ use jc_model::Robot;
 use jc_model::kinematics::Posture;
 
 use crate::jets::{JetModel, JetState, NUM_JETS};
+use crate::lab_jet::LabJets;
 use crate::mpc::MpcError;
 use crate::mpc::controller::{Measurement, Mpc, MpcConfig, TickReport};
-use crate::mpc::model::NS;
+use crate::mpc::model::{MpcModel, NS};
+use crate::options::{FlightOptions, OptionsError};
 use crate::mpc::weights::WeightMultipliers;
 use crate::objectives::{
     OBJECTIVE_DT_S, ObjectiveAccumulator, ObjectiveSample, Objectives, thrust_power_w,
 };
-use crate::plant::{ARM_JOINTS, JetDrive, PHYSICS_DT_S, Plant, PlantError};
+use crate::plant::{ARM_JOINTS, JetDrive, JetPlant, PHYSICS_DT_S, Plant, PlantError};
 use crate::qp::{QpSolver, QpStatus};
 use crate::trajectory::Track;
 use crate::trim::{TrimError, solve_trim};
@@ -44,6 +46,8 @@ pub struct FlightSettings {
     pub push: Option<Push>,
     /// Flight duration (s); defaults to the track's end.
     pub duration_s: Option<f64>,
+    /// Plant jet and MPC prediction model.
+    pub options: FlightOptions,
 }
 
 /// Errors that prevent a flight from starting (a failed flight is a result, not an error).
@@ -55,6 +59,8 @@ pub enum FlightError {
     Plant(#[from] PlantError),
     #[error(transparent)]
     Mpc(#[from] MpcError),
+    #[error(transparent)]
+    Options(#[from] OptionsError),
     #[error("flight settings: {0}")]
     Settings(String),
 }
@@ -81,6 +87,14 @@ pub struct Diagnostics {
     pub physics_s: f64,
     pub linearisation_s: f64,
     pub qp_s: f64,
+    /// The energy integral ∫|P| dt at the physics rate (1 ms) instead of the objective's 0.1 s
+    /// samples (J).
+    #[serde(default)]
+    pub energy_physics_rate_j: f64,
+    /// The objective's E with its 0.1 s samples taken 0.05 s later (J): how much E depends on
+    /// the sampling phase.
+    #[serde(default)]
+    pub energy_shifted_j: Option<f64>,
 }
 
 /// One replay sample.
@@ -185,7 +199,16 @@ pub fn measure(
     plant: &mut Plant,
     thrusts_for_lambda: &[f64; NUM_JETS],
 ) -> Result<Measurement, PlantError> {
-    let m = plant.operating_point(thrusts_for_lambda)?;
+    measure_as(plant, MpcModel::Attitude, thrusts_for_lambda)
+}
+
+/// [`measure`] at the operating point of prediction model `kind`.
+pub fn measure_as(
+    plant: &mut Plant,
+    kind: MpcModel,
+    thrusts_for_lambda: &[f64; NUM_JETS],
+) -> Result<Measurement, PlantError> {
+    let m = plant.operating_point_as(kind, thrusts_for_lambda)?;
     Ok(Measurement {
         time_s: plant.time_s,
         com_m: m.com_m,
@@ -208,6 +231,7 @@ pub struct ClosedLoop<S: QpSolver> {
     lower: SVector<f64, NS>,
     upper: SVector<f64, NS>,
     steps_per_tick: usize,
+    mpc_model: MpcModel,
 }
 
 impl<S: QpSolver> ClosedLoop<S> {
@@ -219,13 +243,42 @@ impl<S: QpSolver> ClosedLoop<S> {
         mpc_period_s: f64,
         solver: S,
     ) -> Result<Self, FlightError> {
+        Self::with_options(
+            robot,
+            weights,
+            mpc_period_s,
+            &FlightOptions::default(),
+            solver,
+        )
+    }
+
+    /// [`Self::new`] with the plant jet and prediction model of `options` (reads the jet
+    /// network's checkpoint for `lab-nn`). With the network the start throttles are the ones
+    /// that hold the trim thrusts steady on the network, so the plant starts at rest; the MPC's
+    /// own model expects other thrusts from them and corrects from the first tick.
+    pub fn with_options(
+        robot: &Robot,
+        weights: WeightMultipliers,
+        mpc_period_s: f64,
+        options: &FlightOptions,
+        solver: S,
+    ) -> Result<Self, FlightError> {
+        let net = options.load_network()?;
         let (mut plant, trim_thrusts) = settled_plant(robot)?;
         let jet_model = JetModel::lab();
         let mut throttle = [0.0; NUM_JETS];
         for j in 0..NUM_JETS {
-            throttle[j] = jet_model
-                .steady_throttle_pct(trim_thrusts[j])
+            let held = match &net {
+                Some(net) => net.static_throttle(trim_thrusts[j]).map_err(|e| e.to_string()),
+                None => jet_model
+                    .steady_throttle_pct(trim_thrusts[j])
+                    .map_err(|e| e.to_string()),
+            };
+            throttle[j] = held
                 .map_err(|e| FlightError::Settings(format!("trim thrust of jet {j}: {e}")))?;
+        }
+        if let Some(net) = net {
+            plant.set_jet_plant(JetPlant::LabNn(Box::new(LabJets::new(net, trim_thrusts))));
         }
         plant.drive = JetDrive::Throttle(throttle);
         let mut lower = SVector::<f64, NS>::zeros();
@@ -245,8 +298,9 @@ impl<S: QpSolver> ClosedLoop<S> {
             weights,
             arm_lower_rad: lower,
             arm_upper_rad: upper,
+            model: options.mpc_model,
         };
-        let start = measure(&mut plant, &trim_thrusts)?;
+        let start = measure_as(&mut plant, options.mpc_model, &trim_thrusts)?;
         let arm_targets =
             SVector::<f64, NS>::from_fn(|c, _| plant.joint_targets[plant.arm_joint_indices()[c]]);
         let mpc = Mpc::new(config, solver, &start, arm_targets, throttle)?;
@@ -256,13 +310,14 @@ impl<S: QpSolver> ClosedLoop<S> {
             lower,
             upper,
             steps_per_tick: (mpc_period_s / PHYSICS_DT_S).round() as usize,
+            mpc_model: options.mpc_model,
         })
     }
 
     /// Measures the plant (Λ at the current thrusts).
     pub fn measure(&mut self) -> Result<Measurement, PlantError> {
         let thrusts = self.plant.thrusts_n();
-        measure(&mut self.plant, &thrusts)
+        measure_as(&mut self.plant, self.mpc_model, &thrusts)
     }
 
     /// Runs the MPC on `m` and hands its commands to the plant; also returns how many arm
@@ -298,7 +353,13 @@ pub fn fly<S: QpSolver>(
     solver: S,
 ) -> Result<FlightResult, FlightError> {
     let started = Instant::now();
-    let mut cl = ClosedLoop::new(robot, settings.weights, settings.mpc_period_s, solver)?;
+    let mut cl = ClosedLoop::with_options(
+        robot,
+        settings.weights,
+        settings.mpc_period_s,
+        &settings.options,
+        solver,
+    )?;
     let duration = settings.duration_s.unwrap_or(settings.track.end_time_s());
     if !(duration.is_finite() && duration > 0.0) {
         return Err(FlightError::Settings(format!(
@@ -317,6 +378,9 @@ pub fn fly<S: QpSolver>(
     });
 
     let mut acc = ObjectiveAccumulator::new();
+    // E with the sampling phase shifted by half an interval (diagnostic).
+    let mut acc_shifted = ObjectiveAccumulator::new();
+    let shifted_phase = objective_every / 2;
     let mut d = Diagnostics::default();
     let mut thrust_sum = 0.0;
     let mut thrust_samples = 0u64;
@@ -342,7 +406,8 @@ pub fn fly<S: QpSolver>(
             ));
             break;
         }
-        if tick % objective_every == 0 {
+        let phase = tick % objective_every;
+        if phase == 0 || phase == shifted_phase {
             let s = cl.plant.state()?;
             let power = thrust_power_w(
                 &thrusts,
@@ -359,7 +424,10 @@ pub fn fly<S: QpSolver>(
                 com_ref_m: com_ref.into(),
                 thrust_power_w: power,
             };
-            if acc.push(&sample).is_err() {
+            if phase != 0 {
+                // A bad shifted sample only loses the diagnostic.
+                let _ = acc_shifted.push(&sample);
+            } else if acc.push(&sample).is_err() {
                 failure = Some(format!(
                     "non-finite objective sample at t = {:.2} s",
                     m.time_s
@@ -443,6 +511,11 @@ pub fn fly<S: QpSolver>(
     d.physics_s = t_phys;
     d.linearisation_s = t_lin;
     d.qp_s = t_qp;
+    d.energy_physics_rate_j = cl.plant.thrust_energy_j;
+    d.energy_shifted_j = acc_shifted
+        .finish(OBJECTIVE_DT_S)
+        .ok()
+        .map(|o| o.energy_j);
     let objectives = acc.finish(OBJECTIVE_DT_S).ok();
     Ok(FlightResult {
         objectives,

@@ -1,8 +1,10 @@
 pub mod evaluate;
 pub mod flight;
 pub mod jets;
+pub mod lab_jet;
 pub mod mpc;
 pub mod objectives;
+pub mod options;
 pub mod plant;
 pub mod qp;
 pub mod qp_fast;

@@ -13,7 +13,9 @@ use jc_dynamics::{
 use jc_model::Robot;
 
 use crate::jets::{JetLinearisation, JetModel, JetState, NUM_JETS};
-use crate::mpc::model::{NS, NV, OperatingPoint};
+use crate::lab_jet::LabJets;
+use crate::mpc::model::{MpcModel, NS, NV, OperatingPoint};
+use crate::objectives::thrust_power_w;
 
 /// The 8 joints the MPC moves, in its input order.
 pub const ARM_JOINTS: [&str; NS] = [
@@ -48,6 +50,16 @@ pub enum JetDrive {
     FixedThrust([f64; NUM_JETS]),
 }
 
+/// The jet model the plant integrates under [`JetDrive::Throttle`].
+#[derive(Debug, Clone)]
+pub enum JetPlant {
+    /// The polynomial model; the plant's jet state is the model's state.
+    Polynomial(JetModel),
+    /// The lab's network with its EKF; the plant's jet state (applied force, measured thrust)
+    /// is the filter's estimate.
+    LabNn(Box<LabJets>),
+}
+
 /// Errors building or running the plant.
 #[derive(Debug, thiserror::Error)]
 pub enum PlantError {
@@ -72,7 +84,10 @@ pub struct Plant {
     pub drive: JetDrive,
     /// An extra force on the base frame's origin, world axes (pushes in tests).
     pub push_force_world: Vector3<f64>,
-    jet_model: JetModel,
+    /// ∫|P| dt of the thrust power (the objective's P) at the physics rate (J), a diagnostic
+    /// next to the objective's 0.1 s samples.
+    pub thrust_energy_j: f64,
+    jet_plant: JetPlant,
     kp: DVector<f64>,
     kv: DVector<f64>,
     damping: DVector<f64>,
@@ -176,7 +191,8 @@ impl Plant {
                 jets[3].thrust_n,
             ]),
             push_force_world: Vector3::zeros(),
-            jet_model: JetModel::lab(),
+            thrust_energy_j: 0.0,
+            jet_plant: JetPlant::Polynomial(JetModel::lab()),
             tau: DVector::zeros(nv),
             armature: DVector::zeros(n),
             q_lin: q.clone(),
@@ -199,6 +215,20 @@ impl Plant {
             model,
             data,
         })
+    }
+
+    /// Replaces the plant's jet model; a [`JetPlant::LabNn`] takes over the current thrusts as
+    /// its estimates.
+    pub fn set_jet_plant(&mut self, jet_plant: JetPlant) {
+        if let JetPlant::LabNn(lab) = &jet_plant {
+            self.jets = lab.estimates();
+        }
+        self.jet_plant = jet_plant;
+    }
+
+    /// The plant's jet model.
+    pub fn jet_plant(&self) -> &JetPlant {
+        &self.jet_plant
     }
 
     /// Configuration indices of the MPC's arm joints.
@@ -225,7 +255,17 @@ impl Plant {
     pub fn step(&mut self) -> Result<(), PlantError> {
         let dt = PHYSICS_DT_S;
         match self.drive {
-            JetDrive::Throttle(u) => self.jet_model.step_all(&mut self.jets, &u, dt),
+            JetDrive::Throttle(u) => match &mut self.jet_plant {
+                JetPlant::Polynomial(m) => m.step_all(&mut self.jets, &u, dt),
+                JetPlant::LabNn(lab) => {
+                    lab.step(&u, dt);
+                    // The estimate is applied as the force, within the actuator's range.
+                    for (j, e) in self.jets.iter_mut().zip(lab.estimates()) {
+                        j.thrust_n = e.thrust_n.clamp(0.0, 250.0);
+                        j.rate_n_per_s = e.rate_n_per_s;
+                    }
+                }
+            },
             JetDrive::FixedThrust(t) => {
                 for (j, &t) in self.jets.iter_mut().zip(&t) {
                     j.thrust_n = t.clamp(0.0, 250.0);
@@ -267,6 +307,8 @@ impl Plant {
             Some(&self.fext),
             self.armature.as_slice(),
         )?;
+        // ABA left the kinematics and velocities of the start of the step in `data`.
+        self.thrust_energy_j += self.thrust_power_w()?.abs() * dt;
         // Semi-implicit Euler: velocity first, then the configuration with the new velocity.
         self.v.axpy(dt, &self.data.ddq, 1.0);
         self.model
@@ -279,6 +321,34 @@ impl Plant {
             self.servo_deflection[k] += blend * (deflection - self.servo_deflection[k]);
         }
         Ok(())
+    }
+
+    /// Thrust power P (W, as the objective defines it) at the kinematics and velocities last
+    /// computed in `data`.
+    fn thrust_power_w(&self) -> Result<f64, PlantError> {
+        let base = frame_placement(&self.model, &self.data, self.base_frame)?;
+        let twist = frame_velocity(
+            &self.model,
+            &self.data,
+            self.base_frame,
+            ReferenceFrame::LocalWorldAligned,
+        )?;
+        let mut positions = [Vector3::zeros(); NUM_JETS];
+        let mut axes = [Vector3::zeros(); NUM_JETS];
+        for (k, &f) in self.jet_frames.iter().enumerate() {
+            let p = frame_placement(&self.model, &self.data, f)?;
+            positions[k] = p.translation;
+            axes[k] = -p.rotation.column(2).into_owned();
+        }
+        Ok(thrust_power_w(
+            &self.thrusts_n(),
+            &positions,
+            &axes,
+            &base.translation,
+            &twist.fixed_rows::<3>(0).into_owned(),
+            &twist.fixed_rows::<3>(3).into_owned(),
+        )
+        .unwrap_or(f64::NAN))
     }
 
     /// Replaces the external forces by the jets' thrusts, each along its frame's −z.
@@ -382,41 +452,80 @@ impl Plant {
         &mut self,
         thrust_for_lambda: &[f64; NUM_JETS],
     ) -> Result<OperatingMeasurement, PlantError> {
+        self.operating_point_as(MpcModel::Attitude, thrust_for_lambda)
+    }
+
+    /// The operating point of a prediction model: [`MpcModel::Attitude`] is
+    /// [`Self::operating_point`]; [`MpcModel::Lab`] is the lab's (§1.2): everything evaluated on
+    /// the measured configuration, B the chest itself, R its rotation, ω its measured angular
+    /// rate and φ its attitude.
+    pub fn operating_point_as(
+        &mut self,
+        kind: MpcModel,
+        thrust_for_lambda: &[f64; NUM_JETS],
+    ) -> Result<OperatingMeasurement, PlantError> {
+        let lab = kind == MpcModel::Lab;
         let (q, v) = (self.q.as_slice(), self.v.as_slice());
+        let mut chest_omega_body = Vector3::zeros();
+        if lab {
+            // The gyro: the chest's angular velocity in its own axes.
+            forward_kinematics(&self.model, &mut self.data, q, Some(v))?;
+            let twist = frame_velocity(
+                &self.model,
+                &self.data,
+                self.base_frame,
+                ReferenceFrame::Local,
+            )?;
+            chest_omega_body = twist.fixed_rows::<3>(3).into_owned();
+        }
         centroidal_momentum(&self.model, &mut self.data, q, v)?;
         let measured_com = self.data.com;
         let h = self.data.centroidal_momentum;
         // Locked-body attitude of the measured configuration.
         centroidal_momentum_matrix(&self.model, &mut self.data, q)?;
         let chest_rot = frame_placement(&self.model, &self.data, self.base_frame)?.rotation;
-        let turn = self.locked_body_turn(false)?;
-        let locked_rot = nalgebra::Rotation3::new(-turn).into_inner() * chest_rot;
+        let locked_rot = if lab {
+            chest_rot
+        } else {
+            let turn = self.locked_body_turn(false)?;
+            nalgebra::Rotation3::new(-turn).into_inner() * chest_rot
+        };
         let mut arms = SVector::<f64, NS>::zeros();
         for (c, &k) in self.arm_joints.iter().enumerate() {
             arms[c] = self.q[JOINT_Q_OFFSET + k];
         }
         self.q_lin.copy_from(&self.q);
-        for k in 0..self.model.n_joints {
-            let target = self.joint_targets[k].clamp(self.lower[k], self.upper[k]);
-            self.q_lin[JOINT_Q_OFFSET + k] = target + self.servo_deflection[k];
+        if !lab {
+            for k in 0..self.model.n_joints {
+                let target = self.joint_targets[k].clamp(self.lower[k], self.upper[k]);
+                self.q_lin[JOINT_Q_OFFSET + k] = target + self.servo_deflection[k];
+            }
         }
         let q = self.q_lin.as_slice();
         // Each algorithm refreshes the kinematics and marks other results stale: keep this order.
         centroidal_momentum_matrix(&self.model, &mut self.data, q)?;
         com_jacobian(&self.model, &mut self.data, q)?;
         let lin_chest_rot = frame_placement(&self.model, &self.data, self.base_frame)?.rotation;
-        let lin_turn = self.locked_body_turn(true)?;
-        // The rigid robot turned as a whole so that its locked attitude is the measured one;
-        // body-axes quantities of the rigid robot are invariant under that turn.
-        let lin_locked_rot = nalgebra::Rotation3::new(-lin_turn).into_inner() * lin_chest_rot;
-        let rot = locked_rot * lin_locked_rot.transpose() * lin_chest_rot;
+        let rot = if lab {
+            lin_chest_rot
+        } else {
+            let lin_turn = self.locked_body_turn(true)?;
+            // The rigid robot turned as a whole so that its locked attitude is the measured one;
+            // body-axes quantities of the rigid robot are invariant under that turn.
+            let lin_locked_rot = nalgebra::Rotation3::new(-lin_turn).into_inner() * lin_chest_rot;
+            locked_rot * lin_locked_rot.transpose() * lin_chest_rot
+        };
         let rt = rot.transpose();
         let lrt = lin_chest_rot.transpose();
         let com = self.data.com;
         let lin_body = rt * h.fixed_rows::<3>(0);
         let ang_body = rt * h.fixed_rows::<3>(3);
         let inertia_body = lrt * self.data.centroidal_inertia * lin_chest_rot;
-        let omega_body = inertia_body.try_inverse().unwrap_or_else(Matrix3::zeros) * ang_body;
+        let omega_body = if lab {
+            chest_omega_body
+        } else {
+            inertia_body.try_inverse().unwrap_or_else(Matrix3::zeros) * ang_body
+        };
         let mut thrust_map = SMatrix::<f64, 6, NV>::zeros();
         let mut joint_map = SMatrix::<f64, 6, NS>::zeros();
         for (i, &f) in self.jet_frames.iter().enumerate() {

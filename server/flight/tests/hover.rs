@@ -16,6 +16,7 @@ fn mpc_hover_holds_the_com_within_millimetres() {
         log_rate_hz: None,
         push: None,
         duration_s: None,
+        options: Default::default(),
     };
     let r = fly(
         &robot,

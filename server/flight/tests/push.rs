@@ -19,6 +19,7 @@ fn lateral_push_during_hover_is_rejected() {
         push: Some(Push {
             start_s: start,
             duration_s: duration,
+            options: Default::default(),
             force_world_n: [0.0, 20.0, 0.0],
         }),
         duration_s: None,

@@ -73,6 +73,7 @@ fn settings(track: Track, weights: WeightMultipliers, duration_s: f64) -> Flight
         log_rate_hz: None,
         push: None,
         duration_s: Some(duration_s),
+        options: Default::default(),
     }
 }
 

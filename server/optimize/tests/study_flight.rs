@@ -69,6 +69,7 @@ fn a_good_flight_gives_fly_with_objectives() {
         log_rate_hz: None,
         push: None,
         duration_s: None,
+        options: Default::default(),
     };
     let direct = fly_with(&robot, &settings, QpBackend::default()).unwrap();
     assert!(

@@ -6,7 +6,9 @@ use nalgebra::{SVector, Vector3};
 use crate::jets::{JetModel, JetState, NUM_JETS};
 use crate::mpc::MpcError;
 use crate::mpc::grid::{Grid, KNOTS};
-use crate::mpc::model::{ContinuousModel, NS, NV, OperatingPoint, StateVector, idx, linearise};
+use crate::mpc::model::{
+    ContinuousModel, MpcModel, NS, NV, OperatingPoint, StateVector, idx, linearise_as,
+};
 use crate::mpc::problem::{MpcQp, TickData, ds_offset, v_offset, x_offset};
 use crate::mpc::weights::{WeightMultipliers, Weights};
 use crate::qp::{QpSolver, QpStatus};
@@ -54,6 +56,8 @@ pub struct MpcConfig {
     /// Lower/upper limits of the 8 arm joints (rad).
     pub arm_lower_rad: SVector<f64, NS>,
     pub arm_upper_rad: SVector<f64, NS>,
+    /// Prediction model.
+    pub model: MpcModel,
 }
 
 /// The controller state carried across ticks.
@@ -187,7 +191,14 @@ impl<S: QpSolver> Mpc<S> {
         x0.fixed_rows_mut::<3>(idx::RPY_ERR)
             .copy_from(&(rpy_unwrapped - self.rpy_ref));
         x0[idx::ALPHA_G] = m.alpha_g;
-        linearise(&op, &self.x0, &com_ref_now, &self.rpy_ref, &mut self.model);
+        linearise_as(
+            self.config.model,
+            &op,
+            &self.x0,
+            &com_ref_now,
+            &self.rpy_ref,
+            &mut self.model,
+        );
 
         // References sampled at each knot's absolute time.
         let rt = op.rotation.transpose();

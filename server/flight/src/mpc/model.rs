@@ -4,6 +4,49 @@
 
 use crate::jets::JetLinearisation;
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// Which prediction model the MPC uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MpcModel {
+    /// The project's: linearised on the rigid robot at its commanded posture turned to the
+    /// measured locked-body attitude, with the first-order attitude terms in gravity and
+    /// momentum direction (README "Flight model choices").
+    #[default]
+    Attitude,
+    /// The lab's: chest rotation frozen over the horizon (no attitude terms), linearised at the
+    /// chest's measured pose and angular rate on the measured configuration.
+    Lab,
+}
+
+impl MpcModel {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Attitude => "attitude",
+            Self::Lab => "lab",
+        }
+    }
+}
+
+impl std::fmt::Display for MpcModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for MpcModel {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "attitude" => Ok(Self::Attitude),
+            "lab" => Ok(Self::Lab),
+            other => Err(format!(
+                "unknown MPC model '{other}' (expected: attitude, lab)"
+            )),
+        }
+    }
+}
 
 /// State size: CoM (3), linear momentum (3), rpy (3), angular momentum (3), thrusts (4),
 /// thrust rates (4), CoM error integral (3), rpy error integral (3), gravity scale α_g (1).
@@ -98,6 +141,19 @@ pub fn linearise(
     rpy_ref: &Vector3<f64>,
     out: &mut ContinuousModel,
 ) {
+    linearise_as(MpcModel::Attitude, op, x0, com_ref_now, rpy_ref, out);
+}
+
+/// [`linearise`] for a chosen prediction model: [`MpcModel::Lab`] leaves the attitude terms out
+/// (R frozen over the horizon, as the lab's model).
+pub fn linearise_as(
+    kind: MpcModel,
+    op: &OperatingPoint,
+    x0: &StateVector,
+    com_ref_now: &Vector3<f64>,
+    rpy_ref: &Vector3<f64>,
+    out: &mut ContinuousModel,
+) {
     use idx::*;
     out.a.fill(0.0);
     out.b_joint.fill(0.0);
@@ -144,27 +200,29 @@ pub fn linearise(
     // MPC believes a tilt costs nothing but W_φ, trades attitude for height, and the tilted
     // ≈ 650 N of thrust (≈ 11 N per degree) then drives the slow x–z oscillation that the lab's
     // weights cannot damp on this plant. Expanded about x0, so the affine term cancels it there.
-    let rpy0 = Vector3::from(x0.fixed_rows::<3>(RPY));
-    let l0 = Vector3::from(x0.fixed_rows::<3>(LIN_MOM));
-    // φ is the locked body's attitude, R the chest's: rpy rates → locked-body rates (W) → chest
-    // axes (Cᵀ, C = R_lockedᵀ R).
-    let locked = nalgebra::Rotation3::from_euler_angles(op.rpy.x, op.rpy.y, op.rpy.z).into_inner();
-    let w = op.rotation.transpose() * locked * body_rate_from_rpy_rate(&op.rpy);
-    let gravity_turn =
-        jc_dynamics::spatial::skew(&(op.rotation.transpose() * op.gravity)) * w * (m * x0[ALPHA_G]);
-    let momentum_turn = -(op.rotation * jc_dynamics::spatial::skew(&l0) * w) / m;
-    out.a
-        .fixed_view_mut::<3, 3>(LIN_MOM, RPY)
-        .copy_from(&gravity_turn);
-    out.a
-        .fixed_view_mut::<3, 3>(COM, RPY)
-        .copy_from(&momentum_turn);
-    out.c
-        .fixed_rows_mut::<3>(LIN_MOM)
-        .copy_from(&(-(gravity_turn * rpy0)));
-    out.c
-        .fixed_rows_mut::<3>(COM)
-        .copy_from(&(-(momentum_turn * rpy0)));
+    if kind == MpcModel::Attitude {
+        let rpy0 = Vector3::from(x0.fixed_rows::<3>(RPY));
+        let l0 = Vector3::from(x0.fixed_rows::<3>(LIN_MOM));
+        // φ is the locked body's attitude, R the chest's: rpy rates → locked-body rates (W) → chest
+        // axes (Cᵀ, C = R_lockedᵀ R).
+        let locked = nalgebra::Rotation3::from_euler_angles(op.rpy.x, op.rpy.y, op.rpy.z).into_inner();
+        let w = op.rotation.transpose() * locked * body_rate_from_rpy_rate(&op.rpy);
+        let gravity_turn =
+            jc_dynamics::spatial::skew(&(op.rotation.transpose() * op.gravity)) * w * (m * x0[ALPHA_G]);
+        let momentum_turn = -(op.rotation * jc_dynamics::spatial::skew(&l0) * w) / m;
+        out.a
+            .fixed_view_mut::<3, 3>(LIN_MOM, RPY)
+            .copy_from(&gravity_turn);
+        out.a
+            .fixed_view_mut::<3, 3>(COM, RPY)
+            .copy_from(&momentum_turn);
+        out.c
+            .fixed_rows_mut::<3>(LIN_MOM)
+            .copy_from(&(-(gravity_turn * rpy0)));
+        out.c
+            .fixed_rows_mut::<3>(COM)
+            .copy_from(&(-(momentum_turn * rpy0)));
+    }
     // Thrust dynamics, per jet.
     for (i, jet) in op.jets.iter().enumerate() {
         out.a[(THRUST + i, THRUST_RATE + i)] = 1.0;
@@ -250,6 +308,27 @@ mod tests {
         // The attitude block is not empty: a 1 mrad pitch turns ≈ 0.65 N of gravity into body x.
         let tilt = model.a[(idx::LIN_MOM, idx::RPY + 1)] * 1e-3;
         assert!((tilt.abs() - 0.647).abs() < 0.05, "{tilt}");
+    }
+
+    #[test]
+    fn lab_model_is_the_attitude_model_without_its_attitude_terms() {
+        let rpy0 = Vector3::new(0.1, 0.3, -0.8);
+        let op = tilted_point(rpy0);
+        let mut x0 = StateVector::zeros();
+        x0.fixed_rows_mut::<3>(idx::RPY).copy_from(&rpy0);
+        x0.fixed_rows_mut::<3>(idx::LIN_MOM)
+            .copy_from(&Vector3::new(20.0, -5.0, 8.0));
+        x0[idx::ALPHA_G] = 1.0;
+        let (mut lab, mut att) = (ContinuousModel::zeros(), ContinuousModel::zeros());
+        linearise_as(MpcModel::Lab, &op, &x0, &Vector3::zeros(), &rpy0, &mut lab);
+        linearise(&op, &x0, &Vector3::zeros(), &rpy0, &mut att);
+        for row in [idx::LIN_MOM, idx::COM] {
+            assert_eq!(lab.a.fixed_view::<3, 3>(row, idx::RPY).norm(), 0.0);
+            assert!(att.a.fixed_view::<3, 3>(row, idx::RPY).norm() > 1e-3);
+            att.a.fixed_view_mut::<3, 3>(row, idx::RPY).fill(0.0);
+            att.c.fixed_rows_mut::<3>(row).fill(0.0);
+        }
+        assert_eq!(lab, att);
     }
 
     #[test]

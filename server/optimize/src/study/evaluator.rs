@@ -129,6 +129,7 @@ impl FlightEvaluator {
             log_rate_hz,
             push: None,
             duration_s: None,
+            options: Default::default(),
         }
     }
 }
