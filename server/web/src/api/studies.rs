@@ -6,12 +6,12 @@ use axum::Json;
 use axum::extract::{Path, State};
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use jc_flight::evaluate::QpBackend;
+use jc_flight::qp::QpBackend;
 use jc_flight::trajectory::BUILTIN_TRACKS;
 use jc_model::DesignParams;
-use jc_optimize::study::runner::{representatives, study_config};
-use jc_optimize::study::{Overrides, Preset, StudyConfig, create_study};
 use jc_store::{Store, StoreOptions, StudyRow, StudyState};
+use jc_study::runner::{representatives, study_config};
+use jc_study::{Overrides, Preset, StudyConfig, create_study};
 use serde::Serialize;
 use serde_json::{Map, Value};
 
