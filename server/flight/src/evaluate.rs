@@ -25,7 +25,9 @@
 //!   the batch file's folder), `{"file": "…"}`, or a track spec inline (`{"name": …,
 //!   "waypoints": […]}`, the track file format).
 //! - `settings` (optional): `mpc_period_ms` (5; must divide 100 ms), `qp` (`fast` or
-//!   `clarabel`), `duration_s` (default: the track's end).
+//!   `clarabel`), `duration_s` (default: the track's end), `jet_plant` (`polynomial` or
+//!   `lab-nn`), `jet_nn` (the lab's network checkpoint for `lab-nn`; relative to the batch
+//!   file's folder), `mpc_model` (`attitude` or `lab`); see [`crate::options`].
 //!
 //! # Results (JSON)
 //!
@@ -47,6 +49,7 @@ use jc_model::{DesignParams, Robot};
 use crate::flight::{Diagnostics, FlightSettings};
 use crate::mpc::weights::{WEIGHT_NAMES, WeightMultipliers};
 use crate::objectives::Objectives;
+use crate::options::{FlightOptions, JetPlantKind, MpcModel};
 use crate::qp::{QpBackend, fly_with};
 use crate::trajectory::{BUILTIN_TRACKS, Track, TrackSpec};
 
@@ -75,13 +78,29 @@ pub enum TrackSource {
 }
 
 /// Controller and simulation settings of a request.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct EvaluationSettings {
     pub mpc_period_ms: f64,
     pub qp: QpBackend,
     /// Flight duration (s); `None` flies the whole track.
     pub duration_s: Option<f64>,
+    pub jet_plant: JetPlantKind,
+    /// The jet network checkpoint of `lab-nn` (made absolute against the batch file's folder).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub jet_nn: Option<PathBuf>,
+    pub mpc_model: MpcModel,
+}
+
+impl EvaluationSettings {
+    /// The flight's model options.
+    pub fn flight_options(&self) -> FlightOptions {
+        FlightOptions {
+            jet_plant: self.jet_plant,
+            jet_nn: self.jet_nn.clone(),
+            mpc_model: self.mpc_model,
+        }
+    }
 }
 
 impl Default for EvaluationSettings {
@@ -90,6 +109,9 @@ impl Default for EvaluationSettings {
             mpc_period_ms: 5.0,
             qp: QpBackend::Fast,
             duration_s: None,
+            jet_plant: JetPlantKind::default(),
+            jet_nn: None,
+            mpc_model: MpcModel::default(),
         }
     }
 }
@@ -262,10 +284,20 @@ fn prepare(
         .remove("track")
         .ok_or_else(|| err("track", "missing".into()))?;
     let track = track_of(track, base_dir).map_err(|m| err("track", m))?;
-    let settings: EvaluationSettings = match fields.remove("settings") {
+    let mut settings: EvaluationSettings = match fields.remove("settings") {
         None | Some(Value::Null) => EvaluationSettings::default(),
         Some(v) => serde_json::from_value(v).map_err(|e| err("settings", e.to_string()))?,
     };
+    if let Some(p) = settings.jet_nn.as_mut()
+        && p.is_relative()
+    {
+        *p = base_dir.join(&*p);
+    }
+    // Read the network now, so a bad checkpoint fails the batch before any flight.
+    settings
+        .flight_options()
+        .load_network()
+        .map_err(|e| err("settings", e.to_string()))?;
     crate::mpc::grid::Grid::new(settings.mpc_period_ms / 1000.0)
         .map_err(|e| err("settings", format!("mpc_period_ms: {e}")))?;
     if let Some(d) = settings.duration_s
@@ -401,7 +433,7 @@ pub fn evaluate_one(
             .map(|(n, v)| (n.to_string(), v))
             .collect(),
         track: request.track.name().to_string(),
-        settings: request.settings,
+        settings: request.settings.clone(),
         objectives: None,
         diagnostics: None,
         error: None,
@@ -420,7 +452,7 @@ pub fn evaluate_one(
         log_rate_hz: None,
         push: None,
         duration_s: request.settings.duration_s,
-        options: Default::default(),
+        options: request.settings.flight_options(),
     };
     match fly_with(&robot, &settings, request.settings.qp) {
         Ok(flight) => {

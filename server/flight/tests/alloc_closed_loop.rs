@@ -56,3 +56,38 @@ fn closed_loop_tick_with_the_fast_backend_allocates_nothing() {
     // 300 ticks = 1.5 s of flight, 15 of them throttle ticks.
     assert_eq!(allocs, 0, "allocations in 300 closed-loop ticks");
 }
+
+#[test]
+fn closed_loop_tick_on_the_lab_jet_with_the_lab_prediction_allocates_nothing() {
+    use jc_flight::options::{FlightOptions, JetPlantKind, MpcModel};
+    let robot = jc_model::builtin::ironcub_mk3();
+    let track = Track::builtin("short").unwrap();
+    let options = FlightOptions {
+        jet_plant: JetPlantKind::LabNn,
+        jet_nn: Some(
+            std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+                .join("../../../shared/reference/lab-jet-nn/model_7.pth"),
+        ),
+        mpc_model: MpcModel::Lab,
+    };
+    let mut cl = ClosedLoop::with_options(
+        &robot,
+        WeightMultipliers::default(),
+        0.005,
+        &options,
+        FastQp::default(),
+    )
+    .unwrap();
+    for k in 0..41 {
+        assert_eq!(tick(&mut cl, &track, k), QpStatus::Solved);
+    }
+    let mut statuses = Vec::with_capacity(300);
+    let allocs = allocations_in(|| {
+        for k in 41..341 {
+            statuses.push(tick(&mut cl, &track, k));
+        }
+    });
+    assert!(statuses.iter().all(|s| *s == QpStatus::Solved));
+    // Network, EKF and the lab's operating point (gyro read-out) included.
+    assert_eq!(allocs, 0, "allocations in 300 closed-loop ticks");
+}

@@ -9,7 +9,7 @@ use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use jc_flight::evaluate::{QpBackend, fly_with};
+use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::flight::FlightSettings;
 use jc_flight::jets::JetModel;
 use jc_flight::lab_jet::LabJets;
@@ -106,8 +106,11 @@ fn static_map_matches_the_reference_note() {
         eprintln!("{u:5.1} % → {got:.3} N (note {t} N)");
         assert!((got - t).abs() <= 0.05, "{u} %: {got} N vs {t} N");
         assert!(net.rate_n_per_s(got, u).abs() < 1e-6);
-        let back = net.static_throttle(got).unwrap();
-        assert!((back - u).abs() < 1e-6 || u == 0.0 || u == 100.0, "{back} vs {u}");
+        if u > 0.0 && u < 100.0 {
+            // The inverse (used for the trim throttles), inside the range.
+            let back = net.static_throttle(got).unwrap();
+            assert!((back - u).abs() < 1e-6, "{back} vs {u}");
+        }
     }
     // The normalisation constants of the checkpoint's metadata.
     assert!((net.thrust_mean_n - 106.45674).abs() < 1e-5);
@@ -142,7 +145,7 @@ fn rewritten(dir: &Path, name: &str, edit: impl Fn(&str, Vec<u8>) -> Vec<u8>) ->
         .compression_method(zip::CompressionMethod::Stored);
     for i in 0..zin.len() {
         let mut e = zin.by_index(i).unwrap();
-        let entry = e.name().to_string();
+        let entry = e.name().unwrap().to_string();
         let mut bytes = Vec::new();
         e.read_to_end(&mut bytes).unwrap();
         zout.start_file(entry.as_str(), opts).unwrap();
@@ -268,11 +271,11 @@ fn lab_nn_plant_hovers() {
     assert_eq!(d.qp_failures, 0);
     // The plant starts at rest on the network (trim throttles from its static map), but the
     // MPC's polynomial model expects other thrusts from those throttles, so it corrects and
-    // the CoM moves a little. Bound: see the measured value printed above.
+    // the CoM moves a little: measured 35.4 mm over 5 s (the polynomial plant holds 0.3 µm).
     assert!(d.max_com_error_m < HOVER_BOUND_M, "max CoM error {}", d.max_com_error_m);
 }
 
-/// Bound on the lab-nn hover's CoM error (m).
+/// Bound on the lab-nn hover's CoM error (m), measured 0.0354.
 const HOVER_BOUND_M: f64 = 0.05;
 
 #[test]
@@ -306,5 +309,5 @@ fn lab_nn_plant_flies_the_first_30_s_of_gates() {
     assert!(d.max_com_error_m < GATES_BOUND_M, "max CoM error {}", d.max_com_error_m);
 }
 
-/// Bound on the lab-nn 30 s gates CoM error (m).
-const GATES_BOUND_M: f64 = 0.5;
+/// Bound on the lab-nn 30 s gates CoM error (m): measured 0.262 (polynomial plant: 0.289).
+const GATES_BOUND_M: f64 = 0.35;

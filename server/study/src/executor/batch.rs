@@ -48,6 +48,7 @@ impl BatchSpec {
                 mpc_period_ms,
                 qp: config.qp_backend,
                 duration_s: None,
+                ..Default::default()
             },
         };
         // The worker rebuilds the track from its JSON spec: it must be the study's track.
@@ -77,7 +78,7 @@ impl BatchSpec {
             },
             weights: weights_by_name(&candidate.weights.0),
             track: TrackSource::Inline(self.track.clone()),
-            settings: self.settings,
+            settings: self.settings.clone(),
         }
     }
 
