@@ -19,10 +19,10 @@ fn lateral_push_during_hover_is_rejected() {
         push: Some(Push {
             start_s: start,
             duration_s: duration,
-            options: Default::default(),
             force_world_n: [0.0, 20.0, 0.0],
         }),
         duration_s: None,
+        options: Default::default(),
     };
     let r = fly_with(&robot, &settings, QpBackend::Clarabel).unwrap();
     let d = &r.diagnostics;
