@@ -91,6 +91,16 @@ struct RunArgs {
     /// QP backend of the MPC [default: the library's default].
     #[arg(long)]
     qp: Option<QpBackend>,
+    /// Plant jet: `polynomial` or `lab-nn` (needs --jet-nn) [default: polynomial].
+    #[arg(long)]
+    jet_plant: Option<jc_flight::options::JetPlantKind>,
+    /// The lab's jet network checkpoint for `--jet-plant lab-nn` (stored with the study as an
+    /// absolute path).
+    #[arg(long)]
+    jet_nn: Option<std::path::PathBuf>,
+    /// MPC prediction model: `attitude` or `lab` [default: attitude].
+    #[arg(long)]
+    mpc_model: Option<jc_flight::options::MpcModel>,
     /// Study name [default: "<preset> seed <seed> on <track>"].
     #[arg(long)]
     name: Option<String>,
@@ -287,6 +297,25 @@ fn run_new(a: RunArgs) -> anyhow::Result<()> {
         seed: a.seed,
         mpc_period_s: a.mpc_period_ms.map(|ms| ms / 1000.0),
         qp_backend: a.qp,
+        flight_options: if a.jet_plant.is_some() || a.jet_nn.is_some() || a.mpc_model.is_some() {
+            let jet_nn = match a.jet_nn {
+                Some(p) => Some(
+                    std::path::absolute(&p)
+                        .with_context(|| format!("--jet-nn {}", p.display()))?,
+                ),
+                None => None,
+            };
+            let options = jc_flight::options::FlightOptions {
+                jet_plant: a.jet_plant.unwrap_or_default(),
+                jet_nn,
+                mpc_model: a.mpc_model.unwrap_or_default(),
+            };
+            // Fail now on a bad checkpoint rather than in the first flight.
+            options.load_network()?;
+            Some(options)
+        } else {
+            None
+        },
     };
     let config = StudyConfig::from_preset(preset, &overrides)?;
     let executor = a.executor.settings()?;

@@ -6,6 +6,7 @@ use std::path::Path;
 use std::str::FromStr;
 
 use jc_design::{ClusterSettings, DoeSettings};
+use jc_flight::options::FlightOptions;
 use jc_flight::qp::QpBackend;
 use jc_flight::mpc::grid::Grid;
 use jc_flight::plant::PHYSICS_DT_S;
@@ -113,6 +114,8 @@ pub struct Overrides {
     pub seed: Option<u64>,
     pub mpc_period_s: Option<f64>,
     pub qp_backend: Option<QpBackend>,
+    /// Plant jet and MPC prediction model.
+    pub flight_options: Option<FlightOptions>,
 }
 
 /// How the 9 genes map onto a candidate.
@@ -152,6 +155,10 @@ pub struct StudyConfig {
     pub track: Track,
     pub mpc_period_s: f64,
     pub qp_backend: QpBackend,
+    /// Plant jet and MPC prediction model every flight of the study (and its replays) uses;
+    /// studies stored before the option existed read back as the defaults they were flown with.
+    #[serde(default)]
+    pub flight_options: FlightOptions,
     pub search: SearchSettings,
     pub nsga2: Nsga2Settings,
     /// See [`REFERENCE_SCALE`].
@@ -218,6 +225,7 @@ impl StudyConfig {
             track,
             mpc_period_s,
             qp_backend: overrides.qp_backend.unwrap_or_default(),
+            flight_options: overrides.flight_options.clone().unwrap_or_default(),
             search: SearchSettings::default(),
             nsga2: Nsga2Settings {
                 population_size: population,
@@ -242,6 +250,9 @@ impl StudyConfig {
             self.doe.count,
         )?;
         check_mpc_period(self.mpc_period_s)?;
+        self.flight_options
+            .validate()
+            .map_err(|e| setting("flight_options", self.flight_options.label(), e.to_string()))?;
         if self.base_model != BASE_MODEL {
             return Err(setting(
                 "base_model",

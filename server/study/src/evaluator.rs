@@ -92,6 +92,7 @@ pub struct FlightEvaluator {
     track: Track,
     mpc_period_s: f64,
     backend: QpBackend,
+    options: jc_flight::options::FlightOptions,
 }
 
 impl FlightEvaluator {
@@ -103,6 +104,7 @@ impl FlightEvaluator {
             track: config.track.clone(),
             mpc_period_s: config.mpc_period_s,
             backend: config.qp_backend,
+            options: config.flight_options.clone(),
         })
     }
 
@@ -129,7 +131,7 @@ impl FlightEvaluator {
             log_rate_hz,
             push: None,
             duration_s: None,
-            options: Default::default(),
+            options: self.options.clone(),
         }
     }
 }

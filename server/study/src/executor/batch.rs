@@ -48,7 +48,9 @@ impl BatchSpec {
                 mpc_period_ms,
                 qp: config.qp_backend,
                 duration_s: None,
-                ..Default::default()
+                jet_plant: config.flight_options.jet_plant,
+                jet_nn: config.flight_options.jet_nn.clone(),
+                mpc_model: config.flight_options.mpc_model,
             },
         };
         // The worker rebuilds the track from its JSON spec: it must be the study's track.

@@ -375,6 +375,7 @@ pub fn parse_create(body: &Map<String, Value>) -> Result<(Preset, Overrides), Ap
         seed,
         mpc_period_s,
         qp_backend,
+        flight_options: None,
     };
     Ok((preset, overrides))
 }
