@@ -6,10 +6,10 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 use clap::Args;
-use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::flight::FlightSettings;
 use jc_flight::mpc::weights::{WEIGHT_NAMES, WeightMultipliers};
 use jc_flight::options::{FlightOptions, JetPlantKind, MpcModel};
+use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::trajectory::{BUILTIN_TRACKS, Track};
 use serde::Serialize;
 

@@ -300,8 +300,7 @@ fn run_new(a: RunArgs) -> anyhow::Result<()> {
         flight_options: if a.jet_plant.is_some() || a.jet_nn.is_some() || a.mpc_model.is_some() {
             let jet_nn = match a.jet_nn {
                 Some(p) => Some(
-                    std::path::absolute(&p)
-                        .with_context(|| format!("--jet-nn {}", p.display()))?,
+                    std::path::absolute(&p).with_context(|| format!("--jet-nn {}", p.display()))?,
                 ),
                 None => None,
             };

@@ -14,11 +14,11 @@ use crate::lab_jet::LabJets;
 use crate::mpc::MpcError;
 use crate::mpc::controller::{Measurement, Mpc, MpcConfig, TickReport};
 use crate::mpc::model::{MpcModel, NS};
-use crate::options::{FlightOptions, OptionsError};
 use crate::mpc::weights::WeightMultipliers;
 use crate::objectives::{
     OBJECTIVE_DT_S, ObjectiveAccumulator, ObjectiveSample, Objectives, thrust_power_w,
 };
+use crate::options::{FlightOptions, OptionsError};
 use crate::plant::{ARM_JOINTS, JetDrive, JetPlant, PHYSICS_DT_S, Plant, PlantError};
 use crate::qp::{QpSolver, QpStatus};
 use crate::trajectory::Track;
@@ -269,13 +269,15 @@ impl<S: QpSolver> ClosedLoop<S> {
         let mut throttle = [0.0; NUM_JETS];
         for j in 0..NUM_JETS {
             let held = match &net {
-                Some(net) => net.static_throttle(trim_thrusts[j]).map_err(|e| e.to_string()),
+                Some(net) => net
+                    .static_throttle(trim_thrusts[j])
+                    .map_err(|e| e.to_string()),
                 None => jet_model
                     .steady_throttle_pct(trim_thrusts[j])
                     .map_err(|e| e.to_string()),
             };
-            throttle[j] = held
-                .map_err(|e| FlightError::Settings(format!("trim thrust of jet {j}: {e}")))?;
+            throttle[j] =
+                held.map_err(|e| FlightError::Settings(format!("trim thrust of jet {j}: {e}")))?;
         }
         if let Some(net) = net {
             plant.set_jet_plant(JetPlant::LabNn(Box::new(LabJets::new(net, trim_thrusts))));
@@ -512,10 +514,7 @@ pub fn fly<S: QpSolver>(
     d.linearisation_s = t_lin;
     d.qp_s = t_qp;
     d.energy_physics_rate_j = cl.plant.thrust_energy_j;
-    d.energy_shifted_j = acc_shifted
-        .finish(OBJECTIVE_DT_S)
-        .ok()
-        .map(|o| o.energy_j);
+    d.energy_shifted_j = acc_shifted.finish(OBJECTIVE_DT_S).ok().map(|o| o.energy_j);
     let objectives = acc.finish(OBJECTIVE_DT_S).ok();
     Ok(FlightResult {
         objectives,

@@ -127,12 +127,18 @@ mod tests {
             jet_plant: JetPlantKind::LabNn,
             ..Default::default()
         };
-        assert!(matches!(no_file.validate(), Err(OptionsError::MissingNetwork)));
+        assert!(matches!(
+            no_file.validate(),
+            Err(OptionsError::MissingNetwork)
+        ));
         let stray = FlightOptions {
             jet_nn: Some("m.pth".into()),
             ..Default::default()
         };
-        assert!(matches!(stray.validate(), Err(OptionsError::UnusedNetwork(_))));
+        assert!(matches!(
+            stray.validate(),
+            Err(OptionsError::UnusedNetwork(_))
+        ));
         assert_eq!("lab-nn".parse::<JetPlantKind>(), Ok(JetPlantKind::LabNn));
         assert!("lab".parse::<JetPlantKind>().is_err());
         assert_eq!("lab".parse::<MpcModel>(), Ok(MpcModel::Lab));

@@ -9,7 +9,6 @@ use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::flight::FlightSettings;
 use jc_flight::jets::JetModel;
 use jc_flight::lab_jet::LabJets;
@@ -17,6 +16,7 @@ use jc_flight::lab_jet::checkpoint::CheckpointError;
 use jc_flight::lab_jet::net::LabJetNet;
 use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::options::{FlightOptions, JetPlantKind, MpcModel};
+use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::trajectory::Track;
 
 fn checkpoint() -> PathBuf {
@@ -141,8 +141,8 @@ fn rewritten(dir: &Path, name: &str, edit: impl Fn(&str, Vec<u8>) -> Vec<u8>) ->
     let mut zin = zip::ZipArchive::new(std::fs::File::open(checkpoint()).unwrap()).unwrap();
     let path = dir.join(name);
     let mut zout = zip::ZipWriter::new(std::fs::File::create(&path).unwrap());
-    let opts = zip::write::SimpleFileOptions::default()
-        .compression_method(zip::CompressionMethod::Stored);
+    let opts =
+        zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
     for i in 0..zin.len() {
         let mut e = zin.by_index(i).unwrap();
         let entry = e.name().unwrap().to_string();
@@ -179,7 +179,10 @@ fn bad_checkpoints_are_clear_errors() {
     let half = dir.path().join("half.pth");
     std::fs::write(&half, &bytes[..bytes.len() / 2]).unwrap();
     let e = msg(LabJetNet::load(&half));
-    assert!(e.contains("half.pth") && e.contains("not a PyTorch zip"), "{e}");
+    assert!(
+        e.contains("half.pth") && e.contains("not a PyTorch zip"),
+        "{e}"
+    );
 
     // Not a zip at all.
     let text = dir.path().join("text.pth");
@@ -188,7 +191,11 @@ fn bad_checkpoints_are_clear_errors() {
 
     // A storage cut short inside a valid zip.
     let cut = rewritten(dir.path(), "cut.pth", |name, b| {
-        if name.ends_with("data/1") { b[..100].to_vec() } else { b }
+        if name.ends_with("data/1") {
+            b[..100].to_vec()
+        } else {
+            b
+        }
     });
     let e = msg(LabJetNet::load(&cut));
     assert!(
@@ -222,11 +229,18 @@ fn bad_checkpoints_are_clear_errors() {
         }
     });
     let e = msg(LabJetNet::load(&renamed));
-    assert!(e.contains("renamed.pth") && e.contains("'fc.bias' is missing"), "{e}");
+    assert!(
+        e.contains("renamed.pth") && e.contains("'fc.bias' is missing"),
+        "{e}"
+    );
 
     // A corrupt pickle.
     let pkl = rewritten(dir.path(), "pkl.pth", |name, b| {
-        if name.ends_with("data.pkl") { b[..b.len() / 2].to_vec() } else { b }
+        if name.ends_with("data.pkl") {
+            b[..b.len() / 2].to_vec()
+        } else {
+            b
+        }
     });
     let e = msg(LabJetNet::load(&pkl));
     assert!(e.contains("pkl.pth") && e.contains("data.pkl"), "{e}");
@@ -245,7 +259,9 @@ fn bad_checkpoints_are_clear_errors() {
         },
     };
     let robot = jc_model::builtin::ironcub_mk3();
-    let e = fly_with(&robot, &settings, QpBackend::Fast).unwrap_err().to_string();
+    let e = fly_with(&robot, &settings, QpBackend::Fast)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("lstm.bias_ih_l0"), "{e}");
 }
 
@@ -272,7 +288,11 @@ fn lab_nn_plant_hovers() {
     // The plant starts at rest on the network (trim throttles from its static map), but the
     // MPC's polynomial model expects other thrusts from those throttles, so it corrects and
     // the CoM moves a little: measured 35.4 mm over 5 s (the polynomial plant holds 0.3 µm).
-    assert!(d.max_com_error_m < HOVER_BOUND_M, "max CoM error {}", d.max_com_error_m);
+    assert!(
+        d.max_com_error_m < HOVER_BOUND_M,
+        "max CoM error {}",
+        d.max_com_error_m
+    );
 }
 
 /// Bound on the lab-nn hover's CoM error (m), measured 0.0354.
@@ -306,7 +326,11 @@ fn lab_nn_plant_flies_the_first_30_s_of_gates() {
     assert!(d.feasible, "{:?}", d.failure_reason);
     assert_eq!(d.qp_failures, 0);
     assert!((d.flown_s - 30.0).abs() < 1e-6, "flown {} s", d.flown_s);
-    assert!(d.max_com_error_m < GATES_BOUND_M, "max CoM error {}", d.max_com_error_m);
+    assert!(
+        d.max_com_error_m < GATES_BOUND_M,
+        "max CoM error {}",
+        d.max_com_error_m
+    );
 }
 
 /// Bound on the lab-nn 30 s gates CoM error (m): measured 0.262 (polynomial plant: 0.289).

@@ -26,7 +26,9 @@ pub enum CheckpointError {
         what: &'static str,
         name: String,
     },
-    #[error("jet network checkpoint {path}: tensor '{tensor}' has shape {got:?}, expected {expected:?}")]
+    #[error(
+        "jet network checkpoint {path}: tensor '{tensor}' has shape {got:?}, expected {expected:?}"
+    )]
     Shape {
         path: PathBuf,
         tensor: String,
@@ -124,13 +126,12 @@ impl Checkpoint {
             let (Value::Str(name), Value::Tensor(t)) = (k, v) else {
                 continue;
             };
-            let tensor = load_tensor(&mut archive, root, t).map_err(|message| {
-                CheckpointError::Tensor {
+            let tensor =
+                load_tensor(&mut archive, root, t).map_err(|message| CheckpointError::Tensor {
                     path: path.to_path_buf(),
                     tensor: name.clone(),
                     message,
-                }
-            })?;
+                })?;
             tensors.insert(name.clone(), tensor);
         }
         let mut metadata = BTreeMap::new();
@@ -226,7 +227,11 @@ fn load_tensor(
     let width = match t.dtype.as_str() {
         "FloatStorage" => 4,
         "DoubleStorage" => 8,
-        other => return Err(format!("storage type {other} is not supported (float32/float64 only)")),
+        other => {
+            return Err(format!(
+                "storage type {other} is not supported (float32/float64 only)"
+            ));
+        }
     };
     let numel: usize = t.shape.iter().product();
     // Row-major contiguous strides (dimensions of size 1 may carry any stride).
@@ -241,7 +246,10 @@ fn load_tensor(
         expect *= n;
     }
     if t.stride.len() != t.shape.len() {
-        return Err(format!("stride {:?} does not match shape {:?}", t.stride, t.shape));
+        return Err(format!(
+            "stride {:?} does not match shape {:?}",
+            t.stride, t.shape
+        ));
     }
     if t.offset + numel > t.storage_numel {
         return Err(format!(
@@ -250,7 +258,8 @@ fn load_tensor(
         ));
     }
     let name = format!("{root}data/{}", t.storage_key);
-    let bytes = read_entry(archive, &name)?.ok_or_else(|| format!("storage entry {name} is missing"))?;
+    let bytes =
+        read_entry(archive, &name)?.ok_or_else(|| format!("storage entry {name} is missing"))?;
     if bytes.len() != t.storage_numel * width {
         return Err(format!(
             "storage {name} has {} bytes, expected {} ({} × {width}): truncated or corrupt",

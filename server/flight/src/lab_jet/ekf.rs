@@ -61,7 +61,10 @@ impl JetEkf {
         // K = P⁻ (P⁻ + R)⁻¹, x = x⁻ + K (z − x⁻), P = (I − K) P⁻.
         let s = [[pm[0][0] + EKF_R, pm[0][1]], [pm[1][0], pm[1][1] + EKF_R]];
         let det = s[0][0] * s[1][1] - s[0][1] * s[1][0];
-        let s_inv = [[s[1][1] / det, -s[0][1] / det], [-s[1][0] / det, s[0][0] / det]];
+        let s_inv = [
+            [s[1][1] / det, -s[0][1] / det],
+            [-s[1][0] / det, s[0][0] / det],
+        ];
         let mut k = [[0.0; 2]; 2];
         for (r, row) in k.iter_mut().enumerate() {
             for (c, x) in row.iter_mut().enumerate() {

@@ -60,15 +60,14 @@ impl LabJets {
     /// network moves its own thrust by dt·φ(T, u), the filter predicts with the polynomial and
     /// updates with the network's (T, Ṫ).
     pub fn step(&mut self, throttle_pct: &[f64; NUM_JETS], dt_s: f64) {
-        for j in 0..NUM_JETS {
-            let u = throttle_pct[j];
+        let jets = self.network.iter_mut().zip(&mut self.filters);
+        for ((n, filter), &u) in jets.zip(throttle_pct) {
             let u = if u.is_nan() { 0.0 } else { u.clamp(0.0, 100.0) };
-            let n = &mut self.network[j];
             let rate = self.net.rate_n_per_s(n.thrust_n, u);
             n.thrust_n += dt_s * rate;
             n.rate_n_per_s = rate;
             let v = self.model.v_from_throttle_pct(u);
-            self.filters[j].step(&self.model, v, dt_s, *n);
+            filter.step(&self.model, v, dt_s, *n);
         }
     }
 }

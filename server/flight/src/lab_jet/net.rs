@@ -26,7 +26,11 @@ pub enum StaticMapError {
         "jet network: steady thrust {thrust_n} N needs a throttle outside 0–100 % \
          (the network holds {min_n:.1}–{max_n:.1} N)"
     )]
-    NoThrottle { thrust_n: f64, min_n: f64, max_n: f64 },
+    NoThrottle {
+        thrust_n: f64,
+        min_n: f64,
+        max_n: f64,
+    },
 }
 
 /// The network's weights and normalisation.
@@ -77,7 +81,10 @@ impl LabJetNet {
             throttle_mean_pct: ck.number("throttle_mean")?,
             throttle_std_pct: ck.number("throttle_std")?,
         };
-        for (key, v) in [("thrust_std", net.thrust_std_n), ("throttle_std", net.throttle_std_pct)] {
+        for (key, v) in [
+            ("thrust_std", net.thrust_std_n),
+            ("throttle_std", net.throttle_std_pct),
+        ] {
             if v <= 0.0 {
                 return Err(CheckpointError::Metadata {
                     path: path.to_path_buf(),

@@ -94,7 +94,9 @@ pub fn decode(bytes: &[u8]) -> Result<Value, String> {
             }
             b'M' => {
                 let b = r.take(2).map_err(fail)?;
-                stack.push(Slot::Val(Value::Int(u16::from_le_bytes([b[0], b[1]]) as i64)));
+                stack.push(Slot::Val(Value::Int(
+                    u16::from_le_bytes([b[0], b[1]]) as i64
+                )));
             }
             b'J' => {
                 let b = r.take(4).map_err(fail)?;
@@ -275,15 +277,17 @@ fn persistent(pid: Value) -> Result<Value, String> {
         return Err(format!("persistent id {pid:?} is not a tuple"));
     };
     match items.as_slice() {
-        [Value::Str(kind), Value::Global(_, dtype), Value::Str(key), _, Value::Int(numel)]
-            if kind == "storage" && *numel >= 0 =>
-        {
-            Ok(Value::Storage {
-                key: key.clone(),
-                dtype: dtype.clone(),
-                numel: *numel as usize,
-            })
-        }
+        [
+            Value::Str(kind),
+            Value::Global(_, dtype),
+            Value::Str(key),
+            _,
+            Value::Int(numel),
+        ] if kind == "storage" && *numel >= 0 => Ok(Value::Storage {
+            key: key.clone(),
+            dtype: dtype.clone(),
+            numel: *numel as usize,
+        }),
         _ => Err(format!("persistent id {items:?} is not a torch storage")),
     }
 }
@@ -316,7 +320,9 @@ fn call(callable: Value, args: Value) -> Result<Value, String> {
                 return Err(format!("{name}: expected at least 4 arguments"));
             };
             let Value::Storage { key, dtype, numel } = storage else {
-                return Err(format!("{name}: first argument {storage:?} is not a storage"));
+                return Err(format!(
+                    "{name}: first argument {storage:?} is not a storage"
+                ));
             };
             let Value::Int(offset) = offset else {
                 return Err(format!("{name}: offset {offset:?} is not an integer"));
@@ -391,7 +397,9 @@ mod tests {
         p.extend((-2i32).to_le_bytes());
         p.push(b'G');
         p.extend(1.5f64.to_be_bytes());
-        p.extend([b'e', b'X', 1, 0, 0, 0, b'b', 0x8c, 1, b'x', 0x88, b'N', 0x87]);
+        p.extend([
+            b'e', b'X', 1, 0, 0, 0, b'b', 0x8c, 1, b'x', 0x88, b'N', 0x87,
+        ]);
         p.extend([b'X', 1, 0, 0, 0, b'c', b'h', 1, b'u', b'.']);
         let v = decode(&p).unwrap();
         let list = Value::List(vec![

@@ -205,10 +205,12 @@ pub fn linearise_as(
         let l0 = Vector3::from(x0.fixed_rows::<3>(LIN_MOM));
         // φ is the locked body's attitude, R the chest's: rpy rates → locked-body rates (W) → chest
         // axes (Cᵀ, C = R_lockedᵀ R).
-        let locked = nalgebra::Rotation3::from_euler_angles(op.rpy.x, op.rpy.y, op.rpy.z).into_inner();
+        let locked =
+            nalgebra::Rotation3::from_euler_angles(op.rpy.x, op.rpy.y, op.rpy.z).into_inner();
         let w = op.rotation.transpose() * locked * body_rate_from_rpy_rate(&op.rpy);
-        let gravity_turn =
-            jc_dynamics::spatial::skew(&(op.rotation.transpose() * op.gravity)) * w * (m * x0[ALPHA_G]);
+        let gravity_turn = jc_dynamics::spatial::skew(&(op.rotation.transpose() * op.gravity))
+            * w
+            * (m * x0[ALPHA_G]);
         let momentum_turn = -(op.rotation * jc_dynamics::spatial::skew(&l0) * w) / m;
         out.a
             .fixed_view_mut::<3, 3>(LIN_MOM, RPY)
