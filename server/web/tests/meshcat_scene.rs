@@ -49,11 +49,11 @@ fn fixture() -> &'static Fixture {
         )
         .unwrap();
         let mut store = Store::open(&db).unwrap();
-        let study = create_study(&mut store, &config).unwrap();
-        let empty_study = create_study(&mut store, &config).unwrap();
+        let study = create_study(&mut store, &config, &jc_design::Workbench::builtin()).unwrap();
+        let empty_study = create_study(&mut store, &config, &jc_design::Workbench::builtin()).unwrap();
         {
             let lock = RunnerLock::acquire(&db).unwrap();
-            let evaluator = FlightEvaluator::new(&config).unwrap();
+            let evaluator = FlightEvaluator::new(&config, &jc_design::Workbench::builtin()).unwrap();
             run_study(
                 &mut store,
                 &lock,
@@ -402,7 +402,8 @@ fn empty_logs_and_bad_prefixes_are_errors() {
 fn replay_json_carries_the_time_series() {
     let f = fixture();
     let e = feasible(f);
-    let json: Json = serde_json::from_slice(&replay_json(&f.replays, &f.db, f.study, e.id).unwrap()).unwrap();
+    let json: Json =
+        serde_json::from_slice(&replay_json(&f.replays, &f.db, f.study, e.id).unwrap()).unwrap();
     let fl = flight(&f.replays, &f.db, f.study, e.id).unwrap();
     assert_eq!(json["evaluation_id"], e.id);
     assert_eq!(json["design_id"], e.design_id);
