@@ -170,3 +170,69 @@ fn short_hover_prints_objectives_and_diagnostics() {
         26
     );
 }
+
+#[test]
+fn jet_plant_and_mpc_model_options() {
+    let tmp = tempfile::tempdir().unwrap();
+    let track = track_file(tmp.path(), "hover.toml", [0.0, 1.0]);
+    let t = track.to_str().unwrap();
+    let err = fails(&["fly", "--track", t, "--jet-plant", "lab-nn"]);
+    assert!(err.contains("--jet-nn"), "{err}");
+    let err = fails(&["fly", "--track", t, "--jet-nn", "m.pth"]);
+    assert!(err.contains("only used with jet plant lab-nn"), "{err}");
+    let err = fails(&["fly", "--track", t, "--jet-plant", "nn"]);
+    assert!(err.contains("polynomial, lab-nn"), "{err}");
+    let err = fails(&["fly", "--track", t, "--mpc-model", "frozen"]);
+    assert!(err.contains("attitude, lab"), "{err}");
+    let missing = tmp.path().join("missing.pth");
+    let err = fails(&[
+        "fly",
+        "--track",
+        t,
+        "--jet-plant",
+        "lab-nn",
+        "--jet-nn",
+        missing.to_str().unwrap(),
+    ]);
+    assert!(
+        err.contains("missing.pth") && err.contains("cannot read"),
+        "{err}"
+    );
+    // One second of hover on the lab's jet with the lab's prediction model.
+    let ckpt =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/lab-jet-nn/model_7.pth");
+    let out = jetcodesign(&[
+        "fly",
+        "--json",
+        "--track",
+        t,
+        "--jet-plant",
+        "lab-nn",
+        "--jet-nn",
+        ckpt.to_str().unwrap(),
+        "--mpc-model",
+        "lab",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["options"]["jet_plant"], "lab-nn");
+    assert_eq!(v["options"]["mpc_model"], "lab");
+    assert_eq!(v["feasible"], true, "{v:#}");
+    let d = &v["diagnostics"];
+    let (e, fine) = (
+        v["energy_j"].as_f64().unwrap(),
+        d["energy_physics_rate_j"].as_f64().unwrap(),
+    );
+    assert!(
+        fine >= 0.0 && d["energy_shifted_j"].as_f64().is_some(),
+        "{d}"
+    );
+    eprintln!(
+        "lab-nn × lab 1 s hover: E {e} J, at 1 ms {fine} J, max CoM error {}",
+        v["max_com_error_m"]
+    );
+}
