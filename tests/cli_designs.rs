@@ -1,35 +1,12 @@
 //! Integration tests of `jetcodesign designs generate|cluster|run` (the real binary).
 
 use std::path::Path;
-use std::process::{Command, Output};
 
 use jc_design::io::{DESIGNS_CSV_HEADER, clusters_csv_header, read_clustering};
 use jc_design::{read_design_set, read_designs};
+use jc_testkit::Cli;
 
-fn jetcodesign(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_jetcodesign"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the jetcodesign binary runs")
-}
-
-fn ok(args: &[&str], dir: &Path) -> String {
-    let out = jetcodesign(args, dir);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        out.status.success(),
-        "jetcodesign {args:?} failed:\n{stderr}"
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-/// Runs a command that must fail; returns its stderr.
-fn fails(args: &[&str], dir: &Path) -> String {
-    let out = jetcodesign(args, dir);
-    assert!(!out.status.success(), "jetcodesign {args:?} should fail");
-    String::from_utf8(out.stderr).unwrap()
-}
+const BIN: &str = env!("CARGO_BIN_EXE_jetcodesign");
 
 fn files_in(dir: &Path) -> Vec<String> {
     let mut names: Vec<String> = std::fs::read_dir(dir)
@@ -43,12 +20,9 @@ fn files_in(dir: &Path) -> Vec<String> {
 #[test]
 fn generate_writes_a_reproducible_balanced_design_file() {
     let dir = tempfile::tempdir().unwrap();
-    let stdout = ok(
-        &[
-            "designs", "generate", "--count", "300", "--seed", "4", "--out", "a.json",
-        ],
-        dir.path(),
-    );
+    let stdout = Cli::new(BIN).in_dir(dir.path()).ok(&[
+        "designs", "generate", "--count", "300", "--seed", "4", "--out", "a.json",
+    ]);
     assert!(stdout.contains("DoE: 300 designs, seed 4"), "{stdout}");
     assert!(stdout.contains("max level-count deviation: 0"), "{stdout}");
     assert!(stdout.contains("mass: "), "{stdout}");
@@ -76,23 +50,16 @@ fn generate_writes_a_reproducible_balanced_design_file() {
     assert!(mass.min_kg < mass.max_kg, "{mass:?}");
 
     // Same seed → same designs; CSV chosen by the extension, with the exact header.
-    ok(
-        &[
-            "designs", "generate", "--count", "300", "--seed", "4", "--out", "b.csv",
-        ],
-        dir.path(),
-    );
+    Cli::new(BIN).in_dir(dir.path()).ok(&[
+        "designs", "generate", "--count", "300", "--seed", "4", "--out", "b.csv",
+    ]);
     let csv = std::fs::read_to_string(dir.path().join("b.csv")).unwrap();
     assert_eq!(csv.lines().next(), Some(DESIGNS_CSV_HEADER));
     assert_eq!(csv.lines().count(), 301);
     assert_eq!(read_designs(dir.path().join("b.csv")).unwrap(), set.designs);
-    ok(
-        &[
-            "designs", "generate", "--count", "300", "--seed", "5", "--out", "c.txt", "--format",
-            "csv",
-        ],
-        dir.path(),
-    );
+    Cli::new(BIN).in_dir(dir.path()).ok(&[
+        "designs", "generate", "--count", "300", "--seed", "5", "--out", "c.txt", "--format", "csv",
+    ]);
     let other = read_designs(dir.path().join("c.txt")).unwrap();
     assert_ne!(other, set.designs);
 }
@@ -100,35 +67,26 @@ fn generate_writes_a_reproducible_balanced_design_file() {
 #[test]
 fn cluster_reads_json_or_csv_and_writes_json_or_csv() {
     let dir = tempfile::tempdir().unwrap();
-    ok(
-        &[
-            "designs", "generate", "--count", "400", "--seed", "2", "--out", "d.json",
-        ],
-        dir.path(),
-    );
-    ok(
-        &[
-            "designs", "generate", "--count", "400", "--seed", "2", "--out", "d.csv",
-        ],
-        dir.path(),
-    );
-    let stdout = ok(
-        &[
-            "designs",
-            "cluster",
-            "--designs",
-            "d.json",
-            "--k",
-            "12",
-            "--seed",
-            "3",
-            "--restarts",
-            "4",
-            "--out",
-            "c.json",
-        ],
-        dir.path(),
-    );
+    Cli::new(BIN).in_dir(dir.path()).ok(&[
+        "designs", "generate", "--count", "400", "--seed", "2", "--out", "d.json",
+    ]);
+    Cli::new(BIN).in_dir(dir.path()).ok(&[
+        "designs", "generate", "--count", "400", "--seed", "2", "--out", "d.csv",
+    ]);
+    let stdout = Cli::new(BIN).in_dir(dir.path()).ok(&[
+        "designs",
+        "cluster",
+        "--designs",
+        "d.json",
+        "--k",
+        "12",
+        "--seed",
+        "3",
+        "--restarts",
+        "4",
+        "--out",
+        "c.json",
+    ]);
     assert!(
         stdout.contains("K-means: K = 12 over 400 designs, seed 3, 4 restarts"),
         "{stdout}"
@@ -142,45 +100,39 @@ fn cluster_reads_json_or_csv_and_writes_json_or_csv() {
     assert_eq!(from_json.restart_inertias.len(), 4);
 
     // The same designs from CSV cluster identically.
-    ok(
-        &[
-            "designs",
-            "cluster",
-            "--designs",
-            "d.csv",
-            "--k",
-            "12",
-            "--seed",
-            "3",
-            "--restarts",
-            "4",
-            "--out",
-            "c2.json",
-        ],
-        dir.path(),
-    );
+    Cli::new(BIN).in_dir(dir.path()).ok(&[
+        "designs",
+        "cluster",
+        "--designs",
+        "d.csv",
+        "--k",
+        "12",
+        "--seed",
+        "3",
+        "--restarts",
+        "4",
+        "--out",
+        "c2.json",
+    ]);
     assert_eq!(
         read_clustering(dir.path().join("c2.json")).unwrap(),
         from_json
     );
 
-    ok(
-        &[
-            "designs",
-            "cluster",
-            "--designs",
-            "d.csv",
-            "--k",
-            "12",
-            "--seed",
-            "3",
-            "--restarts",
-            "4",
-            "--out",
-            "c.csv",
-        ],
-        dir.path(),
-    );
+    Cli::new(BIN).in_dir(dir.path()).ok(&[
+        "designs",
+        "cluster",
+        "--designs",
+        "d.csv",
+        "--k",
+        "12",
+        "--seed",
+        "3",
+        "--restarts",
+        "4",
+        "--out",
+        "c.csv",
+    ]);
     let csv = std::fs::read_to_string(dir.path().join("c.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines[0], clusters_csv_header());
@@ -202,21 +154,18 @@ fn cluster_reads_json_or_csv_and_writes_json_or_csv() {
 #[test]
 fn run_generates_and_clusters_into_a_directory() {
     let dir = tempfile::tempdir().unwrap();
-    let stdout = ok(
-        &[
-            "designs",
-            "run",
-            "--count",
-            "500",
-            "--k",
-            "20",
-            "--seed",
-            "7",
-            "--out-dir",
-            "out/study",
-        ],
-        dir.path(),
-    );
+    let stdout = Cli::new(BIN).in_dir(dir.path()).ok(&[
+        "designs",
+        "run",
+        "--count",
+        "500",
+        "--k",
+        "20",
+        "--seed",
+        "7",
+        "--out-dir",
+        "out/study",
+    ]);
     assert!(stdout.contains("DoE: 500 designs, seed 7"), "{stdout}");
     assert!(
         stdout.contains("K-means: K = 20 over 500 designs, seed 7, 10 restarts"),
@@ -240,114 +189,91 @@ fn run_generates_and_clusters_into_a_directory() {
 fn bad_input_fails_clearly_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let err = fails(
-        &["designs", "generate", "--count", "0", "--out", "x.json"],
-        d,
-    );
+    let err = Cli::new(BIN)
+        .in_dir(d)
+        .fails(&["designs", "generate", "--count", "0", "--out", "x.json"]);
     assert!(err.contains("setting count = 0"), "{err}");
-    let err = fails(
-        &[
-            "designs",
-            "run",
-            "--count",
-            "10",
-            "--k",
-            "11",
-            "--out-dir",
-            "r",
-        ],
-        d,
-    );
+    let err = Cli::new(BIN).in_dir(d).fails(&[
+        "designs",
+        "run",
+        "--count",
+        "10",
+        "--k",
+        "11",
+        "--out-dir",
+        "r",
+    ]);
     assert!(
         err.contains("--k 11 must be between 1 and --count 10"),
         "{err}"
     );
-    let err = fails(
-        &[
-            "designs", "generate", "--count", "5", "--out", "x.json", "--format", "xml",
-        ],
-        d,
-    );
+    let err = Cli::new(BIN).in_dir(d).fails(&[
+        "designs", "generate", "--count", "5", "--out", "x.json", "--format", "xml",
+    ]);
     assert!(err.contains("unknown format 'xml'"), "{err}");
     assert!(files_in(d).is_empty(), "{:?}", files_in(d));
 
-    ok(
-        &["designs", "generate", "--count", "10", "--out", "ten.csv"],
-        d,
-    );
-    let err = fails(
-        &[
-            "designs",
-            "cluster",
-            "--designs",
-            "ten.csv",
-            "--k",
-            "11",
-            "--out",
-            "c.json",
-        ],
-        d,
-    );
+    Cli::new(BIN)
+        .in_dir(d)
+        .ok(&["designs", "generate", "--count", "10", "--out", "ten.csv"]);
+    let err = Cli::new(BIN).in_dir(d).fails(&[
+        "designs",
+        "cluster",
+        "--designs",
+        "ten.csv",
+        "--k",
+        "11",
+        "--out",
+        "c.json",
+    ]);
     assert!(err.contains("setting k = 11"), "{err}");
 
     let csv = std::fs::read_to_string(d.join("ten.csv")).unwrap();
     let broken: String = csv.replacen("\n1,", "\n1,3x", 1);
     std::fs::write(d.join("broken.csv"), broken).unwrap();
-    let err = fails(
-        &[
-            "designs",
-            "cluster",
-            "--designs",
-            "broken.csv",
-            "--k",
-            "2",
-            "--out",
-            "c.json",
-        ],
-        d,
-    );
+    let err = Cli::new(BIN).in_dir(d).fails(&[
+        "designs",
+        "cluster",
+        "--designs",
+        "broken.csv",
+        "--k",
+        "2",
+        "--out",
+        "c.json",
+    ]);
     assert!(err.contains("broken.csv:3: field 'jet_angle_deg'"), "{err}");
 
-    let err = fails(
-        &[
-            "designs",
-            "cluster",
-            "--designs",
-            "missing.json",
-            "--k",
-            "2",
-            "--out",
-            "c.json",
-        ],
-        d,
-    );
+    let err = Cli::new(BIN).in_dir(d).fails(&[
+        "designs",
+        "cluster",
+        "--designs",
+        "missing.json",
+        "--k",
+        "2",
+        "--out",
+        "c.json",
+    ]);
     assert!(err.contains("cannot read missing.json"), "{err}");
 
-    let err = fails(
-        &[
-            "designs",
-            "generate",
-            "--count",
-            "10",
-            "--out",
-            "no/such/dir/x.json",
-        ],
-        d,
-    );
+    let err = Cli::new(BIN).in_dir(d).fails(&[
+        "designs",
+        "generate",
+        "--count",
+        "10",
+        "--out",
+        "no/such/dir/x.json",
+    ]);
     assert!(err.contains("cannot write no/such/dir/x.json"), "{err}");
-    let err = fails(
-        &[
-            "designs",
-            "cluster",
-            "--designs",
-            "ten.csv",
-            "--k",
-            "2",
-            "--out",
-            "no/c.json",
-        ],
-        d,
-    );
+    let err = Cli::new(BIN).in_dir(d).fails(&[
+        "designs",
+        "cluster",
+        "--designs",
+        "ten.csv",
+        "--k",
+        "2",
+        "--out",
+        "no/c.json",
+    ]);
     assert!(err.contains("cannot write no/c.json"), "{err}");
     // Only the good design files exist: no partial outputs, no temporaries.
     assert_eq!(files_in(d), ["broken.csv", "ten.csv"]);

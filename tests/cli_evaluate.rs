@@ -1,46 +1,17 @@
 //! Integration tests of `jetcodesign evaluate` (the real binary): batch in, results out in input
 //! order, the same whatever the thread count, clear errors for bad requests.
 
-use std::path::Path;
-use std::process::{Command, Output};
-
+use jc_testkit::{Cli, TrackFile};
 use serde_json::Value;
 
-fn jetcodesign(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_jetcodesign"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the jetcodesign binary runs")
-}
-
-fn ok(args: &[&str], dir: &Path) -> String {
-    let out = jetcodesign(args, dir);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        out.status.success(),
-        "jetcodesign {args:?} failed:\n{stderr}"
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-fn fails(args: &[&str], dir: &Path) -> String {
-    let out = jetcodesign(args, dir);
-    assert!(!out.status.success(), "jetcodesign {args:?} should fail");
-    String::from_utf8(out.stderr).unwrap()
-}
+const BIN: &str = env!("CARGO_BIN_EXE_jetcodesign");
 
 /// A 1.2 s hop: up 10 cm and forward 5 cm.
-const HOP: &str = r#"name = "hop"
-[[waypoints]]
-time_s = 0.0
-position_m = [0.0, 0.0, 0.0]
-hover = true
-[[waypoints]]
-time_s = 1.2
-position_m = [0.05, 0.0, 0.1]
-hover = true
-"#;
+fn hop() -> TrackFile {
+    TrackFile::new("hop")
+        .waypoint(0.0, [0.0; 3])
+        .waypoint(1.2, [0.05, 0.0, 0.1])
+}
 
 const BATCH: &str = r#"{"requests": [
   {"label": "nominal", "design": "nominal", "track": "hop.toml"},
@@ -81,33 +52,27 @@ fn without_timing(mut v: Value) -> Value {
 #[test]
 fn results_come_in_input_order_and_do_not_depend_on_the_thread_count() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("hop.toml"), HOP).unwrap();
+    hop().write(dir.path().join("hop.toml"));
     std::fs::write(dir.path().join("batch.json"), BATCH).unwrap();
-    let stdout = ok(
-        &[
-            "evaluate",
-            "--batch",
-            "batch.json",
-            "--out",
-            "one.json",
-            "--threads",
-            "1",
-        ],
-        dir.path(),
-    );
+    let stdout = Cli::new(BIN).in_dir(dir.path()).ok(&[
+        "evaluate",
+        "--batch",
+        "batch.json",
+        "--out",
+        "one.json",
+        "--threads",
+        "1",
+    ]);
     assert!(stdout.contains("evaluated 5 requests"), "{stdout}");
-    ok(
-        &[
-            "evaluate",
-            "--batch",
-            "batch.json",
-            "--out",
-            "two.json",
-            "--threads",
-            "2",
-        ],
-        dir.path(),
-    );
+    Cli::new(BIN).in_dir(dir.path()).ok(&[
+        "evaluate",
+        "--batch",
+        "batch.json",
+        "--out",
+        "two.json",
+        "--threads",
+        "2",
+    ]);
     let read = |name: &str| -> Value {
         serde_json::from_str(&std::fs::read_to_string(dir.path().join(name)).unwrap()).unwrap()
     };
@@ -175,10 +140,9 @@ fn bad_requests_are_reported_by_entry_and_field_and_nothing_is_written() {
     for (k, (batch, expected)) in cases.iter().enumerate() {
         let name = format!("bad{k}.json");
         std::fs::write(dir.path().join(&name), batch).unwrap();
-        let stderr = fails(
-            &["evaluate", "--batch", &name, "--out", "out.json"],
-            dir.path(),
-        );
+        let stderr = Cli::new(BIN)
+            .in_dir(dir.path())
+            .fails(&["evaluate", "--batch", &name, "--out", "out.json"]);
         for e in *expected {
             assert!(stderr.contains(e), "case {k}: '{e}' not in:\n{stderr}");
         }
@@ -187,17 +151,14 @@ fn bad_requests_are_reported_by_entry_and_field_and_nothing_is_written() {
             "case {k} wrote a result"
         );
     }
-    let stderr = fails(
-        &[
-            "evaluate",
-            "--batch",
-            "bad0.json",
-            "--out",
-            "out.json",
-            "--threads",
-            "0",
-        ],
-        dir.path(),
-    );
+    let stderr = Cli::new(BIN).in_dir(dir.path()).fails(&[
+        "evaluate",
+        "--batch",
+        "bad0.json",
+        "--out",
+        "out.json",
+        "--threads",
+        "0",
+    ]);
     assert!(stderr.contains("--threads"), "{stderr}");
 }

@@ -1,62 +1,33 @@
 //! Integration tests of `jetcodesign fly` (the real binary): bad input is refused with a message
 //! naming the fault, and a short hover prints the objectives and diagnostics as JSON.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
+use jc_testkit::{Cli, TrackFile};
 use serde_json::Value;
 
-fn jetcodesign(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_jetcodesign"))
-        .args(args)
-        .env("RUST_BACKTRACE", "0")
-        .output()
-        .expect("the jetcodesign binary runs")
-}
-
-/// Runs a command that must fail; returns its stderr.
-fn fails(args: &[&str]) -> String {
-    let out = jetcodesign(args);
-    assert!(!out.status.success(), "jetcodesign {args:?} should fail");
-    let err = String::from_utf8(out.stderr).unwrap();
-    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
-    err
-}
-
-/// A hover-in-place track of `duration_s` (TOML), with the waypoint times given.
-fn track_file(dir: &Path, name: &str, times: [f64; 2]) -> PathBuf {
-    let path = dir.join(name);
-    let text = format!(
-        "name = \"hover\"\n\
-         [[waypoints]]\ntime_s = {:?}\nposition_m = [0.0, 0.0, 0.0]\nhover = true\n\
-         [[waypoints]]\ntime_s = {:?}\nposition_m = [0.0, 0.0, 0.0]\nhover = true\n",
-        times[0], times[1]
-    );
-    std::fs::write(&path, text).unwrap();
-    path
-}
+const BIN: &str = env!("CARGO_BIN_EXE_jetcodesign");
 
 #[test]
 fn bad_weights_are_named() {
-    let err = fails(&["fly", "--track", "short", "--weights", "w_q=1"]);
+    let err = Cli::new(BIN).fails(&["fly", "--track", "short", "--weights", "w_q=1"]);
     assert!(err.contains("unknown weight 'w_q'"), "{err}");
     assert!(
         err.contains("w_x, w_l, w_phi"),
         "lists the valid names: {err}"
     );
-    let err = fails(&["fly", "--track", "short", "--weights=w_l=2,w_x=-1"]);
+    let err = Cli::new(BIN).fails(&["fly", "--track", "short", "--weights=w_l=2,w_x=-1"]);
     assert!(
         err.contains("w_x = -1") && err.contains("finite positive"),
         "{err}"
     );
     for bad in ["inf", "NaN"] {
-        let err = fails(&["fly", "--track", "short", &format!("--weights=w_ds={bad}")]);
+        let err =
+            Cli::new(BIN).fails(&["fly", "--track", "short", &format!("--weights=w_ds={bad}")]);
         assert!(
             err.contains("w_ds = ") && err.contains("finite positive"),
             "{err}"
         );
     }
-    let err = fails(&["fly", "--track", "short", "--weights", "w_x=abc"]);
+    let err = Cli::new(BIN).fails(&["fly", "--track", "short", "--weights", "w_x=abc"]);
     assert!(
         err.contains("w_x") && err.contains("'abc' is not a number"),
         "{err}"
@@ -65,7 +36,7 @@ fn bad_weights_are_named() {
     let tmp = tempfile::tempdir().unwrap();
     let file = tmp.path().join("weights.toml");
     std::fs::write(&file, "w_phi = 2.0\nw_omega = -3.0\n").unwrap();
-    let err = fails(&[
+    let err = Cli::new(BIN).fails(&[
         "fly",
         "--track",
         "short",
@@ -81,13 +52,13 @@ fn bad_weights_are_named() {
 #[test]
 fn malformed_track_is_named() {
     let tmp = tempfile::tempdir().unwrap();
-    let bad = track_file(tmp.path(), "backwards.toml", [1.0, 1.0]);
-    let err = fails(&["fly", "--track", bad.to_str().unwrap()]);
+    let bad = TrackFile::hover("hover", 1.0, 1.0).write(tmp.path().join("backwards.toml"));
+    let err = Cli::new(BIN).fails(&["fly", "--track", bad.to_str().unwrap()]);
     assert!(
         err.contains("backwards.toml") && err.contains("waypoints[1].time_s"),
         "{err}"
     );
-    let err = fails(&["fly", "--track", "nowhere.toml"]);
+    let err = Cli::new(BIN).fails(&["fly", "--track", "nowhere.toml"]);
     assert!(
         err.contains("'nowhere.toml'") && err.contains("gates"),
         "{err}"
@@ -97,9 +68,9 @@ fn malformed_track_is_named() {
 #[test]
 fn mpc_period_must_divide_100_ms() {
     let tmp = tempfile::tempdir().unwrap();
-    let track = track_file(tmp.path(), "hover.toml", [0.0, 1.0]);
+    let track = TrackFile::hover("hover", 0.0, 1.0).write(tmp.path().join("hover.toml"));
     for period in ["7", "0", "-5", "200"] {
-        let err = fails(&[
+        let err = Cli::new(BIN).fails(&[
             "fly",
             "--track",
             track.to_str().unwrap(),
@@ -115,9 +86,9 @@ fn mpc_period_must_divide_100_ms() {
 #[test]
 fn short_hover_prints_objectives_and_diagnostics() {
     let tmp = tempfile::tempdir().unwrap();
-    let track = track_file(tmp.path(), "hover.toml", [0.0, 1.0]);
+    let track = TrackFile::hover("hover", 0.0, 1.0).write(tmp.path().join("hover.toml"));
     let log = tmp.path().join("log.json");
-    let out = jetcodesign(&[
+    let out = Cli::new(BIN).ok(&[
         "fly",
         "--json",
         "--track",
@@ -125,12 +96,7 @@ fn short_hover_prints_objectives_and_diagnostics() {
         "--log",
         log.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: Value = serde_json::from_slice(&out.stdout).expect("fly --json prints JSON");
+    let v: Value = serde_json::from_str(&out).expect("fly --json prints JSON");
     let num = |k: &str| {
         v[k].as_f64()
             .unwrap_or_else(|| panic!("{k} is not a number: {v}"))

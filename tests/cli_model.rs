@@ -1,56 +1,25 @@
 //! Integration tests of `jetcodesign model show|export` (the real binary).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use jc_design::io::write_designs;
 use jc_design::{Design, Format};
 use jc_model::urdf::load_urdf;
 use jc_model::{DesignParams, PARAMETERS};
+use jc_testkit::{Cli, Python, reference_root, reference_urdf};
 use serde_json::Value;
 
-fn jetcodesign(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_jetcodesign"))
-        .args(args)
-        .env("RUST_BACKTRACE", "0")
-        .output()
-        .expect("the jetcodesign binary runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = jetcodesign(args);
-    assert!(
-        out.status.success(),
-        "jetcodesign {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-/// Runs a command that must fail; returns its stderr.
-fn fails(args: &[&str]) -> String {
-    let out = jetcodesign(args);
-    assert!(!out.status.success(), "jetcodesign {args:?} should fail");
-    String::from_utf8(out.stderr).unwrap()
-}
+const BIN: &str = env!("CARGO_BIN_EXE_jetcodesign");
 
 fn show_json(args: &[&str]) -> Value {
     let mut all = vec!["model", "show", "--json"];
     all.extend_from_slice(args);
-    serde_json::from_str(&ok(&all)).expect("show --json prints JSON")
+    serde_json::from_str(&Cli::new(BIN).ok(&all)).expect("show --json prints JSON")
 }
 
 fn vec3(v: &Value) -> [f64; 3] {
     let a = v.as_array().expect("a 3-vector");
     [0, 1, 2].map(|i| a[i].as_f64().unwrap())
-}
-
-fn reference_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/reference/ironcub-models")
-}
-
-fn reference_urdf() -> PathBuf {
-    reference_root().join("iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf")
 }
 
 /// A design file with design 7 = forearm +40 mm and design 9 = every parameter at its maximum.
@@ -153,7 +122,7 @@ fn show_a_design_from_a_file_reports_its_edits() {
         }
     }
     // The readable table names the design and the screening verdict.
-    let text = ok(&["model", "show", "--design", "9", "--designs", file]);
+    let text = Cli::new(BIN).ok(&["model", "show", "--design", "9", "--designs", file]);
     assert!(
         text.contains("design 9") && text.contains("feasible: yes"),
         "{text}"
@@ -214,7 +183,7 @@ fn export_writes_loadable_urdf_and_mjcf_of_the_design() {
         .unwrap();
 
     let out = dir.path().join("urdf");
-    let text = ok(&[
+    let text = Cli::new(BIN).ok(&[
         "model",
         "export",
         "--design",
@@ -237,7 +206,7 @@ fn export_writes_loadable_urdf_and_mjcf_of_the_design() {
     assert_eq!(robot.jets.len(), 4);
 
     let out = dir.path().join("mjcf");
-    ok(&[
+    Cli::new(BIN).ok(&[
         "model",
         "export",
         "--design",
@@ -249,22 +218,14 @@ fn export_writes_loadable_urdf_and_mjcf_of_the_design() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/mjcf_mass.py");
-    let py = Command::new("python3")
-        .arg(&script)
-        .arg(out.join("robot.xml"))
-        .output()
-        .expect("python3 runs");
-    assert!(
-        py.status.success(),
-        "MuJoCo check failed: {}",
-        String::from_utf8_lossy(&py.stderr)
-    );
-    let mj: f64 = String::from_utf8(py.stdout)
-        .unwrap()
-        .trim()
-        .parse()
-        .unwrap();
+    let mj = Python::new(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/tests/mjcf_mass.py"),
+        "mujoco",
+    )
+    .arg(out.join("robot.xml"))
+    .json()
+    .as_f64()
+    .expect("mjcf_mass.py prints the total mass");
     assert!((mj - mass).abs() < 1e-6, "MuJoCo mass {mj} vs {mass}");
 }
 
@@ -273,17 +234,17 @@ fn bad_input_fails_with_a_clear_message() {
     let dir = tempfile::tempdir().unwrap();
     let file = designs_file(dir.path());
     let file_s = file.to_str().unwrap();
-    let e = fails(&["model", "show", "--design", "12", "--designs", file_s]);
+    let e = Cli::new(BIN).fails(&["model", "show", "--design", "12", "--designs", file_s]);
     assert!(
         e.contains("design id 12") && e.contains("designs.json") && e.contains("7..=9"),
         "{e}"
     );
-    let e = fails(&["model", "show", "--design", "7"]);
+    let e = Cli::new(BIN).fails(&["model", "show", "--design", "7"]);
     assert!(e.contains("--designs"), "{e}");
-    let e = fails(&["model", "show", "--design", "seven"]);
+    let e = Cli::new(BIN).fails(&["model", "show", "--design", "seven"]);
     assert!(e.contains("'seven'") && e.contains("nominal"), "{e}");
     let missing = dir.path().join("missing.json");
-    let e = fails(&[
+    let e = Cli::new(BIN).fails(&[
         "model",
         "show",
         "--design",
@@ -292,7 +253,7 @@ fn bad_input_fails_with_a_clear_message() {
         missing.to_str().unwrap(),
     ]);
     assert!(e.contains("missing.json"), "{e}");
-    let e = fails(&[
+    let e = Cli::new(BIN).fails(&[
         "model",
         "show",
         "--design",
@@ -308,7 +269,7 @@ fn bad_input_fails_with_a_clear_message() {
         format!("{}\n0,3,0,0,0,0,0,0,0\n", jc_design::io::DESIGNS_CSV_HEADER),
     )
     .unwrap();
-    let e = fails(&[
+    let e = Cli::new(BIN).fails(&[
         "model",
         "show",
         "--design",
@@ -317,7 +278,7 @@ fn bad_input_fails_with_a_clear_message() {
         csv.to_str().unwrap(),
     ]);
     assert!(e.contains("bad.csv") && e.contains("jet_angle_deg"), "{e}");
-    let e = fails(&[
+    let e = Cli::new(BIN).fails(&[
         "model", "export", "--design", "nominal", "--format", "step", "--out", "x",
     ]);
     assert!(e.contains("step"), "{e}");

@@ -6,19 +6,13 @@
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
+use jc_testkit::Cli;
 use serde_json::Value;
 
-fn jetcodesign(args: &[&str]) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_jetcodesign"));
-    c.args(args)
-        .env("RAYON_NUM_THREADS", "2")
-        .env_remove("RUST_BACKTRACE")
-        .env_remove("RUST_LIB_BACKTRACE");
-    c
-}
+const BIN: &str = env!("CARGO_BIN_EXE_jetcodesign");
 
 /// A static folder with the files `serve` insists on.
 fn assets(dir: &Path) -> PathBuf {
@@ -30,18 +24,14 @@ fn assets(dir: &Path) -> PathBuf {
     root
 }
 
-fn fails(args: &[&str]) -> String {
-    let out = jetcodesign(args).output().unwrap();
-    assert!(!out.status.success(), "jetcodesign {args:?} succeeded");
-    String::from_utf8(out.stderr).unwrap()
-}
-
 /// A running server and the URL it printed.
 struct Served {
     child: Child,
     url: String,
     /// Kept open: the server's later lines would otherwise hit a closed pipe.
     _stdout: BufReader<std::process::ChildStdout>,
+    /// Owns the server's working directory.
+    _cli: Cli,
 }
 
 impl Drop for Served {
@@ -52,7 +42,9 @@ impl Drop for Served {
 }
 
 fn serve(args: &[&str]) -> Served {
-    let mut child = jetcodesign(&[&["serve", "--port", "0"], args].concat())
+    let cli = Cli::new(BIN).threads(2);
+    let mut child = cli
+        .command([&["serve", "--port", "0"], args].concat())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -78,6 +70,7 @@ fn serve(args: &[&str]) -> Served {
         child,
         url,
         _stdout: stdout,
+        _cli: cli,
     }
 }
 
@@ -121,30 +114,58 @@ fn start_up_errors_name_their_cause() {
     let db = dir.path().join("s.db");
     let db = db.to_str().unwrap();
     let missing = dir.path().join("nothing");
-    let err = fails(&["serve", "--db", db, "--static", missing.to_str().unwrap()]);
+    let err = Cli::new(BIN).threads(2).fails(&[
+        "serve",
+        "--db",
+        db,
+        "--static",
+        missing.to_str().unwrap(),
+    ]);
     assert!(err.contains("scripts/setup-assets.sh"), "{err}");
     assert!(err.contains("vendor/plotly.min.js"), "{err}");
     let assets = assets(dir.path());
     let st = assets.to_str().unwrap();
-    let err = fails(&["serve", "--db", db, "--static", st, "--host", "my-laptop"]);
+    let err = Cli::new(BIN).threads(2).fails(&[
+        "serve",
+        "--db",
+        db,
+        "--static",
+        st,
+        "--host",
+        "my-laptop",
+    ]);
     assert!(
         err.contains("--host 'my-laptop' is not an IP address"),
         "{err}"
     );
-    let err = fails(&["serve", "--db", db, "--static", st, "--token", "short"]);
+    let err = Cli::new(BIN)
+        .threads(2)
+        .fails(&["serve", "--db", db, "--static", st, "--token", "short"]);
     assert!(err.contains("--token"), "{err}");
-    let err = fails(&["serve", "--db", db, "--static", st, "--max-running", "0"]);
+    let err = Cli::new(BIN).threads(2).fails(&[
+        "serve",
+        "--db",
+        db,
+        "--static",
+        st,
+        "--max-running",
+        "0",
+    ]);
     assert!(err.contains("--max-running"), "{err}");
     let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let port = taken.local_addr().unwrap().port().to_string();
-    let err = fails(&["serve", "--db", db, "--static", st, "--port", &port]);
+    let err = Cli::new(BIN)
+        .threads(2)
+        .fails(&["serve", "--db", db, "--static", st, "--port", &port]);
     assert!(
         err.contains(&format!("port {port}")) && err.contains("already in use"),
         "{err}"
     );
     // One server per database.
     let first = serve(&["--db", db, "--static", st]);
-    let err = fails(&["serve", "--db", db, "--static", st, "--port", "0"]);
+    let err = Cli::new(BIN)
+        .threads(2)
+        .fails(&["serve", "--db", db, "--static", st, "--port", "0"]);
     assert!(
         err.contains("another process") && err.contains("runs studies on"),
         "{err}"
@@ -222,7 +243,7 @@ fn a_killed_server_resumes_its_study_to_the_cli_results() {
 
     let reference = dir.path().join("cli.db");
     let reference = reference.to_str().unwrap();
-    let out = jetcodesign(&[
+    Cli::new(BIN).threads(2).ok([
         "study",
         "run",
         "--preset",
@@ -239,20 +260,11 @@ fn a_killed_server_resumes_its_study_to_the_cli_results() {
         "short",
         "--db",
         reference,
-    ])
-    .output()
-    .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let out = jetcodesign(&[
+    ]);
+    let out = Cli::new(BIN).ok([
         "study", "export", "1", "--format", "json", "--db", reference,
-    ])
-    .output()
-    .unwrap();
-    let expected: Value = serde_json::from_slice(&out.stdout).unwrap();
+    ]);
+    let expected: Value = serde_json::from_str(&out).unwrap();
     let key = |v: &Value| {
         let bits = |k: &str| v[k].as_f64().map(f64::to_bits);
         (

@@ -1,36 +1,15 @@
 //! Integration tests of `jetcodesign sim` (the real binary): open-loop runs from trim and their
 //! bad input.
 
-use std::process::{Command, Output};
-
+use jc_testkit::Cli;
 use serde_json::Value;
 
-fn jetcodesign(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_jetcodesign"))
-        .args(args)
-        .env("RUST_BACKTRACE", "0")
-        .output()
-        .expect("the jetcodesign binary runs")
-}
-
-fn fails(args: &[&str]) -> String {
-    let out = jetcodesign(args);
-    assert!(!out.status.success(), "jetcodesign {args:?} should fail");
-    let err = String::from_utf8(out.stderr).unwrap();
-    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
-    err
-}
+const BIN: &str = env!("CARGO_BIN_EXE_jetcodesign");
 
 fn sim_json(args: &[&str]) -> Value {
     let mut all = vec!["sim", "--json"];
     all.extend_from_slice(args);
-    let out = jetcodesign(&all);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("sim --json prints JSON")
+    serde_json::from_str(&Cli::new(BIN).ok(&all)).expect("sim --json prints JSON")
 }
 
 #[test]
@@ -117,7 +96,7 @@ fn bad_input_is_named() {
     for (args, message) in cases {
         let mut all = vec!["sim"];
         all.extend_from_slice(args);
-        let err = fails(&all);
+        let err = Cli::new(BIN).fails(&all);
         assert!(err.contains(message), "{args:?}: {err}");
     }
 }

@@ -3,61 +3,19 @@
 //! resumes to exactly the results of an uninterrupted run; bad input writes nothing.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use jc_testkit::{Cli, TrackFile, assert_no_panic};
 use rusqlite::{Connection, OpenFlags};
 use serde_json::Value;
 
-fn jetcodesign(args: &[&str], threads: usize) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_jetcodesign"));
-    c.args(args)
-        .env("RAYON_NUM_THREADS", threads.to_string())
-        .env_remove("RUST_BACKTRACE")
-        .env_remove("RUST_LIB_BACKTRACE");
-    c
-}
-
-fn output(args: &[&str], threads: usize) -> Output {
-    jetcodesign(args, threads)
-        .output()
-        .expect("the jetcodesign binary runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = output(args, 2);
-    assert!(
-        out.status.success(),
-        "jetcodesign {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-/// Runs a command that must fail; returns its stderr.
-fn fails(args: &[&str]) -> String {
-    let out = output(args, 2);
-    assert!(
-        !out.status.success(),
-        "jetcodesign {args:?} should fail; stdout:\n{}",
-        String::from_utf8_lossy(&out.stdout)
-    );
-    String::from_utf8(out.stderr).unwrap()
-}
+const BIN: &str = env!("CARGO_BIN_EXE_jetcodesign");
 
 /// Hover, then rise 5 cm in the last 0.7 s of a track `duration_s` long.
-fn write_track(path: &Path, duration_s: f64) {
-    let rise = duration_s - 0.7;
-    std::fs::write(
-        path,
-        format!(
-            "name = \"tiny\"\ndescription = \"hover, 5 cm step\"\n\
-             [[waypoints]]\ntime_s = 0.0\nposition_m = [0.0, 0.0, 0.0]\nhover = true\n\
-             [[waypoints]]\ntime_s = {rise}\nposition_m = [0.0, 0.0, 0.0]\nhover = true\n\
-             [[waypoints]]\ntime_s = {duration_s}\nposition_m = [0.0, 0.0, 0.05]\nhover = true\n"
-        ),
-    )
-    .unwrap();
+fn tiny_track(duration_s: f64) -> TrackFile {
+    TrackFile::step("tiny", duration_s - 0.7, duration_s, [0.0, 0.0, 0.05])
+        .description("hover, 5 cm step")
 }
 
 /// The test track and its duration: long enough that one flight takes about 0.4 s of wall
@@ -66,9 +24,9 @@ fn write_track(path: &Path, duration_s: f64) {
 /// so the tests keep their timing whichever QP backend is the default.
 fn study_track(dir: &Path) -> (String, f64) {
     let probe = dir.join("probe.toml");
-    write_track(&probe, 1.0);
+    tiny_track(1.0).write(&probe);
     let started = Instant::now();
-    ok(&[
+    Cli::new(BIN).threads(2).ok(&[
         "fly",
         "--track",
         probe.to_str().unwrap(),
@@ -79,7 +37,7 @@ fn study_track(dir: &Path) -> (String, f64) {
     let duration_s = (0.4 / per_sim_s).clamp(1.0, 30.0).round();
     eprintln!("probe flight: {per_sim_s:.3} s per simulated second; study track {duration_s} s");
     let path = dir.join("tiny.toml");
-    write_track(&path, duration_s);
+    tiny_track(duration_s).write(&path);
     (path.display().to_string(), duration_s)
 }
 
@@ -144,16 +102,23 @@ fn wait_until(db: &Path, child: &mut Child, ready: impl Fn(i64, i64) -> bool) {
 }
 
 fn state(db: &str) -> String {
-    let list: Value = serde_json::from_str(&ok(&["study", "list", "--json", "--db", db])).unwrap();
+    let list: Value = serde_json::from_str(
+        &Cli::new(BIN)
+            .threads(2)
+            .ok(&["study", "list", "--json", "--db", db]),
+    )
+    .unwrap();
     list[0]["state"].as_str().unwrap().to_string()
 }
 
 /// Every evaluation without what legitimately differs between runs (row ids, which follow
 /// the order evaluations finished in; wall times; timestamps; timing diagnostics).
 fn comparable_export(db: &str) -> Vec<Value> {
-    let json: Value = serde_json::from_str(&ok(&[
-        "study", "export", "1", "--format", "json", "--db", db,
-    ]))
+    let json: Value = serde_json::from_str(
+        &Cli::new(BIN)
+            .threads(2)
+            .ok(&["study", "export", "1", "--format", "json", "--db", db]),
+    )
     .unwrap();
     let mut rows: Vec<Value> = json
         .as_array()
@@ -186,8 +151,12 @@ fn comparable_export(db: &str) -> Vec<Value> {
 }
 
 fn comparable_show(db: &str) -> Value {
-    let s: Value =
-        serde_json::from_str(&ok(&["study", "show", "1", "--json", "--db", db])).unwrap();
+    let s: Value = serde_json::from_str(
+        &Cli::new(BIN)
+            .threads(2)
+            .ok(&["study", "show", "1", "--json", "--db", db]),
+    )
+    .unwrap();
     let generations: Vec<Value> = s["generations"]
         .as_array()
         .unwrap()
@@ -227,7 +196,9 @@ fn interrupted_stopped_and_killed_study_resumes_to_the_uninterrupted_results() {
     let db = db_path.display().to_string();
 
     // The uninterrupted run, on two threads; stdout is a pipe, so progress comes as plain lines.
-    let out = ok(&run_args(&track, &reference_db));
+    let out = Cli::new(BIN)
+        .threads(2)
+        .ok(&run_args(&track, &reference_db));
     assert!(out.contains("created study 1"), "{out}");
     assert!(out.contains("generation 1/2 evaluation 5/12"), "{out}");
     assert!(out.contains("ETA") && out.contains("hypervolume"), "{out}");
@@ -236,7 +207,9 @@ fn interrupted_stopped_and_killed_study_resumes_to_the_uninterrupted_results() {
     assert_eq!(state(&reference_db), "finished");
 
     // 1. Started on one thread and interrupted by Ctrl-C (SIGINT) after its first evaluation.
-    let mut child = jetcodesign(&run_args(&track, &db), 1)
+    let one = Cli::new(BIN).threads(1);
+    let mut child = one
+        .command(&run_args(&track, &db))
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -253,6 +226,7 @@ fn interrupted_stopped_and_killed_study_resumes_to_the_uninterrupted_results() {
         String::from_utf8_lossy(&out.stderr),
     );
     assert!(out.status.success(), "{stderr}");
+    assert_no_panic("study run (interrupted)", &stderr);
     assert!(
         stderr.contains("stopping after the running evaluations finish"),
         "{stderr}"
@@ -266,13 +240,16 @@ fn interrupted_stopped_and_killed_study_resumes_to_the_uninterrupted_results() {
     );
 
     // 2. Resumed, and stopped from "another terminal" after one more evaluation.
-    let mut child = jetcodesign(&["study", "resume", "1", "--db", &db], 1)
+    let mut child = one
+        .command(&["study", "resume", "1", "--db", &db])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     wait_until(&db_path, &mut child, |total, _| total > after_interrupt);
-    let stop = ok(&["study", "stop", "1", "--db", &db]);
+    let stop = Cli::new(BIN)
+        .threads(2)
+        .ok(&["study", "stop", "1", "--db", &db]);
     assert!(stop.contains("stop requested"), "{stop}");
     let out = child.wait_with_output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -290,7 +267,8 @@ fn interrupted_stopped_and_killed_study_resumes_to_the_uninterrupted_results() {
     );
 
     // 3. Resumed on one thread and killed (SIGKILL) as soon as it stored a generation-1 row.
-    let mut child = jetcodesign(&["study", "resume", "1", "--db", &db], 1)
+    let mut child = one
+        .command(&["study", "resume", "1", "--db", &db])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
@@ -313,12 +291,16 @@ fn interrupted_stopped_and_killed_study_resumes_to_the_uninterrupted_results() {
     // The killed runner could not record anything: the study still reads `running`, and
     // `study stop` recognises that no process holds it any more.
     assert_eq!(state(&db), "running");
-    let stop = ok(&["study", "stop", "1", "--db", &db]);
+    let stop = Cli::new(BIN)
+        .threads(2)
+        .ok(&["study", "stop", "1", "--db", &db]);
     assert!(stop.contains("not being run by any process"), "{stop}");
     assert_eq!(state(&db), "stopped");
 
     // 4. Resumed on two threads to the end.
-    let out = output(&["study", "resume", "1", "--db", &db], 2);
+    let out = Cli::new(BIN)
+        .threads(2)
+        .run(&["study", "resume", "1", "--db", &db]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
@@ -352,12 +334,14 @@ fn interrupted_stopped_and_killed_study_resumes_to_the_uninterrupted_results() {
     assert_eq!(comparable_show(&db), comparable_show(&reference_db));
 
     // The readers: list, show (text) with the front table, export to CSV.
-    let list = ok(&["study", "list", "--db", &db]);
+    let list = Cli::new(BIN).threads(2).ok(&["study", "list", "--db", &db]);
     assert!(
         list.contains("finished") && list.contains("12/12") && list.contains("3/3"),
         "{list}"
     );
-    let show = ok(&["study", "show", "1", "--db", &db]);
+    let show = Cli::new(BIN)
+        .threads(2)
+        .ok(&["study", "show", "1", "--db", &db]);
     assert!(show.contains("state        finished"), "{show}");
     assert!(
         show.contains("MSE_total_m2") && show.contains("w_uth") && show.contains("cluster"),
@@ -373,7 +357,7 @@ fn interrupted_stopped_and_killed_study_resumes_to_the_uninterrupted_results() {
         "{show}"
     );
     let csv_path = dir.path().join("all.csv");
-    ok(&[
+    Cli::new(BIN).threads(2).ok(&[
         "study",
         "export",
         "1",
@@ -387,11 +371,15 @@ fn interrupted_stopped_and_killed_study_resumes_to_the_uninterrupted_results() {
     let csv = std::fs::read_to_string(&csv_path).unwrap();
     assert_eq!(csv.lines().count(), 13, "header + 12 evaluations");
     assert!(csv.starts_with("evaluation_id,generation,index,design_id,cluster,w_x,"));
-    let again = ok(&["study", "resume", "1", "--db", &db]);
+    let again = Cli::new(BIN)
+        .threads(2)
+        .ok(&["study", "resume", "1", "--db", &db]);
     assert!(again.contains("already finished"), "{again}");
 
     // A replay log on demand: flown again once, then read back from the database.
-    let first = ok(&["study", "export", "1", "--format", "json", "--db", &db]);
+    let first = Cli::new(BIN)
+        .threads(2)
+        .ok(&["study", "export", "1", "--format", "json", "--db", &db]);
     let first: Value = serde_json::from_str(&first).unwrap();
     // A feasible flight flies the whole track, so its log covers it (random weights can fail early).
     let feasible = first
@@ -414,10 +402,10 @@ fn interrupted_stopped_and_killed_study_resumes_to_the_uninterrupted_results() {
         "--db",
         &db,
     ];
-    let flown = output(&args, 2);
+    let flown = Cli::new(BIN).threads(2).run(&args);
     assert!(String::from_utf8_lossy(&flown.stderr).contains("flown again and stored"));
     let log_bytes = std::fs::read(&log_path).unwrap();
-    let stored = output(&args, 2);
+    let stored = Cli::new(BIN).threads(2).run(&args);
     assert!(!String::from_utf8_lossy(&stored.stderr).contains("flown again"));
     assert_eq!(std::fs::read(&log_path).unwrap(), log_bytes);
     let log: Value = serde_json::from_slice(&log_bytes).unwrap();
@@ -466,14 +454,16 @@ fn bad_input_is_refused_and_writes_nothing() {
     for (extra, message) in cases {
         let args = with(extra);
         let args: Vec<&str> = args.iter().map(String::as_str).collect();
-        let err = fails(&args);
+        let err = Cli::new(BIN).threads(2).fails(&args);
         assert!(err.contains(message), "{extra:?}: {err}");
         assert!(
             !Path::new(&fresh).exists(),
             "{extra:?} created the database"
         );
     }
-    let list = ok(&["study", "list", "--db", &fresh]);
+    let list = Cli::new(BIN)
+        .threads(2)
+        .ok(&["study", "list", "--db", &fresh]);
     assert!(list.contains("no studies"), "{list}");
     assert!(!Path::new(&fresh).exists(), "list created the database");
 
@@ -488,7 +478,7 @@ fn bad_input_is_refused_and_writes_nothing() {
         vec!["study", "stop", "5", "--db", &e],
         vec!["study", "export", "5", "--format", "csv", "--db", &e],
     ] {
-        let err = fails(&cmd);
+        let err = Cli::new(BIN).threads(2).fails(&cmd);
         assert!(err.contains("no study with id 5"), "{cmd:?}: {err}");
     }
     assert_eq!(bytes(&empty), before);
@@ -504,12 +494,14 @@ fn bad_input_is_refused_and_writes_nothing() {
         .unwrap();
     let n = newer.display().to_string();
     let before = bytes(&newer);
-    let err = fails(&run_args(&track, &n));
+    let err = Cli::new(BIN).threads(2).fails(&run_args(&track, &n));
     assert!(
         err.contains("schema version 42") && err.contains("nothing was written"),
         "{err}"
     );
-    let err = fails(&["study", "list", "--db", &n]);
+    let err = Cli::new(BIN)
+        .threads(2)
+        .fails(&["study", "list", "--db", &n]);
     assert!(err.contains("schema version 42"), "{err}");
     assert_eq!(bytes(&newer), before);
 
@@ -521,9 +513,14 @@ fn bad_input_is_refused_and_writes_nothing() {
     std::fs::set_permissions(&ro, perms).unwrap();
     let r = ro.display().to_string();
     let before = bytes(&ro);
-    let err = fails(&run_args(&track, &r));
+    let err = Cli::new(BIN).threads(2).fails(&run_args(&track, &r));
     assert!(err.contains("read-only"), "{err}");
-    assert!(ok(&["study", "list", "--db", &r]).contains("no studies in"));
+    assert!(
+        Cli::new(BIN)
+            .threads(2)
+            .ok(&["study", "list", "--db", &r])
+            .contains("no studies in")
+    );
     assert_eq!(bytes(&ro), before);
 
     // Another process runs studies on the database: refused at once.
@@ -531,7 +528,7 @@ fn bad_input_is_refused_and_writes_nothing() {
     drop(jc_store::Store::open(&busy).unwrap());
     let b = busy.display().to_string();
     let lock = jc_store::RunnerLock::acquire(&busy).unwrap();
-    let err = fails(&run_args(&track, &b));
+    let err = Cli::new(BIN).threads(2).fails(&run_args(&track, &b));
     assert!(
         err.contains("in use by another study runner")
             && err.contains(&std::process::id().to_string()),
@@ -542,7 +539,7 @@ fn bad_input_is_refused_and_writes_nothing() {
     // Another connection holds the write lock: refused after the 5 s busy timeout, no study row.
     let holder = Connection::open(&busy).unwrap();
     holder.execute_batch("BEGIN EXCLUSIVE").unwrap();
-    let err = fails(&run_args(&track, &b));
+    let err = Cli::new(BIN).threads(2).fails(&run_args(&track, &b));
     assert!(err.contains("locked by another writer"), "{err}");
     holder.execute_batch("ROLLBACK").unwrap();
     assert_eq!(count(&busy, "SELECT count(*) FROM studies"), Some(0));

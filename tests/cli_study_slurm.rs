@@ -13,7 +13,7 @@
 //! "skipped: Slurm not available" and return — except with CI=true, where they fail.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::sync::{Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
@@ -21,8 +21,11 @@ use jc_flight::mpc::weights::WeightMultipliers;
 use jc_study::designs::prepare;
 use jc_study::executor::batch::{BatchSpec, Expected, label, read_results};
 use jc_study::{Candidate, Evaluator, FlightEvaluator, Overrides, Preset, StudyConfig};
+use jc_testkit::{Cli, TrackFile};
 use rusqlite::{Connection, OpenFlags};
 use serde_json::Value;
+
+const BIN: &str = env!("CARGO_BIN_EXE_jetcodesign");
 
 /// The diagnostics that are timings (differ between any two runs of the same flight).
 const TIMINGS: [&str; 7] = [
@@ -44,48 +47,12 @@ fn without_timings(mut diagnostics: Value) -> Value {
     diagnostics
 }
 
-fn jetcodesign(args: &[&str]) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_jetcodesign"));
-    c.args(args)
-        .env("RAYON_NUM_THREADS", "2")
-        .env_remove("RUST_BACKTRACE")
-        .env_remove("RUST_LIB_BACKTRACE");
-    c
-}
-
-fn ok(args: &[&str]) -> String {
-    let out: Output = jetcodesign(args)
-        .output()
-        .expect("the jetcodesign binary runs");
-    assert!(
-        out.status.success(),
-        "jetcodesign {args:?} failed:\n{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
 // ---- the batch worker, without Slurm -------------------------------------------------------
-
-fn step_track(dir: &Path, name: &str, rise_m: f64) -> String {
-    let path = dir.join(format!("{name}.toml"));
-    std::fs::write(
-        &path,
-        format!(
-            "name = \"{name}\"\ndescription = \"test\"\n\
-             [[waypoints]]\ntime_s = 0.0\nposition_m = [0.0, 0.0, 0.0]\nhover = true\n\
-             [[waypoints]]\ntime_s = 0.3\nposition_m = [0.0, 0.0, 0.0]\nhover = true\n\
-             [[waypoints]]\ntime_s = 1.5\nposition_m = [0.02, 0.0, {rise_m}]\nhover = true\n"
-        ),
-    )
-    .unwrap();
-    path.display().to_string()
-}
 
 /// Writes the executor's batch for `candidates`, runs the real worker on it, and checks each
 /// outcome against the in-process evaluator's, bit for bit (timings aside).
 fn worker_matches_in_process(dir: &Path, config: &StudyConfig, candidates: &[Candidate]) -> usize {
+    let cli = Cli::new(BIN).threads(2);
     let spec = BatchSpec::new(config, 1).unwrap();
     let requests: Vec<_> = candidates
         .iter()
@@ -95,7 +62,7 @@ fn worker_matches_in_process(dir: &Path, config: &StudyConfig, candidates: &[Can
     let batch = dir.join(format!("{}.json", config.track.name()));
     let out = dir.join(format!("{}.out.json", config.track.name()));
     std::fs::write(&batch, spec.batch_text(&requests).unwrap()).unwrap();
-    ok(&[
+    cli.ok(&[
         "evaluate",
         "--batch",
         batch.to_str().unwrap(),
@@ -158,7 +125,11 @@ fn batch_worker_outcomes_are_bit_identical_to_the_in_process_evaluator() {
         .unwrap()
     };
     // Representatives of a real clustering, with weights across the search range.
-    let step = config(step_track(dir.path(), "step", 0.05));
+    let step = config(
+        TrackFile::step("step", 0.3, 1.5, [0.02, 0.0, 0.05])
+            .description("test")
+            .write_in(dir.path(), "step.toml"),
+    );
     let reps = prepare(&step).unwrap().representatives;
     let weights = [
         [1.0; 8],
@@ -189,7 +160,11 @@ fn batch_worker_outcomes_are_bit_identical_to_the_in_process_evaluator() {
     assert!(feasible >= 1, "at least one successful flight is compared");
 
     // A 20 m jump no jet can follow: failed flights (diverging values, written as null).
-    let jump = config(step_track(dir.path(), "jump", 20.0));
+    let jump = config(
+        TrackFile::step("jump", 0.3, 1.5, [0.02, 0.0, 20.0])
+            .description("test")
+            .write_in(dir.path(), "jump.toml"),
+    );
     let feasible = worker_matches_in_process(dir.path(), &jump, &candidates[..2]);
     assert_eq!(feasible, 0, "the jump fails");
 }
@@ -262,10 +237,10 @@ const TOTAL: i64 = 12;
 /// Every evaluation by (generation, index), without what differs between runs (row ids,
 /// wall times, timestamps, timing diagnostics).
 fn comparable(db: &str) -> Value {
-    let export: Value = serde_json::from_str(&ok(&[
-        "study", "export", "1", "--format", "json", "--db", db,
-    ]))
-    .unwrap();
+    let cli = Cli::new(BIN).threads(2);
+    let export: Value =
+        serde_json::from_str(&cli.ok(&["study", "export", "1", "--format", "json", "--db", db]))
+            .unwrap();
     let mut rows: Vec<Value> = export
         .as_array()
         .unwrap()
@@ -283,7 +258,7 @@ fn comparable(db: &str) -> Value {
         .collect();
     rows.sort_by_key(|r| (r["generation"].as_u64(), r["index"].as_u64()));
     let show: Value =
-        serde_json::from_str(&ok(&["study", "show", "1", "--json", "--db", db])).unwrap();
+        serde_json::from_str(&cli.ok(&["study", "show", "1", "--json", "--db", db])).unwrap();
     let generations: Vec<Value> = show["generations"]
         .as_array()
         .unwrap()
@@ -301,12 +276,13 @@ fn comparable(db: &str) -> Value {
 
 /// The local run of the test study, computed once.
 fn local_reference() -> &'static Value {
+    let cli = Cli::new(BIN).threads(2);
     static REFERENCE: OnceLock<Value> = OnceLock::new();
     REFERENCE.get_or_init(|| {
         let dir = tempfile::tempdir().unwrap();
         let db = dir.path().join("local.db").display().to_string();
         let started = Instant::now();
-        ok(&run_args(&db, &[]));
+        cli.ok(&run_args(&db, &[]));
         eprintln!("local reference: {:.1} s", started.elapsed().as_secs_f64());
         let reference = comparable(&db);
         assert_eq!(
@@ -399,6 +375,7 @@ fn slurm_run<'a>(db: &'a str, workdir: &'a str) -> Vec<&'a str> {
 
 #[test]
 fn slurm_study_stores_the_local_evaluations_even_when_a_task_is_cancelled() {
+    let cli = Cli::new(BIN).threads(2);
     if !slurm_available() {
         return;
     }
@@ -425,7 +402,8 @@ fn slurm_study_stores_the_local_evaluations_even_when_a_task_is_cancelled() {
     let mut args = slurm_run(&db, &workdir);
     args.extend(["--slurm-worker", &worker]);
     let started = Instant::now();
-    let mut child = jetcodesign(&args)
+    let mut child = cli
+        .command(&args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -518,7 +496,7 @@ fn slurm_study_stores_the_local_evaluations_even_when_a_task_is_cancelled() {
         Some(TOTAL)
     );
     assert_eq!(&comparable(&db), reference);
-    let show = ok(&["study", "show", "1", "--db", &db]);
+    let show = cli.ok(&["study", "show", "1", "--db", &db]);
     assert!(
         show.contains("executor     slurm (partition default, 1 evaluations per task"),
         "{show}"
@@ -528,6 +506,7 @@ fn slurm_study_stores_the_local_evaluations_even_when_a_task_is_cancelled() {
 
 #[test]
 fn stopped_interrupted_and_killed_slurm_study_resumes_without_loss_or_repeat() {
+    let cli = Cli::new(BIN).threads(2);
     if !slurm_available() {
         return;
     }
@@ -539,7 +518,8 @@ fn stopped_interrupted_and_killed_slurm_study_resumes_without_loss_or_repeat() {
     let workdir = dir.path().join("work").display().to_string();
 
     // 1. Stopped from another terminal after the first stored evaluation: its tasks are cancelled.
-    let mut child = jetcodesign(&slurm_run(&db, &workdir))
+    let mut child = cli
+        .command(&slurm_run(&db, &workdir))
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -547,7 +527,7 @@ fn stopped_interrupted_and_killed_slurm_study_resumes_without_loss_or_repeat() {
     wait_for(&mut child, "a first evaluation", || {
         (stored(&db_path) >= 1).then_some(())
     });
-    let stop = ok(&["study", "stop", "1", "--db", &db]);
+    let stop = cli.ok(&["study", "stop", "1", "--db", &db]);
     assert!(stop.contains("stop requested"), "{stop}");
     let out = child.wait_with_output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -578,7 +558,8 @@ fn stopped_interrupted_and_killed_slurm_study_resumes_without_loss_or_repeat() {
 
     // 2. Resumed (the cancelled tasks are submitted again) and interrupted by Ctrl-C in
     //    generation 0: the runner leaves its tasks running for the next resume.
-    let mut child = jetcodesign(&["study", "resume", "1", "--db", &db])
+    let mut child = cli
+        .command(&["study", "resume", "1", "--db", &db])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -624,7 +605,8 @@ fn stopped_interrupted_and_killed_slurm_study_resumes_without_loss_or_repeat() {
 
     // 3. Resumed: it re-attaches to the job the interrupted runner left; killed (SIGKILL)
     //    in the middle of generation 1.
-    let mut child = jetcodesign(&["study", "resume", "1", "--db", &db])
+    let mut child = cli
+        .command(&["study", "resume", "1", "--db", &db])
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
@@ -650,13 +632,11 @@ fn stopped_interrupted_and_killed_slurm_study_resumes_without_loss_or_repeat() {
         in_flight >= 1,
         "the killed runner left tasks queued or running"
     );
-    let stop = ok(&["study", "stop", "1", "--db", &db]);
+    let stop = cli.ok(&["study", "stop", "1", "--db", &db]);
     assert!(stop.contains("not being run by any process"), "{stop}");
 
     // 4. Resumed to the end, re-attaching again.
-    let out = jetcodesign(&["study", "resume", "1", "--db", &db])
-        .output()
-        .unwrap();
+    let out = cli.run(&["study", "resume", "1", "--db", &db]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
@@ -685,11 +665,10 @@ fn stopped_interrupted_and_killed_slurm_study_resumes_without_loss_or_repeat() {
 /// The CLI refuses Slurm options without `--executor slurm`, before writing anything.
 #[test]
 fn slurm_options_need_the_slurm_executor() {
+    let cli = Cli::new(BIN).threads(2);
     let dir = tempfile::tempdir().unwrap();
     let db: PathBuf = dir.path().join("x.db");
-    let out = jetcodesign(&run_args(db.to_str().unwrap(), &["--slurm-chunk", "2"]))
-        .output()
-        .unwrap();
+    let out = cli.run(&run_args(db.to_str().unwrap(), &["--slurm-chunk", "2"]));
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -697,12 +676,10 @@ fn slurm_options_need_the_slurm_executor() {
         "{stderr}"
     );
     assert!(!db.exists(), "nothing written");
-    let out = jetcodesign(&run_args(
+    let out = cli.run(&run_args(
         db.to_str().unwrap(),
         &["--executor", "slurm", "--slurm-chunk", "0"],
-    ))
-    .output()
-    .unwrap();
+    ));
     assert!(!out.status.success());
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(

@@ -1,8 +1,7 @@
 //! K-means quality against scikit-learn's KMeans (k-means++, n_init = 10) on the same normalised data.
 
-use std::process::Command;
-
 use jc_design::{ClusterSettings, DoeSettings, cluster, generate};
+use jc_testkit::Python;
 
 const HELPER: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/sklearn_kmeans.py");
 
@@ -21,17 +20,7 @@ fn compare(n: usize, k: usize) -> (f64, f64, f64) {
     let input = dir.path().join("kmeans.json");
     let data = serde_json::json!({ "points": points, "k": k, "seed": 0, "labels": labels });
     std::fs::write(&input, data.to_string()).unwrap();
-    let out = Command::new("python3")
-        .arg(HELPER)
-        .arg(&input)
-        .output()
-        .expect("python3 must be installed to run the scikit-learn cross-check");
-    assert!(
-        out.status.success(),
-        "scikit-learn reference failed (is scikit-learn installed? see tests/requirements.txt):\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let reply: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let reply = Python::new(HELPER, "scikit-learn").arg(&input).json();
     (
         result.inertia,
         reply["sklearn_inertia"].as_f64().unwrap(),

@@ -1,8 +1,6 @@
 //! Structural and assembly screening: analytic cantilevers, the nominal iRonCub-Mk3 passes,
 //! constructed extremes fail with the reason named.
 
-use std::path::PathBuf;
-
 use jc_design::screening::{Screener, segment_distance};
 use jc_model::builtin::ironcub_mk3;
 use jc_model::kinematics::link_poses;
@@ -11,6 +9,7 @@ use jc_model::variation::{
     Cantilever, Capsule, FramePoint, ParameterEdits, Part, ScreeningSpec, Side, VariationSpec,
 };
 use jc_model::{DesignParams, Inertial, JointKind, JointSpec, Link, PARAMETERS, Robot};
+use jc_testkit::{reference_root, reference_urdf};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 
 const ALLOWABLE_PA: f64 = 524e6;
@@ -203,10 +202,6 @@ fn capsule_clearance_is_the_segment_distance_minus_the_radii() {
     );
 }
 
-fn reference_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/ironcub-models")
-}
-
 /// World poses by name at the robot's home posture (root at the identity).
 fn poses(robot: &Robot) -> impl Fn(&str) -> Isometry3<f64> {
     let p = link_poses(robot, &Isometry3::identity(), &robot.home_posture);
@@ -217,11 +212,7 @@ fn poses(robot: &Robot) -> impl Fn(&str) -> Isometry3<f64> {
 #[test]
 fn nominal_ironcub_passes_with_the_hand_computed_factors() {
     let spec = VariationSpec::ironcub_mk3();
-    let mut urdf = load_urdf(
-        &reference_root().join("iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf"),
-        Some(&reference_root()),
-    )
-    .unwrap();
+    let mut urdf = load_urdf(&reference_urdf(), Some(&reference_root())).unwrap();
     let builtin = ironcub_mk3();
     urdf.home_posture = builtin.home_posture.clone();
     for (what, base) in [("builtin", builtin), ("urdf", urdf)] {

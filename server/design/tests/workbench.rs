@@ -2,21 +2,11 @@
 //! ../shared/reference, never copied into the repository): its record names every file, and a
 //! rebuild from the record refuses a changed or missing mesh, naming it.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use jc_design::{ModelSource, RobotError, RobotSource, Workbench};
 use jc_model::{DesignParams, Geometry};
-
-fn reference_root() -> PathBuf {
-    let root =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/ironcub-models");
-    assert!(
-        root.is_dir(),
-        "the public iRonCub-Mk3 model is expected at {} (../shared/reference beside the repository)",
-        root.display()
-    );
-    root
-}
+use jc_testkit::reference_root;
 
 const URDF: &str = "iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf";
 
@@ -59,7 +49,10 @@ fn public_model_record_names_the_urdf_every_mesh_and_the_spec() {
         .filter(|v| matches!(v.geometry, Geometry::Mesh { .. }))
         .count();
     assert_eq!(meshes, 41);
-    assert_eq!((roles("model"), roles("mesh"), roles("variation")), (1, 41, 1));
+    assert_eq!(
+        (roles("model"), roles("mesh"), roles("variation")),
+        (1, 41, 1)
+    );
     assert!(record.files[0].path.ends_with("model_stl.urdf"));
     // The same files give the same hash; the built-in robot another one.
     let again = Workbench::build(&public_source(&root)).unwrap();
@@ -91,22 +84,34 @@ fn a_changed_or_missing_mesh_is_refused_by_name() {
     let e = Workbench::from_record(&record).unwrap_err();
     assert!(matches!(e, RobotError::Changed { .. }), "{e}");
     let text = e.to_string();
-    assert!(text.contains("sim_icub3_l_elbow_prosup.stl") && text.contains("changed"), "{text}");
+    assert!(
+        text.contains("sim_icub3_l_elbow_prosup.stl") && text.contains("changed"),
+        "{text}"
+    );
 
     std::fs::remove_file(&mesh).unwrap();
     let text = Workbench::from_record(&record).unwrap_err().to_string();
-    assert!(text.contains("sim_icub3_l_elbow_prosup.stl") && text.contains("missing"), "{text}");
+    assert!(
+        text.contains("sim_icub3_l_elbow_prosup.stl") && text.contains("missing"),
+        "{text}"
+    );
 
     // A moved URDF: the record's absolute path no longer exists.
     std::fs::rename(tmp.path().join(URDF), tmp.path().join("moved.urdf")).unwrap();
     let text = Workbench::from_record(&record).unwrap_err().to_string();
-    assert!(text.contains("model_stl.urdf") && text.contains("missing"), "{text}");
+    assert!(
+        text.contains("model_stl.urdf") && text.contains("missing"),
+        "{text}"
+    );
 }
 
 #[test]
 fn a_missing_variation_file_is_an_error_naming_it() {
-    let source = RobotSource::from_options("builtin", None, Some(Path::new("/nonexistent/v.toml")))
-        .unwrap();
+    let source =
+        RobotSource::from_options("builtin", None, Some(Path::new("/nonexistent/v.toml"))).unwrap();
     let e = Workbench::build(&source).unwrap_err().to_string();
-    assert!(e.contains("/nonexistent/v.toml") && e.contains("variation spec"), "{e}");
+    assert!(
+        e.contains("/nonexistent/v.toml") && e.contains("variation spec"),
+        "{e}"
+    );
 }

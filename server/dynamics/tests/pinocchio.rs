@@ -4,40 +4,20 @@
 
 mod common;
 
-use std::io::Write;
-use std::process::{Command, Stdio};
-
 use common::*;
 use jc_dynamics::{
     Data, ExternalForces, ReferenceFrame, aba, centroidal_momentum, centroidal_momentum_matrix,
     com_jacobian, crba, forward_kinematics, frame_jacobian, frame_placement, rnea,
 };
+use jc_testkit::Python;
 use nalgebra::{DMatrix, DVector, Vector6};
 use serde_json::{Value, json};
 
 fn run_pinocchio(request: &Value) -> Value {
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/pinocchio_reference.py");
-    let mut child = Command::new("python3")
-        .arg(script)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("cannot start python3: the Pinocchio cross-check needs python3 with the pip package 'pin'");
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(request.to_string().as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
-    assert!(
-        out.status.success(),
-        "Pinocchio reference helper failed ({}): {}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("helper prints JSON")
+    Python::new(script, "the pip package 'pin' (Pinocchio)")
+        .stdin(request.to_string())
+        .json()
 }
 
 fn vector(v: &Value) -> Vec<f64> {

@@ -14,6 +14,7 @@ use jc_flight::qp::{
 use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::qp_fast::{FastQp, FastQpSettings};
 use jc_flight::trajectory::Track;
+use jc_testkit::TrackFile;
 
 /// Flies with `inner` and keeps a copy of every `every`-th QP and of every throttle tick's.
 struct Recorder<S> {
@@ -44,25 +45,12 @@ impl<S: QpSolver> QpSolver for Recorder<S> {
 
 /// A 2.5 s climb-and-return track.
 fn climb() -> Track {
-    Track::from_toml_str(
-        r#"
-name = "climb"
-[[waypoints]]
-time_s = 0.0
-position_m = [0.0, 0.0, 0.0]
-hover = true
-[[waypoints]]
-time_s = 1.2
-position_m = [0.3, 0.0, 0.5]
-hover = true
-[[waypoints]]
-time_s = 2.5
-position_m = [0.0, 0.0, 0.0]
-hover = true
-"#,
-        "climb",
-    )
-    .unwrap()
+    let text = TrackFile::new("climb")
+        .waypoint(0.0, [0.0; 3])
+        .waypoint(1.2, [0.3, 0.0, 0.5])
+        .waypoint(2.5, [0.0; 3])
+        .toml();
+    Track::from_toml_str(&text, "climb").unwrap()
 }
 
 fn settings(track: Track, weights: WeightMultipliers, duration_s: f64) -> FlightSettings {

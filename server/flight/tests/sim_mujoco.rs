@@ -4,13 +4,13 @@
 //! The helper is `mujoco_sim.py` beside this file; a missing package fails the test.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
 
 use jc_flight::sim::{SimResult, SimSettings, SimState, simulate};
 use jc_model::export::mjcf::write_mjcf;
 use jc_model::variation::{VariationSpec, apply};
 use jc_model::{DesignParams, Robot};
+use jc_testkit::Python;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde_json::{Value, json};
 
@@ -50,22 +50,13 @@ fn mujoco(
     });
     let run_file = dir.join(format!("run_{integrator}.json"));
     std::fs::write(&run_file, run.to_string()).unwrap();
-    let helper = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/mujoco_sim.py");
-    let out = Command::new("python3")
-        .arg(&helper)
-        .arg(xml)
-        .arg(&run_file)
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run python3 for mujoco_sim.py: {e}"));
-    assert!(
-        out.status.success(),
-        "mujoco_sim.py failed ({}):\n{}\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout)
-        .unwrap_or_else(|e| panic!("mujoco_sim.py printed no JSON: {e}"))
+    Python::new(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/tests/mujoco_sim.py"),
+        "mujoco",
+    )
+    .arg(xml)
+    .arg(&run_file)
+    .json()
 }
 
 fn quat(q: &[f64; 4]) -> UnitQuaternion<f64> {

@@ -14,14 +14,11 @@ use jc_model::mesh::TriMesh;
 use jc_model::primitives::{geometry_mesh, with_primitive_visuals};
 use jc_model::urdf::load_urdf;
 use jc_model::{Geometry, JointKind, Robot, ServoGains};
+use jc_testkit::{reference_root, reference_urdf};
 use nalgebra::Isometry3;
 
-fn reference_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/ironcub-models")
-}
-
 fn reference() -> Robot {
-    let urdf = reference_root().join("iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf");
+    let urdf = reference_urdf();
     load_urdf(&urdf, Some(&reference_root())).expect("reference URDF loads")
 }
 

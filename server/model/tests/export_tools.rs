@@ -3,7 +3,6 @@
 //! beside this file; a missing package makes the test fail with the helper's message.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use jc_model::builtin::ironcub_mk3;
 use jc_model::export::{mjcf::write_mjcf, urdf::write_urdf, write_urdf_and_mjcf};
@@ -11,28 +10,9 @@ use jc_model::kinematics::{Posture, link_poses, whole_body};
 use jc_model::mesh::TriMesh;
 use jc_model::urdf::load_urdf;
 use jc_model::{Geometry, MeshStretch, Robot};
+use jc_testkit::{Python, reference_root, reference_urdf};
 use nalgebra::{Isometry3, Matrix3, Vector3};
 use serde_json::Value;
-
-fn run_python(script: &str, args: &[&Path], extra: &[String]) -> Value {
-    let helper = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("tests")
-        .join(script);
-    let out = Command::new("python3")
-        .arg(&helper)
-        .args(args)
-        .args(extra)
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run python3 for {script}: {e}"));
-    assert!(
-        out.status.success(),
-        "{script} failed ({}):\n{}\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("{script} printed no JSON: {e}"))
-}
 
 fn posture_file(dir: &Path, posture: &Posture) -> PathBuf {
     let path = dir.join("posture.json");
@@ -59,7 +39,13 @@ fn pinocchio_reproduces_the_exported_urdf_at_home() {
     let urdf = write_urdf(&robot, &tmp.path().join("urdf")).unwrap();
     let posture = posture_file(tmp.path(), &robot.home_posture);
     let frames = jet_and_sole_frames(&robot);
-    let pin = run_python("pin_check.py", &[&urdf, &posture], &frames);
+    let pin = Python::new(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/tests/pin_check.py"),
+        "pin",
+    )
+    .args(&[&urdf, &posture])
+    .args(&frames)
+    .json();
     let ours = whole_body(&robot, &Isometry3::identity(), &robot.home_posture);
     assert_eq!(pin["nq"], 7 + 26);
     let names: Vec<String> = pin["joint_names"]
@@ -114,7 +100,13 @@ fn mujoco_loads_the_exported_mjcf_with_the_same_mass_and_layout() {
     let xml = write_mjcf(&robot, &tmp.path().join("mjcf")).unwrap();
     let posture = posture_file(tmp.path(), &robot.home_posture);
     let sites = jet_and_sole_frames(&robot);
-    let mj = run_python("mujoco_check.py", &[&xml, &posture], &sites);
+    let mj = Python::new(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/tests/mujoco_check.py"),
+        "mujoco",
+    )
+    .args(&[&xml, &posture])
+    .args(&sites)
+    .json();
     // 27 moving links (root + 26 hinged) plus the world body; 1 free joint + 26 hinges;
     // 26 servos + 4 jets; one site per lumped frame (34 fixed joints); one geom per visual.
     let visuals: usize = robot.links.iter().map(|l| l.visuals.len()).sum();
@@ -216,13 +208,7 @@ fn mujoco_loads_the_exported_mjcf_with_the_same_mass_and_layout() {
 #[test]
 fn imported_meshes_are_exported_with_their_stretch_applied() {
     // The public model (mesh visuals) with its forearm mesh stretched 40 mm along −z below z = −50 mm.
-    let root =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/ironcub-models");
-    let mut robot = load_urdf(
-        &root.join("iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf"),
-        Some(&root),
-    )
-    .unwrap();
+    let mut robot = load_urdf(&reference_urdf(), Some(&reference_root())).unwrap();
     let elbow = robot.link_index("l_elbow_1").unwrap();
     let Geometry::Mesh {
         path, stretches, ..
@@ -256,7 +242,12 @@ fn imported_meshes_are_exported_with_their_stretch_applied() {
     assert!((b1.max.z - b0.max.z).abs() < 1e-6);
     // Both exports load in MuJoCo with the same mass (no servos: only the 4 jet motors).
     let posture = posture_file(tmp.path(), &Posture::new());
-    let mj = run_python("mujoco_check.py", &[&xml, &posture], &[]);
+    let mj = Python::new(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/tests/mujoco_check.py"),
+        "mujoco",
+    )
+    .args([&xml, &posture])
+    .json();
     assert!((mj["total_mass"].as_f64().unwrap() - robot.total_mass_kg()).abs() < 1e-6);
     assert_eq!(mj["nu"], 4);
 }

@@ -1,18 +1,9 @@
 //! The public iRonCub-Mk3 URDF (read from ../shared/reference, never copied) imports correctly.
 
-use std::path::PathBuf;
-
 use jc_model::kinematics::{Posture, whole_body};
 use jc_model::urdf::load_urdf;
+use jc_testkit::{reference_root, reference_urdf};
 use nalgebra::Isometry3;
-
-fn reference_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/ironcub-models")
-}
-
-fn reference_urdf() -> PathBuf {
-    reference_root().join("iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf")
-}
 
 #[test]
 fn public_model_loads_with_its_mass_joints_and_jets() {

@@ -3,7 +3,6 @@
 //! right amounts, the right added mass, mirrored edits, stretched visuals.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::PathBuf;
 
 use jc_model::builtin::ironcub_mk3;
 use jc_model::kinematics::{Posture, link_poses};
@@ -11,19 +10,16 @@ use jc_model::mesh::TriMesh;
 use jc_model::urdf::load_urdf;
 use jc_model::variation::{Variation, VariationSpec, apply};
 use jc_model::{DesignParams, Geometry, PARAMETERS, Robot};
+use jc_testkit::{reference_root, reference_urdf};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
 
 /// Float noise of composing ~15 isometries; the brief asks "unchanged to 1e-12".
 const EXACT: f64 = 1e-12;
 const RHO: f64 = 2810.0;
 
-fn reference_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/ironcub-models")
-}
-
 /// The public URDF with the lab's home posture (model.md), which the URDF does not carry.
 fn reference() -> Robot {
-    let urdf = reference_root().join("iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf");
+    let urdf = reference_urdf();
     let mut robot = load_urdf(&urdf, Some(&reference_root())).expect("reference URDF loads");
     let d = std::f64::consts::PI / 180.0;
     for (n, v) in [

@@ -3,11 +3,10 @@
 
 use jc_optimize::problems::{ZDT6_MIN_F1, Zdt};
 use jc_optimize::{Gene, GeneValue, Genome, non_dominated};
+use jc_testkit::Python;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::collections::BTreeMap;
-use std::io::Write;
-use std::process::{Command, Stdio};
 
 fn random_x(problem: Zdt, rng: &mut ChaCha8Rng) -> Vec<f64> {
     problem
@@ -36,26 +35,10 @@ fn zdt_objectives_match_pymoo() {
         request.insert(problem.name(), xs);
     }
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/zdt_pymoo.py");
-    let mut child = Command::new("python3")
-        .arg(script)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("python3 must be installed to cross-check ZDT against pymoo");
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(serde_json::to_string(&request).unwrap().as_bytes())
-        .unwrap();
-    let output = child.wait_with_output().unwrap();
-    assert!(
-        output.status.success(),
-        "pymoo helper failed (is pymoo 0.6.2 installed?): {}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let answer: BTreeMap<String, Vec<Vec<f64>>> = serde_json::from_slice(&output.stdout).unwrap();
+    let reply = Python::new(script, "pymoo 0.6.2")
+        .stdin(serde_json::to_string(&request).unwrap())
+        .json();
+    let answer: BTreeMap<String, Vec<Vec<f64>>> = serde_json::from_value(reply).unwrap();
     for problem in Zdt::ALL {
         let expected = &answer[problem.name()];
         let xs = &request[problem.name()];

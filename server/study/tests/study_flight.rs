@@ -8,21 +8,7 @@ use jc_flight::trajectory::Track;
 use jc_model::DesignParams;
 use jc_model::variation::{VariationSpec, apply};
 use jc_study::{Candidate, Evaluator, FlightEvaluator, Overrides, Preset, StudyConfig};
-
-fn track_file(dir: &std::path::Path, name: &str, rise_m: f64) -> String {
-    let path = dir.join(name);
-    std::fs::write(
-        &path,
-        format!(
-            "name = \"{name}\"\ndescription = \"test\"\n\
-             [[waypoints]]\ntime_s = 0.0\nposition_m = [0.0, 0.0, 0.0]\nhover = true\n\
-             [[waypoints]]\ntime_s = 0.3\nposition_m = [0.0, 0.0, 0.0]\nhover = true\n\
-             [[waypoints]]\ntime_s = 1.0\nposition_m = [0.0, 0.0, {rise_m}]\nhover = true\n"
-        ),
-    )
-    .unwrap();
-    path.display().to_string()
-}
+use jc_testkit::TrackFile;
 
 fn config(track: String) -> StudyConfig {
     StudyConfig::from_preset(
@@ -50,7 +36,11 @@ fn candidate(weights: [f64; 8]) -> Candidate {
 #[test]
 fn a_good_flight_gives_fly_with_objectives() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = config(track_file(dir.path(), "step.toml", 0.05));
+    let cfg = config(
+        TrackFile::step("step.toml", 0.3, 1.0, [0.0, 0.0, 0.05])
+            .description("test")
+            .write_in(dir.path(), "step.toml"),
+    );
     let weights = [1.0, 2.0, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0];
     let outcome = FlightEvaluator::new(&cfg)
         .unwrap()
@@ -100,7 +90,9 @@ fn a_good_flight_gives_fly_with_objectives() {
 fn a_failed_flight_is_infeasible_with_its_violation() {
     let dir = tempfile::tempdir().unwrap();
     // A 20 m jump in 0.7 s is beyond any jet: the CoM error passes the 2.5 m limit and the flight stops.
-    let track = track_file(dir.path(), "jump.toml", 20.0);
+    let track = TrackFile::step("jump.toml", 0.3, 1.0, [0.0, 0.0, 20.0])
+        .description("test")
+        .write_in(dir.path(), "jump.toml");
     Track::load(&track).unwrap();
     let cfg = config(track);
     let outcome = FlightEvaluator::new(&cfg)

@@ -1,9 +1,8 @@
 //! Our meshcat commands against meshcat-python 0.3.2's for the same input: each command is
 //! built both ways, decoded with u-msgpack and compared structurally (tests/meshcat_reference.py).
 
-use std::process::Command;
-
 use jc_model::primitives::box_mesh;
+use jc_testkit::Python;
 use jc_web::meshcat::Value;
 use jc_web::meshcat::animation::{Animation, Clip, Track, TrackKind};
 use jc_web::meshcat::commands::{
@@ -208,17 +207,9 @@ fn commands_match_meshcat_python() {
     std::fs::write(&frames, frame(&ours)).unwrap();
     let spec = dir.path().join("spec.json");
     std::fs::write(&spec, json!({"frames": frames, "cases": cases}).to_string()).unwrap();
-    let out = Command::new("python3")
-        .arg(HELPER)
+    let reply: Json = Python::new(HELPER, "meshcat and u-msgpack-python")
         .arg(&spec)
-        .output()
-        .expect("python3 must be installed to run the meshcat-python cross-check");
-    assert!(
-        out.status.success(),
-        "meshcat-python reference failed (are meshcat and u-msgpack-python installed? see tests/requirements.txt):\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let reply: Json = serde_json::from_slice(&out.stdout).unwrap();
+        .json();
     let results = reply["results"].as_array().unwrap();
     assert_eq!(results.len(), cases.len());
     for r in results {

@@ -5,13 +5,13 @@
 use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, OnceLock};
 
 use jc_model::kinematics::{Posture, link_poses, whole_body};
 use jc_store::{EvaluationRow, RunnerLock, Store};
 use jc_study::{FlightEvaluator, Overrides, Preset, StudyConfig, create_study, run_study};
+use jc_testkit::Python;
 use jc_web::api::replay::{ReplayCache, flight, replay_json, scene_frames};
 use jc_web::meshcat::scene::{PLUME_M_PER_N, SCENE_FPS, replay_scene};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
@@ -89,17 +89,7 @@ fn inspect(frames: &[u8]) -> Json {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("scene.bin");
     std::fs::write(&path, frames).unwrap();
-    let out = Command::new("python3")
-        .arg(INSPECT)
-        .arg(&path)
-        .output()
-        .expect("python3 must be installed to decode the scene with u-msgpack");
-    assert!(
-        out.status.success(),
-        "u-msgpack could not decode our scene (see tests/requirements.txt):\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    Python::new(INSPECT, "u-msgpack-python").arg(&path).json()
 }
 
 fn vec3(v: &Json) -> Vector3<f64> {

@@ -3,7 +3,6 @@
 //! sent once per scene (the animation moves nodes, never resends geometry).
 
 use std::io::Cursor;
-use std::path::PathBuf;
 use std::time::Instant;
 
 use jc_design::{ModelSource, RobotSource, Workbench};
@@ -12,17 +11,15 @@ use jc_flight::trajectory::Track;
 use jc_model::mesh::TriMesh;
 use jc_model::primitives::geometry_mesh;
 use jc_model::{DesignParams, Geometry};
+use jc_testkit::{reference_root, reference_urdf};
 use jc_web::meshcat::Value;
 use jc_web::meshcat::scene::replay_scene;
 
 fn public_model() -> Workbench {
-    let root =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/ironcub-models");
-    assert!(root.is_dir(), "public model expected at {}", root.display());
     Workbench::build(&RobotSource {
         model: ModelSource::Urdf {
-            path: root.join("iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf"),
-            package_root: Some(root),
+            path: reference_urdf(),
+            package_root: Some(reference_root()),
         },
         variation: None,
     })
@@ -108,7 +105,10 @@ fn urdf_scene_holds_every_stretched_mesh_once_in_its_colour() {
     let mut stretched = 0;
     for (c, (link, visual)) in mesh_objects.iter().zip(&visuals) {
         let path = text(c, "path").unwrap();
-        assert!(path.contains(&format!("/{link}/visual")), "{path} for {link}");
+        assert!(
+            path.contains(&format!("/{link}/visual")),
+            "{path} for {link}"
+        );
         let object = get(c, "object").unwrap();
         let Some(Value::Array(geometries)) = get(object, "geometries") else {
             panic!("geometries")
@@ -116,15 +116,18 @@ fn urdf_scene_holds_every_stretched_mesh_once_in_its_colour() {
         let Some(Value::Ext(_, stl)) = get(&geometries[0], "data") else {
             panic!("STL bytes")
         };
-        let sent = TriMesh::from_stl_reader(&mut Cursor::new(stl), std::path::Path::new(path))
-            .unwrap();
+        let sent =
+            TriMesh::from_stl_reader(&mut Cursor::new(stl), std::path::Path::new(path)).unwrap();
         let expected = geometry_mesh(&visual.geometry).unwrap();
         let (a, b) = (
             sent.bounding_box().unwrap(),
             expected.bounding_box().unwrap(),
         );
         // STL stores f32: 1e-6 m on parts a few decimetres across.
-        assert!((a.min - b.min).norm() < 1e-6 && (a.max - b.max).norm() < 1e-6, "{path}");
+        assert!(
+            (a.min - b.min).norm() < 1e-6 && (a.max - b.max).norm() < 1e-6,
+            "{path}"
+        );
         if let Geometry::Mesh { stretches, .. } = &visual.geometry
             && !stretches.is_empty()
         {
@@ -134,9 +137,15 @@ fn urdf_scene_holds_every_stretched_mesh_once_in_its_colour() {
         let Some(Value::Array(materials)) = get(object, "materials") else {
             panic!("materials")
         };
-        assert!(matches!(get(&materials[0], "color"), Some(Value::Int(0x808080))), "{path}");
+        assert!(
+            matches!(get(&materials[0], "color"), Some(Value::Int(0x808080))),
+            "{path}"
+        );
     }
-    assert!(stretched >= 4, "forearms and ankles show their stretch ({stretched})");
+    assert!(
+        stretched >= 4,
+        "forearms and ankles show their stretch ({stretched})"
+    );
     // No geometry in the animation: set_animation carries keyframes only.
     let animation = commands
         .iter()

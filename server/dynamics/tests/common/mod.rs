@@ -2,21 +2,13 @@
 //! random states and finite-difference tools.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
-
 use jc_dynamics::{Data, Model, Se3, forward_kinematics, frame_placement};
 use jc_model::Robot;
 use nalgebra::{DVector, Matrix3, UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-pub fn reference_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/ironcub-models")
-}
-
-pub fn reference_urdf() -> PathBuf {
-    reference_root().join("iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf")
-}
+pub use jc_testkit::{reference_root, reference_urdf};
 
 pub fn reference_robot() -> Robot {
     jc_model::urdf::load_urdf(&reference_urdf(), Some(&reference_root()))

@@ -1,6 +1,6 @@
 //! The fast QP backend: an exact solver for the MPC's multistage QP that exploits its structure.
 //!
-//! The MPC's QP (mpc/problem.rs) is a linear-quadratic control problem: states linked stage by
+//! The MPC's QP (`mpc/problem.rs`) is a linear-quadratic control problem: states linked stage by
 //! stage by the dynamics, costs per knot and over inputs, boxes only on inputs, inputs shared by
 //! several stages (the multi-rate grid). [`FastQp`] recognises that layout in the sparse
 //! [`QpProblem`] it is handed (so it sits behind the same [`QpSolver`] trait as clarabel, and the
@@ -14,17 +14,25 @@
 //!
 //! Everything is preallocated at the first solve of a given sparsity pattern; later solves of that
 //! pattern allocate nothing.
+//!
+//! Files: `layout` (recognising the stage structure), `riccati` (the kernel), `active_set` (the
+//! two active-set stages), `values` (states, adjoint, gradient and checks from the problem's
+//! values); this file holds the backend itself.
 
+mod active_set;
 pub mod layout;
 mod riccati;
+mod values;
 
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
 use crate::qp::{QpError, QpProblem, QpSolver, QpStats, QpStatus, QpTermination};
+use active_set::{Stage, Tolerances};
 use layout::{StageLayout, Structure};
 use riccati::Kernel;
+use values::{adjoint, check_values, gradient, simulate, validate_values};
 
 /// Tolerances and limits of [`FastQp`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -190,321 +198,6 @@ impl Setup {
     }
 }
 
-/// Fills the states of `z` from x_0 = b_0 and x_{k+1} = c_k + A_k x_k + B_k u (−A, −B stored),
-/// with the inputs already in `z`.
-fn simulate(s: &Structure, problem: &QpProblem, z: &mut [f64]) {
-    let (nx, sv) = (s.nx, s.sv);
-    let a_nz = &problem.a_eq.nzval;
-    let b = &problem.b_eq;
-    z[..nx].copy_from_slice(&b[..nx]);
-    for k in 0..s.stages {
-        let (now, next) = z.split_at_mut((k + 1) * nx);
-        let (next_x, inputs) = next.split_at_mut(sv - (k + 1) * nx);
-        let next_x = &mut next_x[..nx];
-        next_x.copy_from_slice(&b[(k + 1) * nx..(k + 2) * nx]);
-        for e in &s.a[k] {
-            next_x[e.row as usize] -= a_nz[e.pos as usize] * now[k * nx + e.col as usize];
-        }
-        for e in &s.b[k] {
-            next_x[e.row as usize] -= a_nz[e.pos as usize] * inputs[e.col as usize];
-        }
-    }
-}
-
-/// Costates from the states' stationarity, backwards (y_k = −∇_{x_k} f − (−A_k)ᵀ y_{k+1}), and
-/// the reduced gradient of every input: mu = ∇_u f + (−B)ᵀ y.
-fn adjoint(s: &Structure, problem: &QpProblem, grad: &[f64], y: &mut [f64], mu: &mut [f64]) {
-    let (nx, sv) = (s.nx, s.sv);
-    let a_nz = &problem.a_eq.nzval;
-    let big_n = s.stages;
-    for r in 0..nx {
-        y[big_n * nx + r] = -grad[big_n * nx + r];
-    }
-    for k in (0..big_n).rev() {
-        let (now, next) = y.split_at_mut((k + 1) * nx);
-        let now = &mut now[k * nx..];
-        for r in 0..nx {
-            now[r] = -grad[k * nx + r];
-        }
-        for e in &s.a[k] {
-            now[e.col as usize] -= a_nz[e.pos as usize] * next[e.row as usize];
-        }
-    }
-    mu.copy_from_slice(&grad[sv..]);
-    for k in 0..big_n {
-        for e in &s.b[k] {
-            mu[e.col as usize] += a_nz[e.pos as usize] * y[(k + 1) * nx + e.row as usize];
-        }
-    }
-}
-
-/// grad = P z + q.
-fn gradient(problem: &QpProblem, z: &[f64], grad: &mut [f64]) {
-    grad.copy_from_slice(&problem.q);
-    problem.p_upper.sym_upper_mul_add(z, grad);
-}
-
-/// ½ zᵀPz + qᵀz = ½ zᵀ(grad + q) with grad = Pz + q.
-fn objective(problem: &QpProblem, z: &[f64], grad: &[f64]) -> f64 {
-    0.5 * z
-        .iter()
-        .zip(grad)
-        .zip(&problem.q)
-        .map(|((z, g), q)| z * (g + q))
-        .sum::<f64>()
-}
-
-/// Lengths, finiteness and bound order of a problem whose sparsity pattern is known to be valid.
-fn validate_values(problem: &QpProblem) -> Result<(), QpError> {
-    let n = problem.num_vars();
-    let m = problem.num_eq();
-    for (field, got, expected) in [
-        ("q", problem.q.len(), n),
-        ("b_eq", problem.b_eq.len(), m),
-        ("lo", problem.lo.len(), n),
-        ("hi", problem.hi.len(), n),
-        (
-            "p_upper nzval",
-            problem.p_upper.nzval.len(),
-            problem.p_upper.rowval.len(),
-        ),
-        (
-            "a_eq nzval",
-            problem.a_eq.nzval.len(),
-            problem.a_eq.rowval.len(),
-        ),
-    ] {
-        if got != expected {
-            return Err(QpError::Dimension {
-                field,
-                got,
-                expected,
-            });
-        }
-    }
-    for (field, v) in [
-        ("p_upper", &problem.p_upper.nzval),
-        ("a_eq", &problem.a_eq.nzval),
-        ("q", &problem.q),
-        ("b_eq", &problem.b_eq),
-    ] {
-        if let Some(index) = v.iter().position(|x| !x.is_finite()) {
-            return Err(QpError::NonFinite {
-                field,
-                index,
-                value: v[index],
-            });
-        }
-    }
-    problem.validate_bounds()
-}
-
-/// Checks the values the structure relies on: unit identities and free states.
-fn check_values(s: &Structure, problem: &QpProblem) -> Result<(), QpError> {
-    for (c, &pos) in s.ident.iter().enumerate() {
-        let v = problem.a_eq.nzval[pos as usize];
-        if v != 1.0 {
-            return Err(QpError::Structure {
-                field: "a_eq",
-                message: format!("FastQp needs coefficient 1 for state variable {c}, got {v}"),
-            });
-        }
-    }
-    for c in 0..s.sv {
-        if problem.lo[c] != f64::NEG_INFINITY || problem.hi[c] != f64::INFINITY {
-            return Err(QpError::Structure {
-                field: "lo/hi",
-                message: format!(
-                    "FastQp supports bounds on inputs only; state variable {c} has some"
-                ),
-            });
-        }
-    }
-    Ok(())
-}
-
-/// Outcome of an active-set stage.
-enum Stage {
-    Converged,
-    NotConverged,
-    Failed,
-}
-
-/// Tolerances of one solve.
-#[derive(Clone, Copy)]
-struct Tolerances {
-    primal: f64,
-    dual: f64,
-}
-
-impl Tolerances {
-    fn primal_at(&self, bound: f64) -> f64 {
-        self.primal * (1.0 + bound.abs())
-    }
-}
-
-impl Setup {
-    /// Block principal pivoting (Júdice & Pires 1994) from the active set in `bound`: solve with
-    /// that set fixed, collect the infeasible components V (free ones beyond a bound, fixed ones
-    /// whose multiplier has the wrong sign) and exchange them all — the primal-dual active-set
-    /// step — while |V| keeps falling (allowing `patience` non-improving steps), otherwise
-    /// exchange only the last one (Murty's rule, which cannot cycle on the positive definite
-    /// reduced Hessian). Converged when V is empty.
-    fn pivoting(
-        &mut self,
-        problem: &QpProblem,
-        tol: Tolerances,
-        max: u32,
-        solves: &mut u32,
-        budget: u32,
-    ) -> Stage {
-        let sv = self.structure.sv;
-        let nu = self.structure.nu;
-        let patience = 3;
-        let mut best = usize::MAX;
-        let mut left = patience;
-        for _ in 0..max {
-            if *solves >= budget {
-                return Stage::NotConverged;
-            }
-            *solves += 1;
-            self.fix_at_bounds(problem);
-            if self.solve_fixed(problem).is_err() {
-                return Stage::Failed;
-            }
-            // The exchange each infeasible component wants.
-            let mut count = 0;
-            let mut last = None;
-            for u in 0..nu {
-                let (lo, hi) = (problem.lo[sv + u], problem.hi[sv + u]);
-                let (zu, mu) = (self.z[sv + u], self.mu[u]);
-                let next = match self.bound[u] {
-                    Bound::Lower if mu < -tol.dual => Bound::Free,
-                    Bound::Upper if mu > tol.dual => Bound::Free,
-                    Bound::Free if zu < lo - tol.primal_at(lo) => Bound::Lower,
-                    Bound::Free if zu > hi + tol.primal_at(hi) => Bound::Upper,
-                    _ => continue,
-                };
-                self.pending[u] = Some(next);
-                count += 1;
-                last = Some(u);
-            }
-            let Some(last) = last else {
-                return Stage::Converged;
-            };
-            let all = if count < best {
-                best = count;
-                left = patience;
-                true
-            } else if left > 0 {
-                left -= 1;
-                true
-            } else {
-                false
-            };
-            for (u, pending) in self.pending.iter_mut().enumerate() {
-                if let Some(next) = pending.take()
-                    && (all || u == last)
-                {
-                    self.bound[u] = next;
-                }
-            }
-        }
-        Stage::NotConverged
-    }
-
-    /// The classical primal active-set method from the projection of the last kernel solution:
-    /// every step stays feasible and lowers the objective, so it terminates.
-    fn primal_active_set(
-        &mut self,
-        problem: &QpProblem,
-        tol: Tolerances,
-        solves: &mut u32,
-        budget: u32,
-    ) -> Stage {
-        let nu = self.structure.nu;
-        let sv = self.structure.sv;
-        for u in 0..nu {
-            let (lo, hi) = (problem.lo[sv + u], problem.hi[sv + u]);
-            let v = self.z[sv + u].clamp(lo, hi);
-            self.u_cur[u] = v;
-            if self.bound[u] != Bound::Pinned {
-                self.bound[u] = if v == lo {
-                    Bound::Lower
-                } else if v == hi {
-                    Bound::Upper
-                } else {
-                    Bound::Free
-                };
-            }
-        }
-        loop {
-            if *solves >= budget {
-                return Stage::NotConverged;
-            }
-            *solves += 1;
-            self.fix_at_bounds(problem);
-            if self.solve_fixed(problem).is_err() {
-                return Stage::Failed;
-            }
-            let mut alpha = 1.0;
-            let mut blocking = None;
-            for u in 0..nu {
-                if self.bound[u] != Bound::Free {
-                    continue;
-                }
-                let (lo, hi) = (problem.lo[sv + u], problem.hi[sv + u]);
-                let p = self.z[sv + u] - self.u_cur[u];
-                if p < 0.0 && lo.is_finite() {
-                    let a = (lo - self.u_cur[u]) / p;
-                    if a < alpha {
-                        alpha = a;
-                        blocking = Some((u, Bound::Lower));
-                    }
-                } else if p > 0.0 && hi.is_finite() {
-                    let a = (hi - self.u_cur[u]) / p;
-                    if a < alpha {
-                        alpha = a;
-                        blocking = Some((u, Bound::Upper));
-                    }
-                }
-            }
-            if let Some((ub, which)) = blocking {
-                let alpha = alpha.max(0.0);
-                for u in 0..nu {
-                    if self.bound[u] == Bound::Free {
-                        let p = self.z[sv + u] - self.u_cur[u];
-                        self.u_cur[u] += alpha * p;
-                    }
-                }
-                self.bound[ub] = which;
-                continue;
-            }
-            // Full step: z is optimal for this working set; drop the worst wrong-signed bound.
-            for u in 0..nu {
-                self.u_cur[u] = self.z[sv + u];
-            }
-            let mut worst = None;
-            let mut worst_mu = tol.dual;
-            for u in 0..nu {
-                let wrong = match self.bound[u] {
-                    Bound::Lower => -self.mu[u],
-                    Bound::Upper => self.mu[u],
-                    _ => continue,
-                };
-                if wrong > worst_mu {
-                    worst_mu = wrong;
-                    worst = Some(u);
-                }
-            }
-            match worst {
-                Some(u) => self.bound[u] = Bound::Free,
-                None => return Stage::Converged,
-            }
-        }
-    }
-}
-
 impl FastQp {
     /// The active-set stages, cheapest first; returns the status and the kernel solves used.
     fn run(&mut self, problem: &QpProblem) -> (QpStatus, u32) {
@@ -600,7 +293,7 @@ impl QpSolver for FastQp {
         let mut objective = f64::NAN;
         if ok {
             z_out.copy_from_slice(&setup.z);
-            objective = self::objective(problem, &setup.z, &setup.grad);
+            objective = values::objective(problem, &setup.z, &setup.grad);
             self.y_eq.copy_from_slice(&setup.y);
             let sv = setup.structure.sv;
             self.w_bound.fill(0.0);

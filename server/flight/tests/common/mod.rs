@@ -2,18 +2,11 @@
 //! built-in model's home posture and servo gains (the lab's), and small tracks.
 #![allow(dead_code)]
 
-use std::path::PathBuf;
-
 use jc_model::Robot;
+use jc_testkit::{TrackFile, reference_root, reference_urdf};
 
 pub fn reference_robot() -> Robot {
-    let root =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference/ironcub-models");
-    let mut robot = jc_model::urdf::load_urdf(
-        &root.join("iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf"),
-        Some(&root),
-    )
-    .unwrap();
+    let mut robot = jc_model::urdf::load_urdf(&reference_urdf(), Some(&reference_root())).unwrap();
     let builtin = jc_model::builtin::ironcub_mk3();
     robot.home_posture = builtin.home_posture;
     robot.servos = builtin.servos;
@@ -22,8 +15,6 @@ pub fn reference_robot() -> Robot {
 
 /// A track that hovers in place for `duration_s`.
 pub fn hover_track(duration_s: f64) -> jc_flight::trajectory::Track {
-    let text = format!(
-        "name = \"hover\"\n[[waypoints]]\ntime_s = 0.0\nposition_m = [0.0, 0.0, 0.0]\nhover = true\n[[waypoints]]\ntime_s = {duration_s}\nposition_m = [0.0, 0.0, 0.0]\nhover = true\n"
-    );
+    let text = TrackFile::hover("hover", 0.0, duration_s).toml();
     jc_flight::trajectory::Track::from_toml_str(&text, "hover").unwrap()
 }
