@@ -42,7 +42,7 @@ fn a_good_flight_gives_fly_with_objectives() {
             .write_in(dir.path(), "step.toml"),
     );
     let weights = [1.0, 2.0, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0];
-    let outcome = FlightEvaluator::new(&cfg)
+    let outcome = FlightEvaluator::new(&cfg, &jc_design::Workbench::builtin())
         .unwrap()
         .evaluate(&candidate(weights));
 
@@ -95,7 +95,7 @@ fn a_failed_flight_is_infeasible_with_its_violation() {
         .write_in(dir.path(), "jump.toml");
     Track::load(&track).unwrap();
     let cfg = config(track);
-    let outcome = FlightEvaluator::new(&cfg)
+    let outcome = FlightEvaluator::new(&cfg, &jc_design::Workbench::builtin())
         .unwrap()
         .evaluate(&candidate([1.0; 8]));
     assert_eq!(
