@@ -122,6 +122,7 @@ pub struct FlightEvaluator {
     track: Track,
     mpc_period_s: f64,
     backend: QpBackend,
+    options: jc_flight::options::FlightOptions,
 }
 
 impl FlightEvaluator {
@@ -132,6 +133,7 @@ impl FlightEvaluator {
             track: config.track.clone(),
             mpc_period_s: config.mpc_period_s,
             backend: config.qp_backend,
+            options: config.flight_options.clone(),
         })
     }
 
@@ -158,6 +160,7 @@ impl FlightEvaluator {
             log_rate_hz,
             push: None,
             duration_s: None,
+            options: self.options.clone(),
         }
     }
 }
