@@ -136,4 +136,3 @@ fn short_hover_prints_objectives_and_diagnostics() {
         26
     );
 }
-

@@ -7,8 +7,8 @@ use std::path::Path;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use rusqlite::{Connection, OpenFlags};
 use jc_testkit::Cli;
+use rusqlite::{Connection, OpenFlags};
 use serde_json::Value;
 
 const MESH: &str = "iRonCub-Mk3/iRonCub/meshes/stl/sim_icub3_l_elbow_prosup.stl";
@@ -35,15 +35,33 @@ fn urdf_study_is_killed_refused_with_a_changed_mesh_and_resumed() {
     let db_path = tmp.path().join("studies.db");
     let db = db_path.to_str().unwrap().to_string();
     let cli = Cli::new(env!("CARGO_BIN_EXE_jetcodesign")).threads(2);
-    let mut child = cli.command([
-        "study", "run", "--preset", "paper-50", "--k", "3", "--population", "4",
-        "--generations", "1", "--design-count", "50", "--track", "short", "--db", db.as_str(),
-        "--model", urdf.to_str().unwrap(), "--package-root", root.to_str().unwrap(),
-    ])
-    .stdout(Stdio::null())
-    .stderr(Stdio::piped())
-    .spawn()
-    .unwrap();
+    let mut child = cli
+        .command([
+            "study",
+            "run",
+            "--preset",
+            "paper-50",
+            "--k",
+            "3",
+            "--population",
+            "4",
+            "--generations",
+            "1",
+            "--design-count",
+            "50",
+            "--track",
+            "short",
+            "--db",
+            db.as_str(),
+            "--model",
+            urdf.to_str().unwrap(),
+            "--package-root",
+            root.to_str().unwrap(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
     let started = Instant::now();
     while evaluations(&db_path) < 1 {
         if let Some(status) = child.try_wait().unwrap() {
@@ -51,17 +69,26 @@ fn urdf_study_is_killed_refused_with_a_changed_mesh_and_resumed() {
             std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
             panic!("study run exited ({status}) before its first evaluation: {err}");
         }
-        assert!(started.elapsed() < Duration::from_secs(180), "no evaluation stored");
+        assert!(
+            started.elapsed() < Duration::from_secs(180),
+            "no evaluation stored"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     child.kill().unwrap();
     child.wait().unwrap();
     let after_kill = evaluations(&db_path);
-    assert!((1..8).contains(&after_kill), "{after_kill} of 8 stored when killed");
+    assert!(
+        (1..8).contains(&after_kill),
+        "{after_kill} of 8 stored when killed"
+    );
     cli.ok(["study", "stop", "1", "--db", db.as_str()]);
     assert_eq!(state(&cli, &db), "stopped");
     let show = cli.ok(["study", "show", "1", "--db", db.as_str()]);
-    assert!(show.contains("model_stl.urdf"), "study show names the robot:\n{show}");
+    assert!(
+        show.contains("model_stl.urdf"),
+        "study show names the robot:\n{show}"
+    );
 
     // One mesh changes by one bit: the resume is refused naming it, nothing is written.
     let mesh = root.join(MESH);
@@ -70,7 +97,10 @@ fn urdf_study_is_killed_refused_with_a_changed_mesh_and_resumed() {
     changed[200] ^= 1;
     std::fs::write(&mesh, &changed).unwrap();
     let err = cli.fails(["study", "resume", "1", "--db", db.as_str()]);
-    assert!(err.contains("sim_icub3_l_elbow_prosup.stl") && err.contains("changed"), "{err}");
+    assert!(
+        err.contains("sim_icub3_l_elbow_prosup.stl") && err.contains("changed"),
+        "{err}"
+    );
     assert_eq!(evaluations(&db_path), after_kill);
     assert_eq!(state(&cli, &db), "stopped", "the study is left untouched");
 

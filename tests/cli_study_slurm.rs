@@ -130,7 +130,9 @@ fn batch_worker_outcomes_are_bit_identical_to_the_in_process_evaluator() {
             .description("test")
             .write_in(dir.path(), "step.toml"),
     );
-    let reps = prepare(&step, &jc_design::Workbench::builtin()).unwrap().representatives;
+    let reps = prepare(&step, &jc_design::Workbench::builtin())
+        .unwrap()
+        .representatives;
     let weights = [
         [1.0; 8],
         [0.1, 10.0, 0.5, 2.0, 1.0, 0.3, 7.0, 1.5],

@@ -204,7 +204,11 @@ fn measure(
                     (false, false) => "infeasible",
                 }
             ),
-            Event::GenerationClosed { generation, hypervolume, .. } => {
+            Event::GenerationClosed {
+                generation,
+                hypervolume,
+                ..
+            } => {
                 let now = Instant::now();
                 generation_wall_s.push((now - last).as_secs_f64());
                 last = now;
@@ -218,7 +222,8 @@ fn measure(
     anyhow::ensure!(outcome == RunOutcome::Finished, "the study did not finish");
     let wall_s = run_started.elapsed().as_secs_f64();
     let rows = store.evaluations(id)?;
-    let (mut feasible, mut infeasible, mut pruned) = (Cost::default(), Cost::default(), Cost::default());
+    let (mut feasible, mut infeasible, mut pruned) =
+        (Cost::default(), Cost::default(), Cost::default());
     for r in &rows {
         match (r.feasible, r.pruned.is_some()) {
             (true, _) => feasible.add(r),
@@ -275,8 +280,15 @@ fn print(f: &Figures) {
         if f.pruning { "on" } else { "off" }
     );
     println!("designs      sampled and clustered in {:.1} s", f.prepare_s);
-    let gens: Vec<String> = f.generation_wall_s.iter().map(|s| format!("{s:.1}")).collect();
-    println!("generations  wall time per generation [s]: {}", gens.join(", "));
+    let gens: Vec<String> = f
+        .generation_wall_s
+        .iter()
+        .map(|s| format!("{s:.1}"))
+        .collect();
+    println!(
+        "generations  wall time per generation [s]: {}",
+        gens.join(", ")
+    );
     println!(
         "throughput   {} evaluations in {:.1} s: {:.3} evaluations/s",
         f.evaluations, f.wall_s, f.evaluations_per_s

@@ -119,7 +119,10 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
             missing.join(", ")
         );
     }
-    let db = args.db.clone().unwrap_or_else(jc_store::default_database_path);
+    let db = args
+        .db
+        .clone()
+        .unwrap_or_else(jc_store::default_database_path);
 
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
@@ -149,16 +152,18 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         other => anyhow::Error::new(other).context(format!("cannot run studies on {}", db.display())),
     })?;
     let (running, queued) = manager.active();
-    let state = Arc::new(AppState::new(
-        db.clone(),
-        args.static_dir.clone(),
-        Arc::clone(&manager),
-        Security {
-            token: token.clone(),
-            loopback,
-        },
-    )
-    .with_robots(robots.clone()));
+    let state = Arc::new(
+        AppState::new(
+            db.clone(),
+            args.static_dir.clone(),
+            Arc::clone(&manager),
+            Security {
+                token: token.clone(),
+                loopback,
+            },
+        )
+        .with_robots(robots.clone()),
+    );
 
     let shown_host = match ip {
         IpAddr::V6(v6) => format!("[{v6}]"),

@@ -37,8 +37,7 @@ fn main() {
     assert_eq!(report.max_level_deviation, 0);
 
     let bench = Workbench::builtin();
-    let (screened, (screened_designs, screened_report)) =
-        time(|| bench.sample(&settings).unwrap());
+    let (screened, (screened_designs, screened_report)) = time(|| bench.sample(&settings).unwrap());
     println!(
         "generate 5000 designs, screening + mass       {:>9.1} ms  ({} discarded, {} screenings)",
         ms(screened),

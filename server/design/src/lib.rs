@@ -11,10 +11,10 @@ pub mod workbench;
 pub use cluster::{Cluster, ClusterSettings, Clustering, ParamSpread, cluster};
 pub use doe::{DoeReport, DoeSettings, LevelCounts, MassRange, generate};
 pub use error::DesignError;
-pub use workbench::{ModelSource, RobotError, RobotRecord, RobotSource, Workbench};
 pub use io::{
     DesignSet, Format, Generation, read_design_set, read_designs, write_design_set, write_designs,
 };
+pub use workbench::{ModelSource, RobotError, RobotRecord, RobotSource, Workbench};
 
 use jc_model::DesignParams;
 use serde::{Deserialize, Serialize};

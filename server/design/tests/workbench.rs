@@ -34,7 +34,10 @@ fn public_model_record_names_the_urdf_every_mesh_and_the_spec() {
         .filter(|v| matches!(v.geometry, Geometry::Mesh { .. }))
         .count();
     assert_eq!(meshes, 41);
-    assert_eq!((roles("model"), roles("mesh"), roles("variation")), (1, 41, 1));
+    assert_eq!(
+        (roles("model"), roles("mesh"), roles("variation")),
+        (1, 41, 1)
+    );
     assert!(record.files[0].path.ends_with("model_stl.urdf"));
     // The same files give the same hash; the built-in robot another one.
     let again = Workbench::build(&public_source(&root)).unwrap();
@@ -66,22 +69,34 @@ fn a_changed_or_missing_mesh_is_refused_by_name() {
     let e = Workbench::from_record(&record).unwrap_err();
     assert!(matches!(e, RobotError::Changed { .. }), "{e}");
     let text = e.to_string();
-    assert!(text.contains("sim_icub3_l_elbow_prosup.stl") && text.contains("changed"), "{text}");
+    assert!(
+        text.contains("sim_icub3_l_elbow_prosup.stl") && text.contains("changed"),
+        "{text}"
+    );
 
     std::fs::remove_file(&mesh).unwrap();
     let text = Workbench::from_record(&record).unwrap_err().to_string();
-    assert!(text.contains("sim_icub3_l_elbow_prosup.stl") && text.contains("missing"), "{text}");
+    assert!(
+        text.contains("sim_icub3_l_elbow_prosup.stl") && text.contains("missing"),
+        "{text}"
+    );
 
     // A moved URDF: the record's absolute path no longer exists.
     std::fs::rename(tmp.path().join(URDF), tmp.path().join("moved.urdf")).unwrap();
     let text = Workbench::from_record(&record).unwrap_err().to_string();
-    assert!(text.contains("model_stl.urdf") && text.contains("missing"), "{text}");
+    assert!(
+        text.contains("model_stl.urdf") && text.contains("missing"),
+        "{text}"
+    );
 }
 
 #[test]
 fn a_missing_variation_file_is_an_error_naming_it() {
-    let source = RobotSource::from_options("builtin", None, Some(Path::new("/nonexistent/v.toml")))
-        .unwrap();
+    let source =
+        RobotSource::from_options("builtin", None, Some(Path::new("/nonexistent/v.toml"))).unwrap();
     let e = Workbench::build(&source).unwrap_err().to_string();
-    assert!(e.contains("/nonexistent/v.toml") && e.contains("variation spec"), "{e}");
+    assert!(
+        e.contains("/nonexistent/v.toml") && e.contains("variation spec"),
+        "{e}"
+    );
 }

@@ -5,8 +5,8 @@ use rusqlite::params;
 use crate::db::NOW;
 use crate::error::StoreError;
 use crate::records::{EvaluationRow, NewEvaluation};
-use jc_study::PrunedBound;
 use crate::store::Store;
+use jc_study::PrunedBound;
 
 impl Store {
     /// Records a finished evaluation; returns its id. A second evaluation for the same

@@ -26,6 +26,7 @@ mod studies;
 pub use jc_study::records;
 
 pub use error::StoreError;
+pub use jc_study::PrunedBound;
 pub use lock::{LockHolder, RunnerLock};
 pub use migrations::SCHEMA_VERSION;
 pub use paths::default_database_path;
@@ -34,5 +35,4 @@ pub use records::{
     NewEvaluation, NewGeneration, NewStudy, PopulationMember, SlurmTaskRow, SlurmTaskState,
     StudyProgress, StudyRow, StudyState,
 };
-pub use jc_study::PrunedBound;
 pub use store::{DEFAULT_BUSY_TIMEOUT, Store, StoreOptions};

@@ -6,8 +6,8 @@ use std::path::Path;
 use std::str::FromStr;
 
 use jc_design::{ClusterSettings, DoeSettings};
-use jc_flight::options::FlightOptions;
 use jc_flight::mpc::grid::Grid;
+use jc_flight::options::FlightOptions;
 use jc_flight::plant::PHYSICS_DT_S;
 use jc_flight::qp::QpBackend;
 use jc_flight::trajectory::{BUILTIN_TRACKS, Track};

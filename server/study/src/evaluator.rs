@@ -1,13 +1,13 @@
 //! One evaluation of a study: a candidate (representative design + weight multipliers) in,
 //! objectives or a failure out.
 
+use jc_design::Workbench;
 use jc_flight::flight::{FlightResult, FlightSettings};
 use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::objectives::ObjectiveBound;
 use jc_flight::qp::{QpBackend, fly_with, fly_with_until};
 use jc_flight::trajectory::Track;
 use jc_model::DesignParams;
-use jc_design::Workbench;
 use jc_model::variation::Variation;
 use jc_optimize::space::Genome;
 use serde::{Deserialize, Serialize};

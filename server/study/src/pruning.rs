@@ -80,7 +80,9 @@ impl PrunedBound {
             ("flown time", self.flown_s),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("pruned evaluation: {name} {v} must be finite and >= 0"));
+                return Err(format!(
+                    "pruned evaluation: {name} {v} must be finite and >= 0"
+                ));
             }
         }
         Ok(())

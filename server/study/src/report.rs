@@ -7,10 +7,10 @@ use jc_flight::mpc::weights::WEIGHT_NAMES;
 use jc_optimize::pareto::non_dominated;
 use serde::Serialize;
 
+use crate::config::StudyConfig;
 use crate::error::StudyError;
 use crate::evaluator::{Candidate, FlightEvaluator};
 use crate::persist::StudyStore;
-use crate::config::StudyConfig;
 use crate::pruning::PrunedBound;
 use crate::records::EvaluationRow;
 use crate::runner::study_config;
@@ -128,10 +128,7 @@ impl PruningSummary {
         let track_s = config.track.end_time_s();
         let pruned: Vec<&PrunedBound> = rows.iter().filter_map(|r| r.pruned.as_ref()).collect();
         let saved: f64 = pruned.iter().map(|p| (track_s - p.flown_s).max(0.0)).sum();
-        let flown: f64 = rows
-            .iter()
-            .map(|r| flown_s(r).unwrap_or(0.0))
-            .sum::<f64>();
+        let flown: f64 = rows.iter().map(|r| flown_s(r).unwrap_or(0.0)).sum::<f64>();
         Self {
             enabled: config.pruning,
             pruned: pruned.len(),

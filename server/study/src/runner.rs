@@ -119,7 +119,11 @@ pub fn robot_label(study: &StudyRow) -> String {
         return "builtin (recorded before robot records)".into();
     };
     match serde_json::from_str::<RobotRecord>(json) {
-        Ok(r) => format!("{} (sha256 {})", r.source.describe(), &r.sha256[..12.min(r.sha256.len())]),
+        Ok(r) => format!(
+            "{} (sha256 {})",
+            r.source.describe(),
+            &r.sha256[..12.min(r.sha256.len())]
+        ),
         Err(e) => format!("unreadable robot record: {e}"),
     }
 }
@@ -316,8 +320,7 @@ impl Run<'_> {
                 population.iter().map(|m| m.individual.clone()).collect();
             let children = self.nsga2.offspring(&parents, g)?;
             let rule = self.prune_rule(&population);
-            let Some(evaluated) = self.evaluate_generation(g + 1, &children, rule.as_ref())?
-            else {
+            let Some(evaluated) = self.evaluate_generation(g + 1, &children, rule.as_ref())? else {
                 return Ok(RunOutcome::Stopped);
             };
             population = self.survive(population, evaluated)?;
@@ -336,8 +339,7 @@ impl Run<'_> {
             .iter()
             .map(|m| {
                 let e = &m.individual.evaluation;
-                e.is_feasible()
-                    .then(|| [e.objectives[0], e.objectives[1]])
+                e.is_feasible().then(|| [e.objectives[0], e.objectives[1]])
             })
             .collect();
         PruneRule::from_parents(&objectives, self.config.nsga2.population_size)

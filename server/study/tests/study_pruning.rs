@@ -135,13 +135,20 @@ struct Selection {
 fn selection(path: &Path, id: i64) -> (Selection, Vec<EvaluationRow>) {
     let store = Store::open_read_only(path).unwrap();
     let rows = store.evaluations(id).unwrap();
-    let slot_of: BTreeMap<i64, Slot> = rows.iter().map(|r| (r.id, (r.generation, r.index))).collect();
+    let slot_of: BTreeMap<i64, Slot> = rows
+        .iter()
+        .map(|r| (r.id, (r.generation, r.index)))
+        .collect();
     let generations = store
         .generations(id)
         .unwrap()
         .into_iter()
         .map(|g| {
-            let slots = g.population.iter().map(|m| slot_of[&m.evaluation_id]).collect();
+            let slots = g
+                .population
+                .iter()
+                .map(|m| slot_of[&m.evaluation_id])
+                .collect();
             (slots, g.hypervolume.to_bits(), g.front_size)
         })
         .collect();
@@ -154,7 +161,10 @@ fn selection(path: &Path, id: i64) -> (Selection, Vec<EvaluationRow>) {
         .into_iter()
         .map(|i| {
             let r = &rows[i];
-            ((r.generation, r.index), r.objectives.unwrap().map(f64::to_bits))
+            (
+                (r.generation, r.index),
+                r.objectives.unwrap().map(f64::to_bits),
+            )
         })
         .collect();
     (
@@ -173,8 +183,11 @@ fn assert_same_selection(pruned: (&Path, i64), full: (&Path, i64)) -> usize {
     let (without, full_rows) = selection(full.0, full.1);
     assert_eq!(with, without, "pruning changed the selection");
     assert_eq!(rows.len(), full_rows.len());
-    let survivors: std::collections::BTreeSet<Slot> =
-        with.generations.iter().flat_map(|g| g.0.iter().copied()).collect();
+    let survivors: std::collections::BTreeSet<Slot> = with
+        .generations
+        .iter()
+        .flat_map(|g| g.0.iter().copied())
+        .collect();
     let mut count = 0;
     for (p, f) in rows.iter().zip(&full_rows) {
         assert_eq!((p.generation, p.index), (f.generation, f.index));
@@ -182,18 +195,27 @@ fn assert_same_selection(pruned: (&Path, i64), full: (&Path, i64)) -> usize {
         assert!(f.pruned.is_none(), "the unpruned study pruned a flight");
         match &p.pruned {
             None => {
-                assert_eq!(p.objectives.map(|o| o.map(f64::to_bits)), f.objectives.map(|o| o.map(f64::to_bits)));
+                assert_eq!(
+                    p.objectives.map(|o| o.map(f64::to_bits)),
+                    f.objectives.map(|o| o.map(f64::to_bits))
+                );
                 assert_eq!(p.violation.to_bits(), f.violation.to_bits());
                 assert_eq!(p.feasible, f.feasible);
             }
             Some(b) => {
                 count += 1;
-                assert!(p.generation > 0, "the initial population has no parents to prune against");
+                assert!(
+                    p.generation > 0,
+                    "the initial population has no parents to prune against"
+                );
                 assert!(!p.feasible && p.objectives.is_none() && p.violation > 0.0);
                 assert!(!survivors.contains(&(p.generation, p.index)));
                 // The bound is below what the flight gives when flown in full (or it fails).
                 if let Some(o) = f.objectives {
-                    assert!(b.mse_total_m2 <= o[0] && b.energy_j <= o[1], "{b:?} vs {o:?}");
+                    assert!(
+                        b.mse_total_m2 <= o[0] && b.energy_j <= o[1],
+                        "{b:?} vs {o:?}"
+                    );
                 }
             }
         }
@@ -213,7 +235,11 @@ fn synthetic_studies_select_the_same_with_pruning_whatever_the_threads_and_stops
     let dir = tempfile::tempdir().unwrap();
     let mut pruned_total = 0;
     for seed in [1, 2, 3, 4] {
-        let (full_db, full_id) = new_study(dir.path(), &format!("full-{seed}.db"), &synthetic_config(seed, false));
+        let (full_db, full_id) = new_study(
+            dir.path(),
+            &format!("full-{seed}.db"),
+            &synthetic_config(seed, false),
+        );
         run(&full_db, full_id, &Growing, 1, None);
         for (threads, stop_after) in [(1, None), (3, None), (2, Some(7))] {
             let name = format!("pruned-{seed}-{threads}-{stop_after:?}.db");
@@ -229,7 +255,9 @@ fn synthetic_studies_select_the_same_with_pruning_whatever_the_threads_and_stops
                     .unwrap()
                     .iter()
                     .map(|r| {
-                        let b = r.pruned.map(|b| [b.mse_total_m2, b.energy_j, b.flown_s].map(f64::to_bits));
+                        let b = r
+                            .pruned
+                            .map(|b| [b.mse_total_m2, b.energy_j, b.flown_s].map(f64::to_bits));
                         ((r.generation, r.index), b)
                     })
                     .collect()
@@ -245,7 +273,11 @@ fn synthetic_studies_select_the_same_with_pruning_whatever_the_threads_and_stops
             assert!(s.enabled);
             assert_eq!(s.pruned, n);
             let track_s = cfg.track.end_time_s();
-            let expected: f64 = all.iter().filter_map(|r| r.pruned).map(|b| track_s - b.flown_s).sum();
+            let expected: f64 = all
+                .iter()
+                .filter_map(|r| r.pruned)
+                .map(|b| track_s - b.flown_s)
+                .sum();
             assert!((s.flight_time_saved_s - expected).abs() < 1e-9, "{s:?}");
         }
     }
@@ -265,7 +297,11 @@ fn studies_without_the_setting_do_not_prune() {
     assert!(!back.pruning);
     let on = serde_json::to_string(&synthetic_config(1, true)).unwrap();
     assert!(on.contains("\"pruning\":true"));
-    assert!(StudyConfig::from_preset(Preset::Paper50, &Overrides::default()).unwrap().pruning);
+    assert!(
+        StudyConfig::from_preset(Preset::Paper50, &Overrides::default())
+            .unwrap()
+            .pruning
+    );
 }
 
 /// `track` cut to its first `waypoints` waypoints, written as a JSON track file.
@@ -278,7 +314,13 @@ fn cut_track(dir: &Path, track: &str, waypoints: usize) -> String {
     path.display().to_string()
 }
 
-fn flight_config(track: &str, seed: u64, population: usize, generations: usize, pruning: bool) -> StudyConfig {
+fn flight_config(
+    track: &str,
+    seed: u64,
+    population: usize,
+    generations: usize,
+    pruning: bool,
+) -> StudyConfig {
     StudyConfig::from_preset(
         Preset::Paper50,
         &Overrides {

@@ -158,7 +158,10 @@ pub fn assert_no_panic(what: &str, stderr: &str) {
 }
 
 fn describe(args: &[OsString]) -> String {
-    let shown: Vec<String> = args.iter().map(|a| a.to_string_lossy().into_owned()).collect();
+    let shown: Vec<String> = args
+        .iter()
+        .map(|a| a.to_string_lossy().into_owned())
+        .collect();
     format!("jetcodesign {}", shown.join(" "))
 }
 
@@ -182,7 +185,10 @@ mod tests {
         let dir = cli.dir().canonicalize().unwrap();
         assert_eq!(Path::new(lines[0]).canonicalize().unwrap(), dir);
         assert_eq!(lines[1], "0 0 1");
-        assert!(dir.join("here").exists(), "relative outputs land in the run's directory");
+        assert!(
+            dir.join("here").exists(),
+            "relative outputs land in the run's directory"
+        );
         let given = tempfile::tempdir().unwrap();
         let cli = sh().in_dir(given.path()).threads(3).env_remove("HOME");
         let out = cli.ok(["-c", "echo $RAYON_NUM_THREADS ${HOME:-none}; touch there"]);

@@ -11,7 +11,10 @@ const MK3_URDF: &str = "iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf";
 pub fn reference_dir() -> PathBuf {
     // This crate sits at server/testkit: three levels below the repository's parent.
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/reference");
-    checked(dir, "the public reference data (../shared/reference next to the repository)")
+    checked(
+        dir,
+        "the public reference data (../shared/reference next to the repository)",
+    )
 }
 
 /// The ROS package root of the public iRonCub models (`package://` URIs resolve against it).
@@ -24,7 +27,10 @@ pub fn reference_root() -> PathBuf {
 
 /// The public iRonCub-Mk3 URDF.
 pub fn reference_urdf() -> PathBuf {
-    checked(reference_root().join(MK3_URDF), "the public iRonCub-Mk3 URDF")
+    checked(
+        reference_root().join(MK3_URDF),
+        "the public iRonCub-Mk3 URDF",
+    )
 }
 
 /// A copy of the public iRonCub-Mk3 URDF and its STL meshes under `to`, laid out as in the

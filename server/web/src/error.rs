@@ -102,7 +102,9 @@ impl From<StudyError> for ApiError {
             StudyError::Setting { field, .. } => Self::invalid(field, e.to_string()),
             StudyError::Track(_) => Self::invalid("track", e.to_string()),
             // The study's robot files changed or vanished: nothing is run or written.
-            StudyError::Robot { .. } => Self::new(StatusCode::CONFLICT, e.to_string()).field("robot"),
+            StudyError::Robot { .. } => {
+                Self::new(StatusCode::CONFLICT, e.to_string()).field("robot")
+            }
             // The study's database is this crate's SQLite store: map its errors as the store's.
             StudyError::Store(p) => match p.downcast::<StoreError>() {
                 Ok(s) => s.into(),

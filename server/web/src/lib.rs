@@ -17,8 +17,8 @@ pub mod error;
 pub mod events;
 pub mod manager;
 pub mod meshcat;
-pub mod robots;
 pub mod pages;
+pub mod robots;
 pub mod security;
 pub mod state;
 

@@ -49,7 +49,9 @@ impl Robots {
                 ));
             }
             if map.contains_key(&name) {
-                return Err(format!("robot name '{name}' is given twice (or is the built-in's)"));
+                return Err(format!(
+                    "robot name '{name}' is given twice (or is the built-in's)"
+                ));
             }
             map.insert(name, Arc::new(bench));
         }

@@ -23,12 +23,18 @@ fn server(dir: &Path, robots: Robots) -> (Arc<AppState>, Router) {
     let root = dir.join("static");
     std::fs::create_dir_all(root.join("app")).unwrap();
     let manager = Manager::start(&db, 1).unwrap();
-    let state = Arc::new(AppState::new(db, root, manager, Security::loopback()).with_robots(robots));
+    let state =
+        Arc::new(AppState::new(db, root, manager, Security::loopback()).with_robots(robots));
     let app = jc_web::app(Arc::clone(&state));
     (state, app)
 }
 
-async fn call(app: &Router, method: Method, uri: &str, body: Option<Value>) -> (StatusCode, Vec<u8>) {
+async fn call(
+    app: &Router,
+    method: Method,
+    uri: &str,
+    body: Option<Value>,
+) -> (StatusCode, Vec<u8>) {
     let mut req = Request::builder()
         .method(method)
         .uri(uri)
@@ -39,13 +45,20 @@ async fn call(app: &Router, method: Method, uri: &str, body: Option<Value>) -> (
     let body = body.map_or(Body::empty(), |b| Body::from(b.to_string()));
     let response = app.clone().oneshot(req.body(body).unwrap()).await.unwrap();
     let status = response.status();
-    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX).await.unwrap();
+    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
+        .await
+        .unwrap();
     (status, bytes.to_vec())
 }
 
 async fn json(app: &Router, uri: &str) -> Value {
     let (status, body) = call(app, Method::GET, uri, None).await;
-    assert_eq!(status, StatusCode::OK, "{uri}: {}", String::from_utf8_lossy(&body));
+    assert_eq!(
+        status,
+        StatusCode::OK,
+        "{uri}: {}",
+        String::from_utf8_lossy(&body)
+    );
     serde_json::from_slice(&body).unwrap()
 }
 
@@ -56,7 +69,10 @@ async fn wait_for(app: &Router, id: i64, done: impl Fn(&Value) -> bool) -> Value
         if done(&s) {
             return s;
         }
-        assert!(start.elapsed() < Duration::from_secs(240), "timed out; study is {s}");
+        assert!(
+            start.elapsed() < Duration::from_secs(240),
+            "timed out; study is {s}"
+        );
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
 }
@@ -88,12 +104,22 @@ async fn a_urdf_study_through_the_api() {
     assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
     let reply: Value = serde_json::from_slice(&reply).unwrap();
     assert_eq!(reply["field"], "robot");
-    assert!(reply["error"].as_str().unwrap().contains("builtin, mk3"), "{reply}");
+    assert!(
+        reply["error"].as_str().unwrap().contains("builtin, mk3"),
+        "{reply}"
+    );
 
     body["robot"] = json!("mk3");
     let (status, reply) = call(&app, Method::POST, "/api/studies", Some(body)).await;
-    assert_eq!(status, StatusCode::CREATED, "{}", String::from_utf8_lossy(&reply));
-    let id = serde_json::from_slice::<Value>(&reply).unwrap()["id"].as_i64().unwrap();
+    assert_eq!(
+        status,
+        StatusCode::CREATED,
+        "{}",
+        String::from_utf8_lossy(&reply)
+    );
+    let id = serde_json::from_slice::<Value>(&reply).unwrap()["id"]
+        .as_i64()
+        .unwrap();
     wait_for(&app, id, |s| s["evaluations_done"].as_u64().unwrap() >= 1).await;
     // Shut down mid-study and start a new server on the database: it resumes the study.
     state.manager.shutdown();
@@ -101,7 +127,10 @@ async fn a_urdf_study_through_the_api() {
     let (state, app) = server(dir.path(), robots());
     let s = wait_for(&app, id, |s| s["state"] == "finished").await;
     assert_eq!(s["evaluations_done"], 8);
-    assert!(s["robot"].as_str().unwrap().contains("model_stl.urdf"), "{s}");
+    assert!(
+        s["robot"].as_str().unwrap().contains("model_stl.urdf"),
+        "{s}"
+    );
 
     // The replay scene holds the model's own meshes (one STL per visual).
     let evaluations = json(&app, &format!("/api/studies/{id}/evaluations")).await;
@@ -131,11 +160,22 @@ async fn a_urdf_study_through_the_api() {
     let mut bytes = std::fs::read(&mesh).unwrap();
     bytes[300] ^= 1;
     std::fs::write(&mesh, &bytes).unwrap();
-    let (status, reply) =
-        call(&app, Method::GET, &format!("/api/studies/{id}/designs/{design}"), None).await;
+    let (status, reply) = call(
+        &app,
+        Method::GET,
+        &format!("/api/studies/{id}/designs/{design}"),
+        None,
+    )
+    .await;
     let reply: Value = serde_json::from_slice(&reply).unwrap();
     assert_eq!(status, StatusCode::CONFLICT, "{reply}");
     assert_eq!(reply["field"], "robot");
-    assert!(reply["error"].as_str().unwrap().contains("sim_icub3_l_elbow_prosup.stl"), "{reply}");
+    assert!(
+        reply["error"]
+            .as_str()
+            .unwrap()
+            .contains("sim_icub3_l_elbow_prosup.stl"),
+        "{reply}"
+    );
     state.manager.shutdown();
 }

@@ -50,10 +50,12 @@ fn fixture() -> &'static Fixture {
         .unwrap();
         let mut store = Store::open(&db).unwrap();
         let study = create_study(&mut store, &config, &jc_design::Workbench::builtin()).unwrap();
-        let empty_study = create_study(&mut store, &config, &jc_design::Workbench::builtin()).unwrap();
+        let empty_study =
+            create_study(&mut store, &config, &jc_design::Workbench::builtin()).unwrap();
         {
             let lock = RunnerLock::acquire(&db).unwrap();
-            let evaluator = FlightEvaluator::new(&config, &jc_design::Workbench::builtin()).unwrap();
+            let evaluator =
+                FlightEvaluator::new(&config, &jc_design::Workbench::builtin()).unwrap();
             run_study(
                 &mut store,
                 &lock,

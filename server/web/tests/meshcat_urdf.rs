@@ -104,7 +104,10 @@ fn urdf_scene_holds_every_stretched_mesh_once_in_its_colour() {
     let mut stretched = 0;
     for (c, (link, visual)) in mesh_objects.iter().zip(&visuals) {
         let path = text(c, "path").unwrap();
-        assert!(path.contains(&format!("/{link}/visual")), "{path} for {link}");
+        assert!(
+            path.contains(&format!("/{link}/visual")),
+            "{path} for {link}"
+        );
         let object = get(c, "object").unwrap();
         let Some(Value::Array(geometries)) = get(object, "geometries") else {
             panic!("geometries")
@@ -112,15 +115,18 @@ fn urdf_scene_holds_every_stretched_mesh_once_in_its_colour() {
         let Some(Value::Ext(_, stl)) = get(&geometries[0], "data") else {
             panic!("STL bytes")
         };
-        let sent = TriMesh::from_stl_reader(&mut Cursor::new(stl), std::path::Path::new(path))
-            .unwrap();
+        let sent =
+            TriMesh::from_stl_reader(&mut Cursor::new(stl), std::path::Path::new(path)).unwrap();
         let expected = geometry_mesh(&visual.geometry).unwrap();
         let (a, b) = (
             sent.bounding_box().unwrap(),
             expected.bounding_box().unwrap(),
         );
         // STL stores f32: 1e-6 m on parts a few decimetres across.
-        assert!((a.min - b.min).norm() < 1e-6 && (a.max - b.max).norm() < 1e-6, "{path}");
+        assert!(
+            (a.min - b.min).norm() < 1e-6 && (a.max - b.max).norm() < 1e-6,
+            "{path}"
+        );
         if let Geometry::Mesh { stretches, .. } = &visual.geometry
             && !stretches.is_empty()
         {
@@ -130,9 +136,15 @@ fn urdf_scene_holds_every_stretched_mesh_once_in_its_colour() {
         let Some(Value::Array(materials)) = get(object, "materials") else {
             panic!("materials")
         };
-        assert!(matches!(get(&materials[0], "color"), Some(Value::Int(0x808080))), "{path}");
+        assert!(
+            matches!(get(&materials[0], "color"), Some(Value::Int(0x808080))),
+            "{path}"
+        );
     }
-    assert!(stretched >= 4, "forearms and ankles show their stretch ({stretched})");
+    assert!(
+        stretched >= 4,
+        "forearms and ankles show their stretch ({stretched})"
+    );
     // No geometry in the animation: set_animation carries keyframes only.
     let animation = commands
         .iter()

@@ -377,7 +377,9 @@ mod tests {
     fn command_line_sources() {
         let s = RobotSource::from_options("builtin", Some(Path::new("/tmp")), None).unwrap();
         assert!(s.is_builtin());
-        let e = RobotSource::from_options("", None, None).unwrap_err().to_string();
+        let e = RobotSource::from_options("", None, None)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("--model"), "{e}");
         let e = Workbench::build(&RobotSource::from_options("/no/such.urdf", None, None).unwrap())
             .unwrap_err()

@@ -12,8 +12,8 @@ use jc_design::Workbench;
 use jc_design::screening::ScreeningReport;
 use jc_model::DesignParams;
 use jc_model::kinematics::{link_poses, whole_body};
-use jc_study::{Representative, study_robot};
 use jc_study::runner::representatives;
+use jc_study::{Representative, study_robot};
 use nalgebra::{Isometry3, Vector3};
 use serde::Serialize;
 
