@@ -323,9 +323,20 @@ impl Plant {
         Ok(())
     }
 
-    /// Thrust power P (W, as the objective defines it) at the kinematics and velocities last
-    /// computed in `data`.
-    fn thrust_power_w(&self) -> Result<f64, PlantError> {
+    /// The base pose and twist (world-aligned) and each jet's position and thrust axis (its
+    /// frame's −z), from the kinematics last computed in `data`.
+    #[allow(clippy::type_complexity)]
+    fn base_and_jet_poses(
+        &self,
+    ) -> Result<
+        (
+            jc_dynamics::Se3,
+            nalgebra::Vector6<f64>,
+            [Vector3<f64>; NUM_JETS],
+            [Vector3<f64>; NUM_JETS],
+        ),
+        PlantError,
+    > {
         let base = frame_placement(&self.model, &self.data, self.base_frame)?;
         let twist = frame_velocity(
             &self.model,
@@ -340,6 +351,13 @@ impl Plant {
             positions[k] = p.translation;
             axes[k] = -p.rotation.column(2).into_owned();
         }
+        Ok((base, twist, positions, axes))
+    }
+
+    /// Thrust power P (W, as the objective defines it) at the kinematics and velocities last
+    /// computed in `data`.
+    fn thrust_power_w(&self) -> Result<f64, PlantError> {
+        let (base, twist, positions, axes) = self.base_and_jet_poses()?;
         Ok(thrust_power_w(
             &self.thrusts_n(),
             &positions,
@@ -404,20 +422,7 @@ impl Plant {
         let (q, v) = (self.q.as_slice(), self.v.as_slice());
         forward_kinematics(&self.model, &mut self.data, q, Some(v))?;
         centroidal_momentum(&self.model, &mut self.data, q, v)?;
-        let base = frame_placement(&self.model, &self.data, self.base_frame)?;
-        let twist = frame_velocity(
-            &self.model,
-            &self.data,
-            self.base_frame,
-            ReferenceFrame::LocalWorldAligned,
-        )?;
-        let mut jet_positions_m = [Vector3::zeros(); NUM_JETS];
-        let mut jet_axes = [Vector3::zeros(); NUM_JETS];
-        for (k, &f) in self.jet_frames.iter().enumerate() {
-            let p = frame_placement(&self.model, &self.data, f)?;
-            jet_positions_m[k] = p.translation;
-            jet_axes[k] = -p.rotation.column(2).into_owned();
-        }
+        let (base, twist, jet_positions_m, jet_axes) = self.base_and_jet_poses()?;
         let mass = self.data.mass_kg;
         Ok(PlantState {
             com_m: self.data.com,
