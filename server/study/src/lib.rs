@@ -8,7 +8,9 @@
 //! - [`evaluator`]: what one evaluation is (a flight, or any [`Evaluator`]).
 //! - [`executor`]: where evaluations run (the local thread pool or Slurm job arrays).
 //! - [`runner`]: create, run and resume studies.
-//! - [`report`]: fronts, summaries, export and flight logs.
+//! - [`pruning`]: exact early stops of offspring flights that cannot survive selection.
+//! - [`report`]: fronts, the export of every evaluation, flight logs.
+//! - [`summary`]: the list item and detail of a study, as the CLI and the API print them.
 //! - [`persist`]: what the study needs from its database, over the plain [`records`]
 //!   (implemented by `jc-store`, which comes after this crate).
 
@@ -18,15 +20,18 @@ mod error;
 pub mod evaluator;
 pub mod executor;
 pub mod persist;
+pub mod pruning;
 pub mod records;
 pub mod report;
 pub mod runner;
+pub mod summary;
 
 pub use config::{Overrides, Preset, StudyConfig};
 pub use designs::{DesignBasis, Representative};
 pub use error::StudyError;
 pub use evaluator::{Candidate, Evaluator, FlightEvaluator, Outcome};
 pub use executor::{ExecutorSettings, SlurmSettings};
+pub use pruning::{PruneRule, PrunedBound};
 pub use runner::{
     Event, RunOutcome, create_study, run_stored_study, run_study, run_study_with, study_robot,
 };
