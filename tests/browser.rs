@@ -87,6 +87,7 @@ fn dashboard_in_chromium() {
         .arg(env!("CARGO_BIN_EXE_jetcodesign"))
         .current_dir(&root)
         .env("CHROMIUM", chromium())
+        .env("JC_REFERENCE_ROOT", jc_testkit::reference_root())
         .status()
         .expect("node runs");
     assert!(

@@ -47,7 +47,7 @@ fn designs_file(dir: &Path) -> PathBuf {
 #[test]
 fn show_nominal_gives_the_reference_mass_properties_and_jets() {
     let v = show_json(&["--design", "nominal"]);
-    // Pinocchio on the public URDF at the home posture (model.md): 65.94997 kg, CoM to 1 µm,
+    // Pinocchio on the public URDF at the home posture (docs/model.md): 65.94997 kg, CoM to 1 µm,
     // inertia to 1e-5 kg·m² (the stated digits).
     assert!((v["mass_kg"].as_f64().unwrap() - 65.94997).abs() < 1e-4);
     let com = vec3(&v["com_m"]);

@@ -18,7 +18,10 @@ fn section<'a>(help: &'a str, name: &str) -> Vec<&'a str> {
     if lines.next().is_none() {
         return Vec::new();
     }
-    lines.take_while(|l| l.is_empty() || l.starts_with(' ')).filter(|l| !l.trim().is_empty()).collect()
+    lines
+        .take_while(|l| l.is_empty() || l.starts_with(' '))
+        .filter(|l| !l.trim().is_empty())
+        .collect()
 }
 
 fn subcommands(help: &str) -> Vec<String> {
@@ -42,7 +45,8 @@ fn long_flags(text: &str) -> BTreeSet<String> {
         while end < bytes.len() && (bytes[end].is_ascii_alphanumeric() || bytes[end] == b'-') {
             end += 1;
         }
-        let before_ok = start == 0 || !(bytes[start - 1].is_ascii_alphanumeric() || bytes[start - 1] == b'-');
+        let before_ok =
+            start == 0 || !(bytes[start - 1].is_ascii_alphanumeric() || bytes[start - 1] == b'-');
         if end > start + 2 && before_ok && bytes[start + 2].is_ascii_alphabetic() {
             flags.insert(text[start..end].to_string());
         }
@@ -55,11 +59,14 @@ fn leaves(path: Vec<String>, out: &mut Vec<(Vec<String>, BTreeSet<String>)>) {
     let text = help(&path);
     let subs = subcommands(&text);
     if subs.is_empty() {
-        let mut flags: BTreeSet<String> = section(&text, "Options:").iter().flat_map(|l| {
-            // Only the flag column, not flags quoted in a description.
-            let column = l.trim_start().split("  ").next().unwrap_or("");
-            long_flags(column)
-        }).collect();
+        let mut flags: BTreeSet<String> = section(&text, "Options:")
+            .iter()
+            .flat_map(|l| {
+                // Only the flag column, not flags quoted in a description.
+                let column = l.trim_start().split("  ").next().unwrap_or("");
+                long_flags(column)
+            })
+            .collect();
         flags.remove("--help");
         flags.remove("--version");
         out.push((path, flags));
@@ -73,11 +80,14 @@ fn leaves(path: Vec<String>, out: &mut Vec<(Vec<String>, BTreeSet<String>)>) {
 }
 
 /// Every `jetcodesign …` command line in the README's code blocks, with its indented continuation lines.
+/// `[ROBOT]` stands for the robot option group a code line `# ROBOT: …` spells out.
 fn readme_commands() -> Vec<String> {
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).expect("README.md");
+    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md"))
+        .expect("README.md");
     let mut commands: Vec<String> = Vec::new();
     let mut in_block = false;
     let mut continuing = false;
+    let mut robot_group = None;
     for line in readme.lines() {
         if line.trim_start().starts_with("```") {
             in_block = !in_block;
@@ -87,10 +97,18 @@ fn readme_commands() -> Vec<String> {
         if !in_block {
             continue;
         }
+        if let Some(group) = line.trim_start().strip_prefix("# ROBOT:") {
+            robot_group = Some(group.trim().to_string());
+            continuing = false;
+            continue;
+        }
         let code = line.split(" # ").next().unwrap_or("");
         if let Some(at) = code.find("jetcodesign ") {
             // Several commands may share a line; each starts at its own `jetcodesign `.
-            for part in code[at..].split("jetcodesign ").filter(|p| !p.trim().is_empty()) {
+            for part in code[at..]
+                .split("jetcodesign ")
+                .filter(|p| !p.trim().is_empty())
+            {
                 commands.push(part.trim().to_string());
             }
             continuing = true;
@@ -102,6 +120,16 @@ fn readme_commands() -> Vec<String> {
             continuing = false;
         }
     }
+    let uses_group = commands.iter().any(|c| c.contains("[ROBOT]"));
+    assert!(
+        !uses_group || robot_group.is_some(),
+        "the README uses [ROBOT] but no `# ROBOT:` line defines it"
+    );
+    if let Some(group) = robot_group {
+        for command in &mut commands {
+            *command = command.replace("[ROBOT]", &group);
+        }
+    }
     commands
 }
 
@@ -109,26 +137,43 @@ fn readme_commands() -> Vec<String> {
 fn readme_lists_every_flag_of_every_command() {
     let mut found = Vec::new();
     leaves(Vec::new(), &mut found);
-    assert!(found.len() >= 10, "walked only {} subcommands: {found:?}", found.len());
+    assert!(
+        found.len() >= 10,
+        "walked only {} subcommands: {found:?}",
+        found.len()
+    );
     let commands = readme_commands();
     let mut problems = Vec::new();
     for (path, flags) in &found {
         let prefix = path.join(" ");
         let lines: Vec<&String> = commands
             .iter()
-            .filter(|c| c.starts_with(&prefix) && c[prefix.len()..].chars().next().is_none_or(|ch| ch == ' '))
+            .filter(|c| {
+                c.starts_with(&prefix)
+                    && c[prefix.len()..].chars().next().is_none_or(|ch| ch == ' ')
+            })
             .collect();
         if lines.is_empty() {
-            problems.push(format!("`jetcodesign {prefix}` has no command line in the README"));
+            problems.push(format!(
+                "`jetcodesign {prefix}` has no command line in the README"
+            ));
             continue;
         }
         let documented: BTreeSet<String> = lines.iter().flat_map(|l| long_flags(l)).collect();
         for flag in flags.difference(&documented) {
-            problems.push(format!("`jetcodesign {prefix}` accepts {flag}, which its README line does not list"));
+            problems.push(format!(
+                "`jetcodesign {prefix}` accepts {flag}, which its README line does not list"
+            ));
         }
         for flag in documented.difference(flags) {
-            problems.push(format!("the README lists {flag} for `jetcodesign {prefix}`, which does not accept it"));
+            problems.push(format!(
+                "the README lists {flag} for `jetcodesign {prefix}`, which does not accept it"
+            ));
         }
     }
-    assert!(problems.is_empty(), "README and --help disagree:\n{}", problems.join("\n"));
+    assert!(
+        problems.is_empty(),
+        "README and --help disagree:\n{}",
+        problems.join("\n")
+    );
 }

@@ -25,7 +25,7 @@ fn holds_trim_by_default_and_given_controls_otherwise() {
             26
         );
     }
-    // The trim thrusts of the nominal design (flight.md: 160.75 / 163.22 / 184.84 / 187.91 N,
+    // The trim thrusts of the nominal design (docs/flight.md: 160.75 / 163.22 / 184.84 / 187.91 N,
     // rounded to 0.01 N there).
     let t: Vec<f64> = v["thrusts_n"]
         .as_array()

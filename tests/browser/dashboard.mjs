@@ -27,8 +27,9 @@ const CHROMIUM_ARGS = [
   '--disable-background-networking', '--disable-component-update', '--disable-sync',
 ];
 const ARTIFACTS = join(repo, 'artifacts', 'browser');
-// The public iRonCub-Mk3 CAD export, offered by the server as the robot `mk3`.
-const PUBLIC_ROOT = resolve(repo, '../shared/reference/ironcub-models');
+// The public iRonCub-Mk3 CAD export, offered by the server as the robot `mk3`. tests/browser.rs
+// passes its package root (the test kit's path, checked there); run by hand, it sits next to the repo.
+const PUBLIC_ROOT = process.env.JC_REFERENCE_ROOT ?? resolve(repo, '../shared/reference/ironcub-models');
 const PUBLIC_URDF = join(PUBLIC_ROOT, 'iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf');
 const TOTAL_TIMEOUT_MS = 6 * 60 * 1000;
 

@@ -1,5 +1,5 @@
 //! Structural and assembly screening of a design, the project's documented substitute for the
-//! paper's FEM (model.md): the jetpack brackets and forearms as cantilevers under the full thrust
+//! paper's FEM (docs/model.md): the jetpack brackets and forearms as cantilevers under the full thrust
 //! at the nozzle (safety factor = allowable / peak bending + axial stress), and the clearance
 //! between capsules around turbines, arms and legs at the home posture.
 //!

@@ -1,6 +1,6 @@
 //! The lab's second-order polynomial jet (turbine) model: throttle ↔ auxiliary input, thrust
 //! dynamics, steady state, plant integration and the MPC linearisation
-//! (`lab-mpc-reference.md` §4.1–4.2).
+//! (`docs/flight.md`, "Jets").
 //!
 //! In standardised variables T̄ = (T − μ_T)/σ_T, Ṫ̄ = Ṫ/σ_T, ū = (u − μ_u)/σ_u the model is
 //! T̈ = σ_T·[f(T̄, Ṫ̄) + g(T̄, Ṫ̄)·v] with full quadratics f, g and the auxiliary input
@@ -325,7 +325,7 @@ impl JetModel {
 mod tests {
     use super::*;
 
-    /// Static map quoted in lab-mpc-reference §4.1 (computed there from the same coefficients).
+    /// Static map of the polynomial at rest (`docs/flight.md`, "Jets").
     const TABLE: [(f64, f64); 9] = [
         (0.0, 16.0),
         (20.0, 49.0),

@@ -1,4 +1,4 @@
-//! The co-design objectives from flight samples taken every Δt = 0.1 s (flight.md "Objectives"):
+//! The co-design objectives from flight samples taken every Δt = 0.1 s (`docs/flight.md`, "Objectives and diagnostics"):
 //! CoM tracking MSE per axis and its 2-norm (m²), and thrust energy E = Σ |P|·Δt (J) with the
 //! thrust power P = F_thᵀ v_B + τ_thᵀ ω_B (world axes, B = chest).
 

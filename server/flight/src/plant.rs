@@ -438,7 +438,7 @@ impl Plant {
 
     /// The MPC's operating point and the measured state at the current configuration.
     ///
-    /// The MPC models the robot as one locked rigid body (lab-mpc-reference §1.2), but the plant's
+    /// The MPC models the robot as one locked rigid body (`docs/flight.md`, "The MPC"), but the plant's
     /// chest rocks on the light torso and hip servos (≈ 5–7 Hz, barely damped) while the total
     /// angular momentum stays put: at hover ≈ 98 % of the chest's angular rate is such internal
     /// motion. Handed the chest's instantaneous pose, the MPC freezes one phase of that rocking

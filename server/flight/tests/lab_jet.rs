@@ -7,7 +7,6 @@ mod common;
 
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use jc_flight::flight::FlightSettings;
 use jc_flight::jets::JetModel;
@@ -20,8 +19,7 @@ use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::trajectory::Track;
 
 fn checkpoint() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/reference/lab-jet-nn/model_7.pth")
+    jc_testkit::reference_file("lab-jet-nn/model_7.pth")
 }
 
 fn lab_nn(mpc_model: MpcModel) -> FlightOptions {
@@ -34,19 +32,12 @@ fn lab_nn(mpc_model: MpcModel) -> FlightOptions {
 
 #[test]
 fn network_and_ekf_match_the_numpy_reference() {
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/lab_jet_reference.py");
-    let out = Command::new("python3")
-        .arg(&script)
-        .arg(checkpoint())
-        .output()
-        .unwrap_or_else(|e| panic!("cannot run python3 {}: {e}", script.display()));
-    assert!(
-        out.status.success(),
-        "{} failed (needs numpy, tests/requirements.txt): {}",
-        script.display(),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let reference: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let reference = jc_testkit::Python::new(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/tests/lab_jet_reference.py"),
+        "numpy",
+    )
+    .arg(checkpoint())
+    .json();
     let net = LabJetNet::load(&checkpoint()).unwrap();
     let mut worst: f64 = 0.0;
     for row in reference["rates"].as_array().unwrap() {
@@ -90,7 +81,7 @@ fn network_and_ekf_match_the_numpy_reference() {
 #[test]
 fn static_map_matches_the_reference_note() {
     let net = LabJetNet::load(&checkpoint()).unwrap();
-    // lab-mpc-reference §4.3, quoted to 0.1 N.
+    // docs/flight.md "Jets", quoted to 0.1 N.
     let table = [
         (0.0, 13.0),
         (20.0, 52.7),

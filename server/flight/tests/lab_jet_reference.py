@@ -18,7 +18,7 @@ import zipfile
 
 import numpy as np
 
-# The MPC's polynomial jet (lab-mpc-reference §4.1), the EKF's process model.
+# The MPC's polynomial jet (docs/flight.md "Jets"), the EKF's process model.
 C = [-0.464730485, -8.13171858, -6.19539230, 0.661113140, 1.67673231, -0.483287064,
      8.77996617, -1.01096376, -0.586442286, 0.519093322, -0.423782666, -1.45705257,
      -0.00783052261]

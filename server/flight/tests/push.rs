@@ -1,5 +1,5 @@
 //! Disturbance rejection: a 20 N lateral push on the chest for 0.5 s during hover is rejected by
-//! the MPC (flight.md, path step 4; issue "Done when").
+//! the MPC: peak displacement and recovery bounds are stated below.
 
 mod common;
 

@@ -1,4 +1,4 @@
-//! The trim of the public iRonCub-Mk3 at the home posture matches the Pinocchio-checked values of flight.md.
+//! The trim of the public iRonCub-Mk3 at the home posture matches the Pinocchio-checked values of docs/flight.md.
 
 mod common;
 
@@ -6,10 +6,10 @@ use jc_flight::trim::solve_trim;
 
 #[test]
 fn nominal_trim_matches_reference_values() {
-    // The public URDF at the lab's home posture (flight.md's values were computed with Pinocchio on it).
+    // The public URDF at the lab's home posture (docs/flight.md's values were computed with Pinocchio on it).
     let robot = common::reference_robot();
     let trim = solve_trim(&robot, &robot.home_posture, 9.81).unwrap();
-    // flight.md: roll −0.93°, pitch +17.76° (2-decimal rounding → 0.006°), thrusts to 0.01 N.
+    // docs/flight.md: roll −0.93°, pitch +17.76° (2-decimal rounding → 0.006°), thrusts to 0.01 N.
     assert!(
         (trim.root_roll_rad.to_degrees() + 0.93).abs() < 0.006,
         "roll {}",

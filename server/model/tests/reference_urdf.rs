@@ -35,7 +35,7 @@ fn public_model_loads_with_its_mass_joints_and_jets() {
 
 #[test]
 fn home_posture_mass_properties_match_pinocchio_values() {
-    // Values from model.md (Pinocchio on the public URDF, home posture, root at identity).
+    // Values from docs/model.md (Pinocchio on the public URDF, home posture, root at identity).
     let robot = load_urdf(&reference_urdf(), Some(&reference_root())).unwrap();
     let d = std::f64::consts::PI / 180.0;
     let mut home = Posture::new();

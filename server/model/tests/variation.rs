@@ -17,7 +17,7 @@ use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, Unit, UnitQuaternion
 const EXACT: f64 = 1e-12;
 const RHO: f64 = 2810.0;
 
-/// The public URDF with the lab's home posture (model.md), which the URDF does not carry.
+/// The public URDF with the lab's home posture (docs/model.md), which the URDF does not carry.
 fn reference() -> Robot {
     let urdf = reference_urdf();
     let mut robot = load_urdf(&urdf, Some(&reference_root())).expect("reference URDF loads");

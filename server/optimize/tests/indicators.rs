@@ -98,7 +98,7 @@ fn hypervolume_of_zdt1_front_approaches_the_analytic_value() {
     let dense = hypervolume_2d(&Zdt::Zdt1.pareto_front(200_000), [1.1, 1.1]).unwrap();
     // Staircase error ~ (front length) x (spacing) / 2, about 5e-6 here.
     assert!((dense - analytic).abs() < 2e-5, "{dense} vs {analytic}");
-    // design/optimization.md: a 100-point sampled front gives 0.8714.
+    // docs/optimization.md: a 100-point sampled front gives 0.8714.
     let coarse = hypervolume_2d(&Zdt::Zdt1.pareto_front(100), [1.1, 1.1]).unwrap();
     assert!((coarse - 0.8714).abs() < 5e-5, "{coarse}");
 }

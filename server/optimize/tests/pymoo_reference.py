@@ -1,4 +1,4 @@
-"""Reproduce the pymoo NSGA-II reference numbers of design/optimization.md.
+"""Reproduce the pymoo NSGA-II reference numbers of docs/optimization.md.
 
 Runs pymoo's default NSGA-II (population 100, 200 generations) on ZDT1-4 and ZDT6 for
 several seeds and prints, per problem, the median IGD against pymoo's own 100-point

@@ -1,5 +1,5 @@
 //! NSGA-II on ZDT1-4 and ZDT6 against pymoo 0.6.2's NSGA-II (population 100, 200
-//! generations, 10 seeds; numbers from design/optimization.md, reproducible with
+//! generations, 10 seeds; numbers from docs/optimization.md, reproducible with
 //! tests/pymoo_reference.py).
 //!
 //! Contract: our median IGD is within 1.3x of pymoo's median and our median hypervolume

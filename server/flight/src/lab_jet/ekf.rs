@@ -1,4 +1,4 @@
-//! The lab's per-jet extended Kalman filter on (T, Ṫ) (lab-mpc-reference §4.4): the process
+//! The lab's per-jet extended Kalman filter on (T, Ṫ) (`docs/flight.md`, "The lab's filter"): the process
 //! model is the MPC's polynomial jet ([`JetModel`]) stepped by semi-implicit Euler
 //! (Ṫ⁺ = Ṫ + dt·T̈, then T⁺ = T + dt·Ṫ⁺), the measurement is the network's (T, Ṫ) with H = I,
 //! P₀ = 0.1·I, Q = 0.1·I, R = 0.5·I. As in the lab the prediction Jacobian is evaluated at the

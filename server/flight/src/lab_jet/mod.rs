@@ -1,6 +1,6 @@
 //! The lab's simulated jet: its neural network ([`net`], read from the lab's PyTorch checkpoint
 //! by [`checkpoint`]) fed its own previous thrust, with the EKF ([`ekf`]) on top, one call per
-//! jet per physics step (lab-mpc-reference §4.3–4.4). [`LabJets`] is the plant's jet model
+//! jet per physics step (`docs/flight.md`, "Jets"). [`LabJets`] is the plant's jet model
 //! when a flight is flown with `--jet-plant lab-nn`; stepping it allocates nothing.
 
 pub mod checkpoint;

@@ -1,6 +1,6 @@
 //! The lab's "true jet": a one-layer LSTM (input 2, hidden 80) and a linear 80 → 1 read from the
 //! lab's checkpoint, called once per jet per physics step with a sequence of length 1 and a
-//! fresh zero hidden and cell state (lab-mpc-reference §4.3). With h₀ = c₀ = 0 the recurrent
+//! fresh zero hidden and cell state (`docs/flight.md`, "Jets"). With h₀ = c₀ = 0 the recurrent
 //! weights and the forget gate drop out, so one call is the memoryless map
 //! Ṫ = σ_T·(w_fc · σ(o) ⊙ tanh(σ(i) ⊙ tanh(g)) + b_fc) of the normalised (thrust, throttle):
 //! a first-order jet Ṫ = φ(T, u).

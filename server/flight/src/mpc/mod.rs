@@ -1,5 +1,5 @@
-//! The momentum-based linear time-varying MPC of the lab (lab-mpc-reference.md), with the
-//! project's choices (flight.md): references sampled at knot times, joint-limit boxes, α_g state.
+//! The momentum-based linear time-varying MPC of the lab (`docs/flight.md`, "The MPC"), with the
+//! project's choices (README "Flight model choices"): references sampled at knot times, joint-limit boxes, α_g state.
 
 pub mod controller;
 pub mod grid;

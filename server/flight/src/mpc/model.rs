@@ -1,5 +1,5 @@
 //! The MPC's prediction model: the 27-state momentum dynamics linearised at the measured state
-//! (lab-mpc-reference §1.2–1.4), continuous time, frozen over the horizon, plus the first-order
+//! (`docs/flight.md`, "The MPC"), continuous time, frozen over the horizon, plus the first-order
 //! effect of the attitude on gravity and momentum directions that the lab's model omits.
 
 use crate::jets::JetLinearisation;
