@@ -67,7 +67,7 @@ fn generate_writes_a_reproducible_balanced_design_file() {
     assert_eq!(report.max_level_deviation, 0);
     // Increments only add structure to the nominal iRonCub-Mk3 (65.95 kg), and even the largest
     // add a few kg (aluminium prisms of a few cm², ≤ 100 mm long).
-    let nominal_kg = jc_model::builtin::ironcub_mk3().total_mass_kg();
+    let nominal_kg = jc_design::Workbench::builtin().base().total_mass_kg();
     let mass = report.mass.unwrap();
     assert!(
         mass.min_kg >= nominal_kg - 1e-9 && mass.max_kg < nominal_kg + 5.0,

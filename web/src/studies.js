@@ -30,7 +30,8 @@ function progressCell(s) {
 function actionsCell(s) {
   const dis = busy.has(s.id) ? ' disabled' : '';
   const canStop = s.state === 'running' || s.state === 'queued';
-  const canResume = s.state === 'stopped' || s.state === 'failed';
+  // A held study (left running or queued, its robot files changed) resumes once they are back.
+  const canResume = s.state === 'stopped' || s.state === 'failed' || Boolean(s.held);
   return `<div class="actions">
     <button class="small" data-action="stop" data-id="${s.id}"${canStop ? dis : ' disabled'}>Stop</button>
     <button class="small" data-action="resume" data-id="${s.id}"${canResume ? dis : ' disabled'}>Resume</button>
@@ -50,7 +51,8 @@ function render(studies) {
     <tr data-id="${s.id}" data-state="${esc(s.state)}">
       <td class="num">${s.id}</td>
       <td class="name"><a href="/studies/${s.id}" title="${esc(s.name)}">${esc(s.name)}</a>
-        ${s.error ? `<div class="field-error" title="${esc(s.error)}">${esc(s.error)}</div>` : ''}</td>
+        ${s.error ? `<div class="field-error" title="${esc(s.error)}">${esc(s.error)}</div>` : ''}
+        ${s.held ? `<div class="field-error held" title="${esc(s.held)}">${esc(s.held)}</div>` : ''}</td>
       <td class="preset"><div>${esc(s.preset)}</div><div class="muted small">${[s.k ? `K=${s.k}` : '', s.track ? esc(s.track) : ''].filter(Boolean).join(' · ')}</div>
         <div class="muted small robot" title="${esc(s.robot)}">${esc(s.robot.split(' (sha256')[0].split('/').pop())}</div></td>
       <td><span class="badge ${esc(s.state)}">${esc(s.state)}</span>${

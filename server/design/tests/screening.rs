@@ -3,8 +3,8 @@
 
 use std::path::PathBuf;
 
+use jc_design::Workbench;
 use jc_design::screening::{Screener, segment_distance};
-use jc_model::builtin::ironcub_mk3;
 use jc_model::kinematics::link_poses;
 use jc_model::urdf::load_urdf;
 use jc_model::variation::{
@@ -216,13 +216,13 @@ fn poses(robot: &Robot) -> impl Fn(&str) -> Isometry3<f64> {
 
 #[test]
 fn nominal_ironcub_passes_with_the_hand_computed_factors() {
-    let spec = VariationSpec::ironcub_mk3();
+    let spec = Workbench::builtin().spec().clone();
     let mut urdf = load_urdf(
         &reference_root().join("iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf"),
         Some(&reference_root()),
     )
     .unwrap();
-    let builtin = ironcub_mk3();
+    let builtin = Workbench::builtin().base().clone();
     urdf.home_posture = builtin.home_posture.clone();
     for (what, base) in [("builtin", builtin), ("urdf", urdf)] {
         let screener = Screener::new(&base, &spec).unwrap();
@@ -306,8 +306,8 @@ fn nominal_ironcub_passes_with_the_hand_computed_factors() {
 
 #[test]
 fn parameters_change_the_checks_the_way_the_mechanics_says() {
-    let base = ironcub_mk3();
-    let screener = Screener::new(&base, &VariationSpec::ironcub_mk3()).unwrap();
+    let base = Workbench::builtin().base().clone();
+    let screener = Screener::new(&base, &Workbench::builtin().spec().clone()).unwrap();
     let nominal = screener.screen(&DesignParams::nominal()).unwrap();
     let with = |f: &dyn Fn(&mut DesignParams)| {
         let mut p = DesignParams::nominal();
@@ -344,9 +344,9 @@ fn parameters_change_the_checks_the_way_the_mechanics_says() {
 
 #[test]
 fn constructed_extremes_fail_with_the_reason_named() {
-    let base = ironcub_mk3();
+    let base = Workbench::builtin().base().clone();
     // A 2 mm thin bracket: SF drops by (2/17.8)² to ~0.7 on both sides.
-    let mut spec = VariationSpec::ironcub_mk3();
+    let mut spec = Workbench::builtin().spec().clone();
     for c in &mut spec.screening.cantilevers {
         if c.part == Part::JetpackBracket {
             c.height_mm = 2.0;
@@ -381,7 +381,7 @@ fn constructed_extremes_fail_with_the_reason_named() {
     let mut robot = base.clone();
     let j = robot.joint_index("l_jet_ft_sensor").unwrap();
     robot.joints[j].origin.translation.vector += Vector3::new(0.12, 0.13, 0.0);
-    let screener = Screener::new(&robot, &VariationSpec::ironcub_mk3()).unwrap();
+    let screener = Screener::new(&robot, &Workbench::builtin().spec().clone()).unwrap();
     let r = screener.screen(&DesignParams::nominal()).unwrap();
     assert!(!r.feasible && r.min_clearance_mm < 10.0, "{r:?}");
     assert_eq!(
@@ -403,8 +403,8 @@ fn constructed_extremes_fail_with_the_reason_named() {
 
 #[test]
 fn bad_parameters_and_specs_are_errors() {
-    let base = ironcub_mk3();
-    let screener = Screener::new(&base, &VariationSpec::ironcub_mk3()).unwrap();
+    let base = Workbench::builtin().base().clone();
+    let screener = Screener::new(&base, &Workbench::builtin().spec().clone()).unwrap();
     let p = DesignParams {
         jet_angle_deg: 3.0,
         ..DesignParams::nominal()
@@ -421,11 +421,11 @@ fn bad_parameters_and_specs_are_errors() {
             .contains("jet_angle_deg")
     );
 
-    let mut spec = VariationSpec::ironcub_mk3();
+    let mut spec = Workbench::builtin().spec().clone();
     spec.screening.capsules[0].from.frame = "nowhere".into();
     let e = Screener::new(&base, &spec).unwrap_err().to_string();
     assert!(e.contains("capsule") && e.contains("nowhere"), "{e}");
-    let mut spec = VariationSpec::ironcub_mk3();
+    let mut spec = Workbench::builtin().spec().clone();
     spec.screening.cantilevers[0].height_axis = [0.0, -1.0, 0.0];
     let e = Screener::new(&base, &spec).unwrap_err().to_string();
     assert!(e.contains("perpendicular"), "{e}");

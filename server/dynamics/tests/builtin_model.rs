@@ -9,7 +9,7 @@ use jc_dynamics::{Data, Model, centroidal_momentum_matrix, crba};
 fn builtin_model_has_the_reference_dynamics() {
     let reference = reference_model();
     let builtin =
-        Model::from_robot(&jc_model::builtin::ironcub_mk3()).expect("built-in model builds");
+        Model::from_robot(jc_design::Workbench::builtin().base()).expect("built-in model builds");
     assert_eq!(builtin.joint_names, reference.joint_names);
     let (mut d_ref, mut d_builtin) = (Data::new(&reference), Data::new(&builtin));
     let mut rng = rng(12);

@@ -243,7 +243,6 @@ pub fn simulate(robot: &Robot, settings: &SimSettings) -> Result<SimResult, SimE
 #[cfg(test)]
 mod tests {
     use super::*;
-    use jc_model::builtin::ironcub_mk3;
 
     #[test]
     fn parsing_names_the_fault() {
@@ -277,7 +276,7 @@ mod tests {
 
     #[test]
     fn bad_settings_are_errors_before_the_run() {
-        let robot = ironcub_mk3();
+        let robot = jc_design::Workbench::builtin().base().clone();
         let ok = SimSettings {
             duration_s: 0.01,
             ..Default::default()
@@ -312,7 +311,7 @@ mod tests {
 
     #[test]
     fn zero_thrust_is_free_fall_and_defaults_hold_trim() {
-        let robot = ironcub_mk3();
+        let robot = jc_design::Workbench::builtin().base().clone();
         // No thrust for 0.3 s = n steps of dt: semi-implicit Euler falls g dt² n (n + 1) / 2
         // = 0.4429 m (exact free fall g t²/2 = 0.4415 m; the extra g t dt / 2 = 1.5 mm is the
         // scheme's), less the base damping's drag c g t³ / (6 m) = 1.3 mm (c = 2 N·s/m,

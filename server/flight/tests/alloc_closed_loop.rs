@@ -32,7 +32,7 @@ fn counting_allocator_sees_allocations() {
 
 #[test]
 fn closed_loop_tick_with_the_fast_backend_allocates_nothing() {
-    let robot = jc_model::builtin::ironcub_mk3();
+    let robot = jc_design::Workbench::builtin().base().clone();
     let track = Track::builtin("short").unwrap();
     let mut cl = ClosedLoop::new(
         &robot,

@@ -78,7 +78,7 @@ fn settings(track: Track, weights: WeightMultipliers, duration_s: f64) -> Flight
 
 /// QPs of a flight flown with the fast backend.
 fn record(settings: &FlightSettings, every: usize) -> Vec<QpProblem> {
-    let robot = jc_model::builtin::ironcub_mk3();
+    let robot = jc_design::Workbench::builtin().base().clone();
     let problems = Rc::new(RefCell::new(Vec::new()));
     let recorder = Recorder {
         inner: FastQp::default(),
@@ -230,7 +230,7 @@ fn the_avx2_build_gives_bit_identical_solutions() {
 
 #[test]
 fn flights_agree_between_backends() {
-    let robot = jc_model::builtin::ironcub_mk3();
+    let robot = jc_design::Workbench::builtin().base().clone();
     let s = settings(climb(), WeightMultipliers::default(), 2.5);
     let fast = fly_with(&robot, &s, QpBackend::Fast).unwrap();
     let reference = fly_with(&robot, &s, QpBackend::Clarabel).unwrap();

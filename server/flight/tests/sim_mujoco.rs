@@ -9,18 +9,14 @@ use std::process::Command;
 
 use jc_flight::sim::{SimResult, SimSettings, SimState, simulate};
 use jc_model::export::mjcf::write_mjcf;
-use jc_model::variation::{VariationSpec, apply};
 use jc_model::{DesignParams, Robot};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use serde_json::{Value, json};
 
 fn nominal() -> Robot {
-    apply(
-        &jc_model::builtin::ironcub_mk3(),
-        &VariationSpec::ironcub_mk3(),
-        &DesignParams::nominal(),
-    )
-    .unwrap()
+    jc_design::Workbench::builtin()
+        .realise(&DesignParams::nominal())
+        .unwrap()
 }
 
 fn mujoco(

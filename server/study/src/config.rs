@@ -5,7 +5,7 @@ use std::fmt;
 use std::path::Path;
 use std::str::FromStr;
 
-use jc_design::{ClusterSettings, DoeSettings};
+use jc_design::{ClusterSettings, DoeSettings, ModelSource, Workbench};
 use jc_flight::mpc::grid::Grid;
 use jc_flight::plant::PHYSICS_DT_S;
 use jc_flight::qp::QpBackend;
@@ -24,8 +24,29 @@ pub const DEFAULT_SEED: u64 = 1;
 pub const DEFAULT_TRACK: &str = "gates";
 /// MPC period when not overridden (the lab's 200 Hz).
 pub const DEFAULT_MPC_PERIOD_S: f64 = 0.005;
-/// The only base model studies use today.
+/// `base_model` of a study of the built-in iRonCub-Mk3 with its own spec.
 pub const BASE_MODEL: &str = "builtin:ironcub-mk3";
+
+/// How `base_model` starts for any other robot (a URDF, or the built-in with its own spec).
+pub const RECORDED_MODEL_PREFIX: &str = "recorded:";
+
+/// What `base_model` says for `robot`: [`BASE_MODEL`] for the built-in with its own spec (so
+/// built-in studies store the configuration they always did), otherwise the model's file
+/// name and the record's content hash (URDF, meshes and spec), which identify the robot
+/// wherever its files live.
+pub fn base_model_of(robot: &Workbench) -> String {
+    let source = robot.source();
+    if source.is_builtin() {
+        return BASE_MODEL.into();
+    }
+    let model = match &source.model {
+        ModelSource::Builtin => "builtin".to_string(),
+        ModelSource::Urdf { path, .. } => path
+            .file_name()
+            .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned()),
+    };
+    format!("{RECORDED_MODEL_PREFIX}{model} sha256:{}", robot.record().sha256)
+}
 /// The hypervolume reference point is this factor times the worst feasible objectives of the
 /// first closed population that has feasible members.
 pub const REFERENCE_SCALE: f64 = 1.1;
@@ -242,11 +263,11 @@ impl StudyConfig {
             self.doe.count,
         )?;
         check_mpc_period(self.mpc_period_s)?;
-        if self.base_model != BASE_MODEL {
+        if self.base_model != BASE_MODEL && !self.base_model.starts_with(RECORDED_MODEL_PREFIX) {
             return Err(setting(
                 "base_model",
                 &self.base_model,
-                format!("only {BASE_MODEL} is supported"),
+                format!("expected {BASE_MODEL} or {RECORDED_MODEL_PREFIX}<file> sha256:<hash>"),
             ));
         }
         if self.search.representative_gene != "categorical" {

@@ -17,7 +17,7 @@ use jc_optimize::nsga2::{Individual, Nsga2};
 use jc_optimize::pareto::{Evaluation, non_dominated};
 use jc_optimize::space::Genome;
 
-use crate::config::StudyConfig;
+use crate::config::{StudyConfig, base_model_of};
 use crate::designs::{Representative, prepare};
 use crate::error::StudyError;
 use crate::evaluator::{Candidate, Evaluator, FlightEvaluator, Outcome};
@@ -78,6 +78,11 @@ pub fn create_study(
     config: &StudyConfig,
     robot: &Workbench,
 ) -> Result<i64, StudyError> {
+    // The stored configuration names the robot it co-designs (the built-in's is unchanged).
+    let config = &StudyConfig {
+        base_model: base_model_of(robot),
+        ..config.clone()
+    };
     config.validate()?;
     let basis = prepare(config, robot)?;
     let config_json = serde_json::to_string(config).map_err(StudyError::json("study config"))?;

@@ -6,7 +6,6 @@ use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::trajectory::Track;
 use jc_model::DesignParams;
-use jc_model::variation::{VariationSpec, apply};
 use jc_study::{Candidate, Evaluator, FlightEvaluator, Overrides, Preset, StudyConfig};
 
 fn track_file(dir: &std::path::Path, name: &str, rise_m: f64) -> String {
@@ -56,12 +55,9 @@ fn a_good_flight_gives_fly_with_objectives() {
         .unwrap()
         .evaluate(&candidate(weights));
 
-    let robot = apply(
-        &jc_model::builtin::ironcub_mk3(),
-        &VariationSpec::ironcub_mk3(),
-        &DesignParams::default(),
-    )
-    .unwrap();
+    let robot = jc_design::Workbench::builtin()
+        .realise(&DesignParams::default())
+        .unwrap();
     let settings = FlightSettings {
         track: cfg.track.clone(),
         weights: WeightMultipliers(weights),

@@ -125,6 +125,8 @@ impl From<ManagerError> for ApiError {
             | ManagerError::AlreadyQueued(_)
             | ManagerError::AlreadyFinished(_) => Self::conflict(e.to_string()).field("state"),
             ManagerError::MaxRunning(_) => Self::internal(e.to_string()),
+            // The study's robot files changed or vanished (named): nothing was queued.
+            ManagerError::Robot(e) => e.into(),
         }
     }
 }

@@ -735,12 +735,10 @@ async fn a_study_runs_stops_resumes_and_is_deleted() {
     assert_eq!(d["params"], rep["params"]);
     assert_eq!(d["cluster"], rep["cluster"]);
     let params: jc_model::DesignParams = serde_json::from_value(rep["params"].clone()).unwrap();
-    let variation = jc_model::variation::Variation::new(
-        &jc_model::builtin::ironcub_mk3(),
-        &jc_model::variation::VariationSpec::ironcub_mk3(),
-    )
-    .unwrap();
-    let mass = variation.total_mass_kg(&params).unwrap();
+    let mass = jc_design::Workbench::builtin()
+        .variation()
+        .total_mass_kg(&params)
+        .unwrap();
     assert!(
         (d["mass_kg"].as_f64().unwrap() - mass).abs() < 1e-9 * mass,
         "{} vs {mass}",

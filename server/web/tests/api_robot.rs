@@ -1,7 +1,8 @@
 //! A study of the public iRonCub-Mk3 URDF through the API (copied from ../shared/reference into
 //! a temporary package root): the server offers it by name, a study of it survives a server
 //! restart, its replay scene carries the model's meshes, and a changed mesh file makes the
-//! design endpoints refuse with 409 naming the file.
+//! design endpoints and resume refuse with 409 naming the file; a study left queued whose mesh
+//! changed is held by the next server (row untouched, reason in the list) until the file is back.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -91,6 +92,7 @@ async fn a_urdf_study_through_the_api() {
     assert!(reply["error"].as_str().unwrap().contains("builtin, mk3"), "{reply}");
 
     body["robot"] = json!("mk3");
+    let create = body.clone();
     let (status, reply) = call(&app, Method::POST, "/api/studies", Some(body)).await;
     assert_eq!(status, StatusCode::CREATED, "{}", String::from_utf8_lossy(&reply));
     let id = serde_json::from_slice::<Value>(&reply).unwrap()["id"].as_i64().unwrap();
@@ -128,7 +130,8 @@ async fn a_urdf_study_through_the_api() {
     // A changed mesh: the design detail is refused, naming the file.
     let design = e["design_id"].as_u64().unwrap();
     let mesh = models.join(MESH);
-    let mut bytes = std::fs::read(&mesh).unwrap();
+    let original = std::fs::read(&mesh).unwrap();
+    let mut bytes = original.clone();
     bytes[300] ^= 1;
     std::fs::write(&mesh, &bytes).unwrap();
     let (status, reply) =
@@ -137,5 +140,51 @@ async fn a_urdf_study_through_the_api() {
     assert_eq!(status, StatusCode::CONFLICT, "{reply}");
     assert_eq!(reply["field"], "robot");
     assert!(reply["error"].as_str().unwrap().contains("sim_icub3_l_elbow_prosup.stl"), "{reply}");
+    std::fs::write(&mesh, &original).unwrap();
+
+    // A second study, interrupted by a shutdown: its mesh changes before the next start.
+    let (status, reply) = call(&app, Method::POST, "/api/studies", Some(create.clone())).await;
+    assert_eq!(status, StatusCode::CREATED, "{}", String::from_utf8_lossy(&reply));
+    let second = serde_json::from_slice::<Value>(&reply).unwrap()["id"].as_i64().unwrap();
+    wait_for(&app, second, |s| s["evaluations_done"].as_u64().unwrap() >= 1).await;
     state.manager.shutdown();
+    drop((state, app));
+    let before = stored(dir.path(), second);
+    assert_eq!(before.0, "queued", "a shutdown leaves the study queued");
+    std::fs::write(&mesh, &bytes).unwrap();
+
+    // The next server holds it: not failed, not run, the reason in the studies list.
+    let (state, app) = server(dir.path(), robots());
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let list = json(&app, "/api/studies").await;
+    let item = list.as_array().unwrap().iter().find(|s| s["id"] == second).unwrap();
+    assert_eq!(item["state"], "queued", "{item}");
+    assert!(item["held"].as_str().unwrap().contains("sim_icub3_l_elbow_prosup.stl"), "{item}");
+    assert_eq!(stored(dir.path(), second), before, "state and rows as they were");
+
+    // Resume is refused with 409 naming the file, and changes nothing.
+    let resume = format!("/api/studies/{second}/resume");
+    let (status, reply) = call(&app, Method::POST, &resume, None).await;
+    let reply: Value = serde_json::from_slice(&reply).unwrap();
+    assert_eq!(status, StatusCode::CONFLICT, "{reply}");
+    assert_eq!(reply["field"], "robot");
+    assert!(reply["error"].as_str().unwrap().contains("sim_icub3_l_elbow_prosup.stl"), "{reply}");
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    assert_eq!(stored(dir.path(), second), before, "a refused resume writes nothing");
+
+    // With the file restored the same resume queues it, and it finishes.
+    std::fs::write(&mesh, &original).unwrap();
+    let (status, reply) = call(&app, Method::POST, &resume, None).await;
+    assert_eq!(status, StatusCode::OK, "{}", String::from_utf8_lossy(&reply));
+    let s = wait_for(&app, second, |s| s["state"] == "finished").await;
+    assert_eq!(s["evaluations_done"], 8);
+    assert!(s["held"].is_null(), "{s}");
+    state.manager.shutdown();
+}
+
+/// A study's stored state and evaluation count, read from the database directly.
+fn stored(dir: &Path, id: i64) -> (String, usize) {
+    let store = jc_store::Store::open_read_only(&dir.join("studies.db")).unwrap();
+    let study = store.study(id).unwrap();
+    (study.state.to_string(), store.progress(id).unwrap().evaluations)
 }

@@ -181,7 +181,7 @@ impl Workbench {
                     &format!("{} (built in)", jc_model::builtin::IRONCUB_MK3_PATH),
                     jc_model::builtin::IRONCUB_MK3_TOML.as_bytes(),
                 ));
-                jc_model::builtin::ironcub_mk3()
+                builtin_base()
             }
             ModelSource::Urdf { path, package_root } => {
                 let text = read(path, "the URDF")?;
@@ -325,10 +325,15 @@ fn mesh_files(robot: &Robot) -> Vec<PathBuf> {
     out
 }
 
+/// The built-in iRonCub-Mk3 description: the one place the workspace builds it.
+fn builtin_base() -> Robot {
+    jc_model::builtin::ironcub_mk3()
+}
+
 /// A URDF carries neither a home posture nor position-servo gains: borrow the built-in
 /// model's for the revolute joints of the same name (the iRonCub-Mk3 names).
 fn with_builtin_servos(mut robot: Robot) -> Robot {
-    let builtin = jc_model::builtin::ironcub_mk3();
+    let builtin = builtin_base();
     let revolute = |r: &Robot, name: &str| {
         r.joint_index(name)
             .map(|j| r.joints[j].kind == JointKind::Revolute)

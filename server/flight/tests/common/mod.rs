@@ -14,7 +14,7 @@ pub fn reference_robot() -> Robot {
         Some(&root),
     )
     .unwrap();
-    let builtin = jc_model::builtin::ironcub_mk3();
+    let builtin = jc_design::Workbench::builtin().base().clone();
     robot.home_posture = builtin.home_posture;
     robot.servos = builtin.servos;
     robot

@@ -80,6 +80,9 @@ pub struct StudyItem {
     pub stop_requested: bool,
     /// 0 = next to start (queued studies only).
     pub queue_position: Option<usize>,
+    /// Why this server did not resume the study on start-up (its robot's files changed or
+    /// vanished); its state is the one the previous server left.
+    pub held: Option<String>,
 }
 
 /// One study in full: the list item's fields, except that `generations` is the list of closed
@@ -215,6 +218,7 @@ pub fn study_item(
         stop_requested: managed.stop_requested
             || (study.stop_requested && study.state == StudyState::Running),
         queue_position: managed.queue_position,
+        held: managed.held.clone(),
     })
 }
 

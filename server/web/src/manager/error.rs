@@ -2,6 +2,7 @@
 //! case reads over HTTP (`crate::error`); the manager itself knows nothing of HTTP.
 
 use jc_store::{StoreError, StudyState};
+use jc_study::StudyError;
 
 /// A manager operation that could not be done.
 #[derive(Debug, thiserror::Error)]
@@ -28,4 +29,8 @@ pub enum ManagerError {
     /// Resume asked of a study that has all its evaluations.
     #[error("study {0} is already finished")]
     AlreadyFinished(i64),
+    /// Resume asked of a study whose robot files changed or vanished (the error names the
+    /// file); the study is left as it was.
+    #[error(transparent)]
+    Robot(StudyError),
 }

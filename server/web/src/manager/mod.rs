@@ -3,6 +3,8 @@
 //! life, so no `jetcodesign study run` can work on the same database meanwhile. On start it
 //! re-queues the studies a previous server left running or queued; since the runner replays a
 //! study from its rows, a resumed study ends with exactly the results of an uninterrupted run.
+//! A study is only queued once its robot rebuilds with the recorded content; one whose files
+//! changed is refused (resume) or held (start-up) with its row untouched.
 //!
 //! Runner events are fanned out to per-study broadcast channels (the WebSocket streams).
 
@@ -16,7 +18,7 @@ use std::time::Instant;
 
 use jc_store::{RunnerLock, Store, StoreError, StoreOptions, StudyState};
 use jc_study::runner::study_config;
-use jc_study::{Event, RunOutcome, StudyError, run_stored_study};
+use jc_study::{Event, RunOutcome, StudyError, run_stored_study, study_robot};
 use tokio::sync::{broadcast, watch};
 
 mod error;
@@ -33,7 +35,7 @@ pub const DEFAULT_MAX_RUNNING: usize = 1;
 pub const CHANNEL_CAPACITY: usize = 1024;
 
 /// What the manager knows about one study beyond its row.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Managed {
     /// 0 = next to start; `None` when not queued.
     pub queue_position: Option<usize>,
@@ -43,6 +45,9 @@ pub struct Managed {
     pub stop_requested: bool,
     /// Estimated seconds to finish, from this run's pace.
     pub eta_s: Option<f64>,
+    /// Why the server did not resume this study on start-up (its robot's files changed or
+    /// vanished); its stored row is as the previous server left it.
+    pub held: Option<String>,
 }
 
 /// The study manager (one per server, shared by every request).
@@ -62,6 +67,8 @@ pub(super) struct Inner {
     queue: VecDeque<i64>,
     running: HashMap<i64, Worker>,
     channels: HashMap<i64, broadcast::Sender<StudyEvent>>,
+    /// Studies left running or queued whose robot no longer rebuilds, with the reason.
+    held: HashMap<i64, String>,
     shutting_down: bool,
 }
 
@@ -101,6 +108,9 @@ pub(super) fn lock(m: &Mutex<Inner>) -> MutexGuard<'_, Inner> {
 impl Manager {
     /// Opens (creating or migrating) the database, takes its runner lock, and re-queues the
     /// studies a previous server left `running` (interrupted) or `queued`, then starts them.
+    /// One whose robot no longer rebuilds with the recorded content is held instead: its row
+    /// stays as it was (not failed), the reason goes to the log and to [`Managed::held`], and
+    /// a resume once the files are back queues it.
     pub fn start(db_path: &Path, max_running: usize) -> Result<Arc<Self>, ManagerError> {
         if max_running == 0 {
             return Err(ManagerError::MaxRunning(max_running));
@@ -109,12 +119,22 @@ impl Manager {
         let runner_lock = RunnerLock::acquire(db_path)?;
         let studies = store.studies()?;
         let mut queue = VecDeque::new();
+        let mut held = HashMap::new();
         // Interrupted studies first: they were started before anything still queued.
-        for s in studies.iter().filter(|s| s.state == StudyState::Running) {
-            store.set_state(s.id, StudyState::Queued, None)?;
-            queue.push_back(s.id);
-        }
-        for s in studies.iter().filter(|s| s.state == StudyState::Queued) {
+        let active = studies
+            .iter()
+            .filter(|s| s.state == StudyState::Running)
+            .chain(studies.iter().filter(|s| s.state == StudyState::Queued));
+        for s in active {
+            if let Err(e) = study_robot(s) {
+                let reason = format!("not resumed: {e}");
+                eprintln!("study {}: {reason}", s.id);
+                held.insert(s.id, reason);
+                continue;
+            }
+            if s.state == StudyState::Running {
+                store.set_state(s.id, StudyState::Queued, None)?;
+            }
             queue.push_back(s.id);
         }
         let manager = Arc::new(Self {
@@ -123,6 +143,7 @@ impl Manager {
             lock: runner_lock,
             inner: Mutex::new(Inner {
                 queue,
+                held,
                 ..Inner::default()
             }),
             ended: Condvar::new(),
@@ -196,6 +217,7 @@ impl Manager {
             },
             None => Managed {
                 queue_position,
+                held: inner.held.get(&id).cloned(),
                 ..Managed::default()
             },
         }
@@ -243,6 +265,8 @@ impl Manager {
         if let Some(pos) = inner.queue.iter().position(|&q| q == id) {
             inner.queue.remove(pos);
             store.set_state(id, StudyState::Stopped, None)?;
+        } else if inner.held.remove(&id).is_some() {
+            store.set_state(id, StudyState::Stopped, None)?;
         } else if let Some(worker) = inner.running.get_mut(&id) {
             store.request_stop(id)?;
             worker.user_stop = true;
@@ -257,8 +281,16 @@ impl Manager {
         Ok(state_event(&store, id, &managed)?)
     }
 
-    /// Queues a stopped or failed study again; it continues where it left off.
+    /// Queues a stopped, failed or held study again; it continues where it left off. A study
+    /// whose robot files changed or vanished is refused with the file's name, and nothing
+    /// about it changes.
     pub fn resume(self: &Arc<Self>, id: i64) -> Result<StateEvent, ManagerError> {
+        // Rebuilding the robot hashes every mesh: do it before taking the manager's lock.
+        let study = self.open()?.study(id)?;
+        let robot_check = match study.state {
+            StudyState::Finished => Ok(()),
+            _ => study_robot(&study).map(drop),
+        };
         let mut inner = lock(&self.inner);
         if inner.shutting_down {
             return Err(ManagerError::ShuttingDown);
@@ -274,6 +306,8 @@ impl Manager {
         if study.state == StudyState::Finished {
             return Err(ManagerError::AlreadyFinished(id));
         }
+        robot_check.map_err(ManagerError::Robot)?;
+        inner.held.remove(&id);
         store.set_state(id, StudyState::Queued, None)?;
         inner.queue.push_back(id);
         self.publish_state(&mut inner, &store, id);
@@ -288,6 +322,7 @@ impl Manager {
         let mut inner = lock(&self.inner);
         let store = self.open()?;
         store.study(id)?;
+        inner.held.remove(&id);
         loop {
             inner.queue.retain(|&q| q != id);
             let Some(worker) = inner.running.get_mut(&id) else {
