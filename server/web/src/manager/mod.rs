@@ -214,6 +214,7 @@ impl Manager {
                 running: true,
                 stop_requested: w.user_stop,
                 eta_s: w.pace.lock().ok().and_then(|p| p.eta_s()),
+                held: None,
             },
             None => Managed {
                 queue_position,
