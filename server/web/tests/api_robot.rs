@@ -159,6 +159,8 @@ async fn a_urdf_study_through_the_api() {
     let list = json(&app, "/api/studies").await;
     let item = list.as_array().unwrap().iter().find(|s| s["id"] == second).unwrap();
     assert_eq!(item["state"], "queued", "{item}");
+    let detail = json(&app, &format!("/api/studies/{second}")).await;
+    assert_eq!(detail["held"], item["held"], "{detail}");
     assert!(item["held"].as_str().unwrap().contains("sim_icub3_l_elbow_prosup.stl"), "{item}");
     assert_eq!(stored(dir.path(), second), before, "state and rows as they were");
 
@@ -175,10 +177,10 @@ async fn a_urdf_study_through_the_api() {
     // With the file restored the same resume queues it, and it finishes.
     std::fs::write(&mesh, &original).unwrap();
     let (status, reply) = call(&app, Method::POST, &resume, None).await;
-    assert_eq!(status, StatusCode::OK, "{}", String::from_utf8_lossy(&reply));
+    assert_eq!(status, StatusCode::ACCEPTED, "{}", String::from_utf8_lossy(&reply));
     let s = wait_for(&app, second, |s| s["state"] == "finished").await;
     assert_eq!(s["evaluations_done"], 8);
-    assert!(s["held"].is_null(), "{s}");
+    assert!(s.get("held").is_some_and(Value::is_null), "{s}");
     state.manager.shutdown();
 }
 
