@@ -60,7 +60,7 @@ fn closed_loop_tick_with_the_fast_backend_allocates_nothing() {
 #[test]
 fn closed_loop_tick_on_the_lab_jet_with_the_lab_prediction_allocates_nothing() {
     use jc_flight::options::{FlightOptions, JetPlantKind, MpcModel};
-    let robot = jc_model::builtin::ironcub_mk3();
+    let robot = jc_design::Workbench::builtin().base().clone();
     let track = Track::builtin("short").unwrap();
     let options = FlightOptions {
         jet_plant: JetPlantKind::LabNn,

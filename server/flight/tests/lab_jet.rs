@@ -258,7 +258,7 @@ fn bad_checkpoints_are_clear_errors() {
             ..lab_nn(MpcModel::Attitude)
         },
     };
-    let robot = jc_model::builtin::ironcub_mk3();
+    let robot = jc_design::Workbench::builtin().base().clone();
     let e = fly_with(&robot, &settings, QpBackend::Fast)
         .unwrap_err()
         .to_string();
