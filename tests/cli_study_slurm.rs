@@ -130,7 +130,9 @@ fn batch_worker_outcomes_are_bit_identical_to_the_in_process_evaluator() {
             .description("test")
             .write_in(dir.path(), "step.toml"),
     );
-    let reps = prepare(&step, &jc_design::Workbench::builtin()).unwrap().representatives;
+    let reps = prepare(&step, &jc_design::Workbench::builtin())
+        .unwrap()
+        .representatives;
     let weights = [
         [1.0; 8],
         [0.1, 10.0, 0.5, 2.0, 1.0, 0.3, 7.0, 1.5],
@@ -282,7 +284,8 @@ fn local_reference() -> &'static Value {
         let dir = tempfile::tempdir().unwrap();
         let db = dir.path().join("local.db").display().to_string();
         let started = Instant::now();
-        cli.ok(&run_args(&db, &[]));
+        // Slurm studies fly every evaluation in full: compare with the same locally.
+        cli.ok(&run_args(&db, &["--no-pruning"]));
         eprintln!("local reference: {:.1} s", started.elapsed().as_secs_f64());
         let reference = comparable(&db);
         assert_eq!(

@@ -26,6 +26,7 @@ mod studies;
 pub use jc_study::records;
 
 pub use error::StoreError;
+pub use jc_study::PrunedBound;
 pub use lock::{LockHolder, RunnerLock};
 pub use migrations::SCHEMA_VERSION;
 pub use paths::default_database_path;

@@ -6,8 +6,8 @@ use std::path::Path;
 use std::str::FromStr;
 
 use jc_design::{ClusterSettings, DoeSettings, ModelSource, Workbench};
-use jc_flight::options::FlightOptions;
 use jc_flight::mpc::grid::Grid;
+use jc_flight::options::FlightOptions;
 use jc_flight::plant::PHYSICS_DT_S;
 use jc_flight::qp::QpBackend;
 use jc_flight::trajectory::{BUILTIN_TRACKS, Track};
@@ -42,11 +42,15 @@ pub fn base_model_of(robot: &Workbench) -> String {
     }
     let model = match &source.model {
         ModelSource::Builtin => "builtin".to_string(),
-        ModelSource::Urdf { path, .. } => path
-            .file_name()
-            .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into_owned()),
+        ModelSource::Urdf { path, .. } => path.file_name().map_or_else(
+            || path.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        ),
     };
-    format!("{RECORDED_MODEL_PREFIX}{model} sha256:{}", robot.record().sha256)
+    format!(
+        "{RECORDED_MODEL_PREFIX}{model} sha256:{}",
+        robot.record().sha256
+    )
 }
 /// The hypervolume reference point is this factor times the worst feasible objectives of the
 /// first closed population that has feasible members.
@@ -137,6 +141,8 @@ pub struct Overrides {
     pub qp_backend: Option<QpBackend>,
     /// Plant jet and MPC prediction model.
     pub flight_options: Option<FlightOptions>,
+    /// Exact pruning of offspring that cannot survive ([`crate::pruning`]); on by default.
+    pub pruning: Option<bool>,
 }
 
 /// How the 9 genes map onto a candidate.
@@ -184,6 +190,11 @@ pub struct StudyConfig {
     pub nsga2: Nsga2Settings,
     /// See [`REFERENCE_SCALE`].
     pub reference_scale: f64,
+    /// Stop offspring flights that cannot survive selection ([`crate::pruning`]). Absent from
+    /// studies created before pruning existed (and written only when on), so those resume
+    /// without it, to the rows they already have.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub pruning: bool,
 }
 
 fn setting(field: &'static str, value: impl ToString, reason: impl Into<String>) -> StudyError {
@@ -257,6 +268,7 @@ impl StudyConfig {
                 ..Nsga2Settings::default()
             },
             reference_scale: REFERENCE_SCALE,
+            pruning: overrides.pruning.unwrap_or(true),
         };
         config.validate()?;
         Ok(config)

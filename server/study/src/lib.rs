@@ -8,6 +8,7 @@
 //! - [`evaluator`]: what one evaluation is (a flight, or any [`Evaluator`]).
 //! - [`executor`]: where evaluations run (the local thread pool or Slurm job arrays).
 //! - [`runner`]: create, run and resume studies.
+//! - [`pruning`]: exact early stops of offspring flights that cannot survive selection.
 //! - [`report`]: fronts, the export of every evaluation, flight logs.
 //! - [`summary`]: the list item and detail of a study, as the CLI and the API print them.
 //! - [`persist`]: what the study needs from its database, over the plain [`records`]
@@ -19,6 +20,7 @@ mod error;
 pub mod evaluator;
 pub mod executor;
 pub mod persist;
+pub mod pruning;
 pub mod records;
 pub mod report;
 pub mod runner;
@@ -29,6 +31,7 @@ pub use designs::{DesignBasis, Representative};
 pub use error::StudyError;
 pub use evaluator::{Candidate, Evaluator, FlightEvaluator, Outcome};
 pub use executor::{ExecutorSettings, SlurmSettings};
+pub use pruning::{PruneRule, PrunedBound};
 pub use runner::{
     Event, RunOutcome, create_study, run_stored_study, run_study, run_study_with, study_robot,
 };

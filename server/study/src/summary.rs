@@ -14,7 +14,7 @@ use crate::error::StudyError;
 use crate::executor::{ExecutorSettings, SlurmSettings};
 use crate::persist::StudyStore;
 use crate::records::{SlurmTaskRow, StudyRow, StudyState};
-use crate::report::{EvaluationView, evaluation_views, front};
+use crate::report::{EvaluationView, PruningSummary, evaluation_views, front};
 use crate::runner::{representatives, robot_label, study_config};
 
 /// One study in a list (and the head of its detail).
@@ -127,6 +127,8 @@ pub struct StudyDetail {
     /// The feasible non-dominated evaluations so far, by increasing MSE_total.
     pub front: Vec<EvaluationView>,
     pub executor: ExecutorView,
+    /// What exact pruning did.
+    pub pruning: PruningSummary,
 }
 
 impl Serialize for StudyDetail {
@@ -158,6 +160,7 @@ impl Serialize for StudyDetail {
             ),
             ("front", serde_json::to_value(&self.front)),
             ("executor", serde_json::to_value(&self.executor)),
+            ("pruning", serde_json::to_value(self.pruning)),
         ];
         for (key, v) in rest {
             map.insert(key.into(), value(v)?);
@@ -210,6 +213,7 @@ pub fn study_detail(store: &dyn StudyStore, id: i64) -> Result<StudyDetail, Stud
     let clustering = store.clustering(study.clustering_id)?;
     let rows = store.evaluations(id)?;
     let views = evaluation_views(&rows);
+    let pruning = PruningSummary::of(&config, &rows);
     Ok(StudyDetail {
         item: study_item(store, &study)?,
         config,
@@ -240,6 +244,7 @@ pub fn study_detail(store: &dyn StudyStore, id: i64) -> Result<StudyDetail, Stud
         clustering_hash: clustering.content_hash,
         front: front(&rows).into_iter().map(|i| views[i].clone()).collect(),
         executor: executor_view(store, id)?,
+        pruning,
     })
 }
 

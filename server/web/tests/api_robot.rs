@@ -24,12 +24,18 @@ fn server(dir: &Path, robots: Robots) -> (Arc<AppState>, Router) {
     let root = dir.join("static");
     std::fs::create_dir_all(root.join("app")).unwrap();
     let manager = Manager::start(&db, 1).unwrap();
-    let state = Arc::new(AppState::new(db, root, manager, Security::loopback()).with_robots(robots));
+    let state =
+        Arc::new(AppState::new(db, root, manager, Security::loopback()).with_robots(robots));
     let app = jc_web::app(Arc::clone(&state));
     (state, app)
 }
 
-async fn call(app: &Router, method: Method, uri: &str, body: Option<Value>) -> (StatusCode, Vec<u8>) {
+async fn call(
+    app: &Router,
+    method: Method,
+    uri: &str,
+    body: Option<Value>,
+) -> (StatusCode, Vec<u8>) {
     let mut req = Request::builder()
         .method(method)
         .uri(uri)
@@ -40,13 +46,20 @@ async fn call(app: &Router, method: Method, uri: &str, body: Option<Value>) -> (
     let body = body.map_or(Body::empty(), |b| Body::from(b.to_string()));
     let response = app.clone().oneshot(req.body(body).unwrap()).await.unwrap();
     let status = response.status();
-    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX).await.unwrap();
+    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
+        .await
+        .unwrap();
     (status, bytes.to_vec())
 }
 
 async fn json(app: &Router, uri: &str) -> Value {
     let (status, body) = call(app, Method::GET, uri, None).await;
-    assert_eq!(status, StatusCode::OK, "{uri}: {}", String::from_utf8_lossy(&body));
+    assert_eq!(
+        status,
+        StatusCode::OK,
+        "{uri}: {}",
+        String::from_utf8_lossy(&body)
+    );
     serde_json::from_slice(&body).unwrap()
 }
 
@@ -57,7 +70,10 @@ async fn wait_for(app: &Router, id: i64, done: impl Fn(&Value) -> bool) -> Value
         if done(&s) {
             return s;
         }
-        assert!(start.elapsed() < Duration::from_secs(240), "timed out; study is {s}");
+        assert!(
+            start.elapsed() < Duration::from_secs(240),
+            "timed out; study is {s}"
+        );
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
 }
@@ -89,13 +105,23 @@ async fn a_urdf_study_through_the_api() {
     assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
     let reply: Value = serde_json::from_slice(&reply).unwrap();
     assert_eq!(reply["field"], "robot");
-    assert!(reply["error"].as_str().unwrap().contains("builtin, mk3"), "{reply}");
+    assert!(
+        reply["error"].as_str().unwrap().contains("builtin, mk3"),
+        "{reply}"
+    );
 
     body["robot"] = json!("mk3");
     let create = body.clone();
     let (status, reply) = call(&app, Method::POST, "/api/studies", Some(body)).await;
-    assert_eq!(status, StatusCode::CREATED, "{}", String::from_utf8_lossy(&reply));
-    let id = serde_json::from_slice::<Value>(&reply).unwrap()["id"].as_i64().unwrap();
+    assert_eq!(
+        status,
+        StatusCode::CREATED,
+        "{}",
+        String::from_utf8_lossy(&reply)
+    );
+    let id = serde_json::from_slice::<Value>(&reply).unwrap()["id"]
+        .as_i64()
+        .unwrap();
     wait_for(&app, id, |s| s["evaluations_done"].as_u64().unwrap() >= 1).await;
     // Shut down mid-study and start a new server on the database: it resumes the study.
     state.manager.shutdown();
@@ -103,7 +129,10 @@ async fn a_urdf_study_through_the_api() {
     let (state, app) = server(dir.path(), robots());
     let s = wait_for(&app, id, |s| s["state"] == "finished").await;
     assert_eq!(s["evaluations_done"], 8);
-    assert!(s["robot"].as_str().unwrap().contains("model_stl.urdf"), "{s}");
+    assert!(
+        s["robot"].as_str().unwrap().contains("model_stl.urdf"),
+        "{s}"
+    );
 
     // The replay scene holds the model's own meshes (one STL per visual).
     let evaluations = json(&app, &format!("/api/studies/{id}/evaluations")).await;
@@ -134,19 +163,40 @@ async fn a_urdf_study_through_the_api() {
     let mut bytes = original.clone();
     bytes[300] ^= 1;
     std::fs::write(&mesh, &bytes).unwrap();
-    let (status, reply) =
-        call(&app, Method::GET, &format!("/api/studies/{id}/designs/{design}"), None).await;
+    let (status, reply) = call(
+        &app,
+        Method::GET,
+        &format!("/api/studies/{id}/designs/{design}"),
+        None,
+    )
+    .await;
     let reply: Value = serde_json::from_slice(&reply).unwrap();
     assert_eq!(status, StatusCode::CONFLICT, "{reply}");
     assert_eq!(reply["field"], "robot");
-    assert!(reply["error"].as_str().unwrap().contains("sim_icub3_l_elbow_prosup.stl"), "{reply}");
+    assert!(
+        reply["error"]
+            .as_str()
+            .unwrap()
+            .contains("sim_icub3_l_elbow_prosup.stl"),
+        "{reply}"
+    );
     std::fs::write(&mesh, &original).unwrap();
 
     // A second study, interrupted by a shutdown: its mesh changes before the next start.
     let (status, reply) = call(&app, Method::POST, "/api/studies", Some(create.clone())).await;
-    assert_eq!(status, StatusCode::CREATED, "{}", String::from_utf8_lossy(&reply));
-    let second = serde_json::from_slice::<Value>(&reply).unwrap()["id"].as_i64().unwrap();
-    wait_for(&app, second, |s| s["evaluations_done"].as_u64().unwrap() >= 1).await;
+    assert_eq!(
+        status,
+        StatusCode::CREATED,
+        "{}",
+        String::from_utf8_lossy(&reply)
+    );
+    let second = serde_json::from_slice::<Value>(&reply).unwrap()["id"]
+        .as_i64()
+        .unwrap();
+    wait_for(&app, second, |s| {
+        s["evaluations_done"].as_u64().unwrap() >= 1
+    })
+    .await;
     state.manager.shutdown();
     drop((state, app));
     let before = stored(dir.path(), second);
@@ -157,12 +207,27 @@ async fn a_urdf_study_through_the_api() {
     let (state, app) = server(dir.path(), robots());
     tokio::time::sleep(Duration::from_millis(500)).await;
     let list = json(&app, "/api/studies").await;
-    let item = list.as_array().unwrap().iter().find(|s| s["id"] == second).unwrap();
+    let item = list
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["id"] == second)
+        .unwrap();
     assert_eq!(item["state"], "queued", "{item}");
     let detail = json(&app, &format!("/api/studies/{second}")).await;
     assert_eq!(detail["held"], item["held"], "{detail}");
-    assert!(item["held"].as_str().unwrap().contains("sim_icub3_l_elbow_prosup.stl"), "{item}");
-    assert_eq!(stored(dir.path(), second), before, "state and rows as they were");
+    assert!(
+        item["held"]
+            .as_str()
+            .unwrap()
+            .contains("sim_icub3_l_elbow_prosup.stl"),
+        "{item}"
+    );
+    assert_eq!(
+        stored(dir.path(), second),
+        before,
+        "state and rows as they were"
+    );
 
     // Resume is refused with 409 naming the file, and changes nothing.
     let resume = format!("/api/studies/{second}/resume");
@@ -170,14 +235,29 @@ async fn a_urdf_study_through_the_api() {
     let reply: Value = serde_json::from_slice(&reply).unwrap();
     assert_eq!(status, StatusCode::CONFLICT, "{reply}");
     assert_eq!(reply["field"], "robot");
-    assert!(reply["error"].as_str().unwrap().contains("sim_icub3_l_elbow_prosup.stl"), "{reply}");
+    assert!(
+        reply["error"]
+            .as_str()
+            .unwrap()
+            .contains("sim_icub3_l_elbow_prosup.stl"),
+        "{reply}"
+    );
     tokio::time::sleep(Duration::from_millis(300)).await;
-    assert_eq!(stored(dir.path(), second), before, "a refused resume writes nothing");
+    assert_eq!(
+        stored(dir.path(), second),
+        before,
+        "a refused resume writes nothing"
+    );
 
     // With the file restored the same resume queues it, and it finishes.
     std::fs::write(&mesh, &original).unwrap();
     let (status, reply) = call(&app, Method::POST, &resume, None).await;
-    assert_eq!(status, StatusCode::ACCEPTED, "{}", String::from_utf8_lossy(&reply));
+    assert_eq!(
+        status,
+        StatusCode::ACCEPTED,
+        "{}",
+        String::from_utf8_lossy(&reply)
+    );
     let s = wait_for(&app, second, |s| s["state"] == "finished").await;
     assert_eq!(s["evaluations_done"], 8);
     assert!(s.get("held").is_some_and(Value::is_null), "{s}");
@@ -188,5 +268,8 @@ async fn a_urdf_study_through_the_api() {
 fn stored(dir: &Path, id: i64) -> (String, usize) {
     let store = jc_store::Store::open_read_only(&dir.join("studies.db")).unwrap();
     let study = store.study(id).unwrap();
-    (study.state.to_string(), store.progress(id).unwrap().evaluations)
+    (
+        study.state.to_string(),
+        store.progress(id).unwrap().evaluations,
+    )
 }

@@ -30,7 +30,7 @@ pub const MAX_GENERATIONS: usize = 1_000;
 pub const MAX_NAME_CHARS: usize = 200;
 
 /// The keys `POST /api/studies` accepts.
-pub const CREATE_KEYS: [&str; 11] = [
+pub const CREATE_KEYS: [&str; 12] = [
     "preset",
     "robot",
     "k",
@@ -42,6 +42,7 @@ pub const CREATE_KEYS: [&str; 11] = [
     "mpc_period_ms",
     "name",
     "qp",
+    "pruning",
 ];
 
 /// One study in the list: the study's own [`summary::StudyItem`] (the fields `study list
@@ -272,7 +273,18 @@ pub fn parse_create(body: &Map<String, Value>) -> Result<(Preset, Overrides), Ap
             }
         }),
     };
+    let pruning = match get("pruning") {
+        None => None,
+        Some(Value::Bool(b)) => Some(*b),
+        Some(v) => {
+            return Err(ApiError::invalid(
+                "pruning",
+                format!("pruning must be true or false, not {v}"),
+            ));
+        }
+    };
     let overrides = Overrides {
+        pruning,
         name,
         k: count("k", MAX_DESIGN_COUNT)?,
         population: count("population", MAX_POPULATION)?,
@@ -293,9 +305,10 @@ pub async fn create(
     State(state): State<Arc<AppState>>,
     JsonObject(body): JsonObject,
 ) -> Result<Response, ApiError> {
-    let (preset, overrides) = parse_create(&body)?;
+    let (preset, mut overrides) = parse_create(&body)?;
     let executor = parse_executor(&body)?;
     let robot = parse_robot(&state, &body)?;
+    overrides.pruning = Some(executor.pruning(overrides.pruning)?);
     let id = blocking(move || {
         let config = StudyConfig::from_preset(preset, &overrides)?;
         let mut store = Store::open_writable(&state.db_path, false, StoreOptions::default())?;
