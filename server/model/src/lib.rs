@@ -3,6 +3,7 @@
 //! applied as geometric variations, and URDF/MJCF export.
 
 pub mod builtin;
+pub mod collada;
 pub mod description;
 pub mod error;
 pub mod export;

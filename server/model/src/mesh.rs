@@ -1,4 +1,4 @@
-//! Triangle meshes: STL/OBJ reading, binary STL writing, scaling, vertex stretches, bounding
+//! Triangle meshes: STL/OBJ/DAE reading, binary STL writing, scaling, vertex stretches, bounding
 //! boxes and the mass properties of closed meshes (divergence theorem).
 
 use std::collections::HashMap;
@@ -55,7 +55,8 @@ pub struct MassProperties {
 }
 
 impl TriMesh {
-    /// Reads an STL (binary or ASCII) or OBJ file, chosen by extension.
+    /// Reads an STL (binary or ASCII), OBJ or COLLADA (`.dae`, see [`crate::collada`]) file,
+    /// chosen by extension.
     pub fn read(path: &Path) -> Result<Self, ModelError> {
         let ext = path
             .extension()
@@ -64,9 +65,10 @@ impl TriMesh {
         match ext.as_deref() {
             Some("stl") => Self::read_stl(path),
             Some("obj") => Self::read_obj(path),
+            Some("dae") => crate::collada::read_dae(path),
             _ => Err(ModelError::Mesh {
                 path: path.to_path_buf(),
-                message: "unsupported mesh format (expected .stl or .obj)".into(),
+                message: "unsupported mesh format (expected .stl, .obj or .dae)".into(),
             }),
         }
     }

@@ -35,7 +35,7 @@ pub enum Geometry {
         radius_top_m: f64,
         length_m: f64,
     },
-    /// A triangle mesh file (STL or OBJ), scaled, with vertex stretches applied on top.
+    /// A triangle mesh file (STL, OBJ or DAE), scaled, with vertex stretches applied on top.
     Mesh {
         path: PathBuf,
         scale: Vector3<f64>,

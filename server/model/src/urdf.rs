@@ -1,4 +1,4 @@
-//! URDF import (via urdf-rs): any URDF with revolute/continuous/fixed joints, STL/OBJ meshes,
+//! URDF import (via urdf-rs): any URDF with revolute/continuous/fixed joints, STL/OBJ/DAE meshes,
 //! `package://` URIs resolved against a given package root.
 
 use std::path::{Path, PathBuf};

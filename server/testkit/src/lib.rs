@@ -7,15 +7,18 @@
 //!   the repository, never copied into it), with a clear message when it is missing.
 //! - [`python`]: runs a Python reference script and reads the JSON it prints.
 //! - [`tracks`]: writes the small track files the tests fly.
+//! - [`collada`]: writes small COLLADA documents for the DAE mesh tests.
 //!
 //! A dev-dependency only (`publish = false`); it depends on no project crate.
 
 pub mod cli;
+pub mod collada;
 pub mod python;
 pub mod reference;
 pub mod tracks;
 
 pub use cli::{Cli, assert_no_panic};
+pub use collada::dae_document;
 pub use python::Python;
 pub use reference::{
     copy_reference_model, reference_dir, reference_file, reference_root, reference_urdf,
