@@ -157,6 +157,29 @@ impl TriMesh {
         Ok(mesh)
     }
 
+    /// The colour an OBJ file's material gives it: the diffuse colour (alpha from `d`) of the
+    /// first `usemtl` material in its `mtllib`, else of the library's first material. None
+    /// without a readable material: a colour only matters for display, and the URDF's own
+    /// colour comes first anyway.
+    pub fn obj_material_rgba(path: &Path) -> Option<[f64; 4]> {
+        let text = std::fs::read_to_string(path).ok()?;
+        let directive = |name: &str| {
+            text.lines()
+                .filter_map(|l| l.trim().strip_prefix(name))
+                .find(|rest| rest.starts_with(char::is_whitespace))
+                .map(str::trim)
+        };
+        let library = path.parent()?.join(directive("mtllib")?);
+        let (materials, by_name) = tobj::load_mtl(&library).ok()?;
+        let material = match directive("usemtl").and_then(|n| by_name.get(n)) {
+            Some(&k) => materials.get(k)?,
+            None => materials.first()?,
+        };
+        let [r, g, b] = material.diffuse?;
+        let alpha = material.dissolve.unwrap_or(1.0);
+        Some([r, g, b, alpha].map(|c| f64::from(c).clamp(0.0, 1.0)))
+    }
+
     /// The three corners of a triangle (None when an index is out of range).
     fn corners(&self, t: &[u32; 3]) -> Option<[Vector3<f64>; 3]> {
         let v = |i: u32| self.vertices.get(i as usize).copied();

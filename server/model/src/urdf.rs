@@ -91,6 +91,7 @@ pub fn parse_urdf(
                 .material
                 .as_ref()
                 .and_then(|m| material_rgba(m, &urdf.materials))
+                .or_else(|| mesh_material_rgba(&geometry))
                 .unwrap_or(crate::description::DEFAULT_RGBA);
             visuals.push(Visual {
                 origin: pose(*v.origin.xyz, *v.origin.rpy),
@@ -171,6 +172,21 @@ fn material_rgba(m: &urdf_rs::Material, named: &[urdf_rs::Material]) -> Option<[
     })
 }
 
+/// For a visual the URDF gives no colour: an OBJ mesh's own material colour (`.mtl`).
+fn mesh_material_rgba(geometry: &Geometry) -> Option<[f64; 4]> {
+    let Geometry::Mesh { path, .. } = geometry else {
+        return None;
+    };
+    let is_obj = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("obj"));
+    if is_obj {
+        crate::mesh::TriMesh::obj_material_rgba(path)
+    } else {
+        None
+    }
+}
+
 /// Resolves a URDF mesh filename to a path on disk.
 pub fn resolve_mesh_path(
     filename: &str,
@@ -214,5 +230,40 @@ mod tests {
                 crate::description::DEFAULT_RGBA
             ]
         );
+    }
+
+    #[test]
+    fn an_obj_mesh_without_a_urdf_colour_takes_its_material_colour() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(
+            dir.path().join("part.mtl"),
+            "newmtl blue\nKd 0 0 1\nnewmtl red\nKd 0.8 0.1 0.1\nd 0.5\n",
+        )
+        .unwrap();
+        std::fs::write(
+            dir.path().join("part.obj"),
+            "mtllib part.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nusemtl red\n\
+             f 1 3 2\nf 1 2 4\nf 2 3 4\nf 3 1 4\n",
+        )
+        .unwrap();
+        let text = r#"<robot name="obj">
+          <link name="a">
+            <visual><geometry><mesh filename="part.obj"/></geometry></visual>
+            <visual><geometry><mesh filename="part.obj"/></geometry>
+              <material name=""><color rgba="0.1 0.2 0.3 1"/></material></visual>
+          </link>
+        </robot>"#;
+        let urdf = dir.path().join("obj.urdf");
+        let robot = parse_urdf(text, &urdf, dir.path(), None).unwrap();
+        let rgba: Vec<[f64; 4]> = robot.links[0].visuals.iter().map(|v| v.rgba).collect();
+        // The `usemtl` material (not the library's first), alpha from `d`; f32 in the .mtl.
+        let red = [0.8, 0.1, 0.1, 0.5];
+        assert!(
+            rgba[0].iter().zip(red).all(|(a, b)| (a - b).abs() < 1e-7),
+            "{:?}",
+            rgba[0]
+        );
+        // A URDF colour wins over the file's.
+        assert_eq!(rgba[1], [0.1, 0.2, 0.3, 1.0]);
     }
 }
