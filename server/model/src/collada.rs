@@ -5,9 +5,10 @@
 //! (z-up) frame whatever the tag says.
 //!
 //! The geometry itself (sources, accessors, `<triangles>`/`<polylist>`/`<polygons>`/strips/fans)
-//! is parsed by `mesh-loader`. Its 0.1.13 scene pass composes nested node transforms (and the
-//! unit scale) in reverse order, which misplaces any part whose node has a translation, so the
-//! scene graph is walked here, and mesh-loader is given the document without its scene.
+//! is parsed by `mesh-loader`. Its 0.1.13 scene pass multiplies a node chain in reverse order
+//! (innermost node last) and so also scales by the unit before translating: a millimetre file's
+//! node translations stay in millimetres. So the scene graph is walked here, and mesh-loader is
+//! given the document without its scene.
 
 use std::collections::HashMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -85,7 +86,8 @@ fn unit_meter(root: Node) -> Result<f64, String> {
     let Some(text) = unit else {
         return Ok(1.0);
     };
-    match text.trim().parse::<f64>() {
+    // Some exporters write the decimal comma of their locale.
+    match text.trim().replace(',', ".").parse::<f64>() {
         Ok(m) if m.is_finite() && m > 0.0 => Ok(m),
         _ => Err(format!(
             "<unit meter=\"{text}\"> is not a positive number of metres"
@@ -410,6 +412,9 @@ mod tests {
         // Y_UP instead of Z_UP: the same placement (rviz keeps the geometry in the link frame).
         let y_up = parse_dae(&text.replace("<up_axis>Z_UP", "<up_axis>Y_UP")).unwrap();
         assert_bounds(&y_up, [0.09, 0.0, 0.05], [0.1, 0.01, 0.06]);
+        // A locale's decimal comma reads as the same unit.
+        let comma = parse_dae(&text.replace(r#"meter="1e-3""#, r#"meter="0,001""#)).unwrap();
+        assert_bounds(&comma, [0.09, 0.0, 0.05], [0.1, 0.01, 0.06]);
         // No <unit>: file units are metres.
         let no_unit = text.replace(r#"<unit name="file unit" meter="1e-3"/>"#, "");
         assert_ne!(no_unit, text, "the document spells the unit as expected");
