@@ -10,9 +10,11 @@
 //! node translations stay in millimetres. So the scene graph is walked here, and mesh-loader is
 //! given the document without its scene.
 
+use std::cell::Cell;
 use std::collections::HashMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
+use std::sync::Once;
 
 use nalgebra::{Matrix4, Point3, Rotation3, Unit, Vector3};
 use roxmltree::{Document, Node};
@@ -264,9 +266,7 @@ fn parse_geometries(
 
     // mesh-loader indexes its arrays without bounds checks in places: a malformed file (an
     // index past its source) panics inside it, which must come back as this file's error.
-    let parsed = catch_unwind(AssertUnwindSafe(|| {
-        mesh_loader::collada::from_str(&geometry_only)
-    }));
+    let parsed = quietly_catching(|| mesh_loader::collada::from_str(&geometry_only));
     let scene = match parsed {
         Ok(Ok(scene)) => scene,
         Ok(Err(e)) => return Err(e.to_string()),
@@ -296,6 +296,30 @@ fn parse_geometries(
         out.insert(mesh.name.clone(), triangles);
     }
     Ok(out)
+}
+
+thread_local! {
+    /// Set while this thread runs the COLLADA parser: its panics are reported as errors.
+    static PARSING: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Runs `f`, turning a panic into `Err(payload)` without the panic message on stderr (a user's
+/// malformed file is an error, not a crash report). Panics of other threads, or of this one
+/// outside `f`, still go to the previous hook.
+fn quietly_catching<T>(f: impl FnOnce() -> T) -> std::thread::Result<T> {
+    static HOOK: Once = Once::new();
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !PARSING.with(Cell::get) {
+                previous(info);
+            }
+        }));
+    });
+    PARSING.with(|p| p.set(true));
+    let result = catch_unwind(AssertUnwindSafe(f));
+    PARSING.with(|p| p.set(false));
+    result
 }
 
 /// Builds an indexed mesh from placed triangles, merging corners at the same position.
