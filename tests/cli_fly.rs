@@ -136,3 +136,90 @@ fn short_hover_prints_objectives_and_diagnostics() {
         26
     );
 }
+
+/// The lab's checkpoint in the public reference data.
+fn lab_checkpoint() -> String {
+    jc_testkit::reference_file("lab-jet-nn/model_7.pth")
+        .display()
+        .to_string()
+}
+
+#[test]
+fn bad_fly_options_are_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    let track = TrackFile::hover("hover", 0.0, 1.0).write_in(tmp.path(), "hover.toml");
+    let fly = |extra: &[&str]| {
+        let mut args = vec!["fly", "--track", track.as_str()];
+        args.extend_from_slice(extra);
+        Cli::new(BIN).fails(&args)
+    };
+    let err = fly(&["--jet-plant", "lab-nn"]);
+    assert!(
+        err.contains("jet plant lab-nn needs the network checkpoint") && err.contains("--jet-nn"),
+        "{err}"
+    );
+    let err = fly(&["--mpc-model", "mujoco"]);
+    assert!(
+        err.contains("--mpc-model")
+            && err.contains("unknown MPC model 'mujoco'")
+            && err.contains("attitude, lab"),
+        "{err}"
+    );
+    let err = fly(&["--jet-plant", "nn"]);
+    assert!(
+        err.contains("unknown jet plant 'nn'") && err.contains("polynomial, lab-nn"),
+        "{err}"
+    );
+    let checkpoint = lab_checkpoint();
+    let err = fly(&["--jet-nn", &checkpoint]);
+    assert!(
+        err.contains("model_7.pth") && err.contains("only used with jet plant lab-nn"),
+        "{err}"
+    );
+    let missing = tmp.path().join("no-such.pth").display().to_string();
+    let err = fly(&["--jet-plant", "lab-nn", "--jet-nn", &missing]);
+    assert!(err.contains("no-such.pth"), "names the file: {err}");
+}
+
+#[test]
+fn lab_nn_plant_flies_the_opening_of_short() {
+    let tmp = tempfile::tempdir().unwrap();
+    // The opening of `short` in small: a hover, then the start of a climb (short: 1 m in 3 s
+    // after 2 s of hover; here 0.1 m in 1 s after 1 s).
+    let track = TrackFile::step("short-opening", 1.0, 2.0, [0.0, 0.0, 0.1])
+        .write_in(tmp.path(), "opening.toml");
+    let checkpoint = lab_checkpoint();
+    let fly = |plant: &[&str]| -> Value {
+        let mut args = vec!["fly", "--json", "--track", track.as_str()];
+        args.extend_from_slice(plant);
+        serde_json::from_str(&Cli::new(BIN).ok(&args)).expect("fly --json prints JSON")
+    };
+    let nn = fly(&["--jet-plant", "lab-nn", "--jet-nn", &checkpoint]);
+    let poly = fly(&[]);
+    eprintln!("lab-nn: {nn:#}\npolynomial: {poly:#}");
+    assert_eq!(
+        nn["options"],
+        serde_json::json!({"jet_plant": "lab-nn", "jet_nn": checkpoint, "mpc_model": "attitude"})
+    );
+    for v in [&nn, &poly] {
+        assert_eq!(v["feasible"], true, "{v}");
+        assert_eq!(v["qp_failures"], 0);
+        assert_eq!(v["diagnostics"]["qp_solves"], 400, "2 s at 5 ms");
+    }
+    let num = |v: &Value, k: &str| v[k].as_f64().unwrap();
+    let (max_nn, max_poly) = (num(&nn, "max_com_error_m"), num(&poly, "max_com_error_m"));
+    assert!(
+        max_nn > 0.0 && max_nn < MAX_OPENING_COM_ERROR_M,
+        "lab-nn max CoM error {max_nn} m"
+    );
+    assert!(
+        max_poly < MAX_OPENING_COM_ERROR_M,
+        "polynomial max CoM error {max_poly} m"
+    );
+    // The network plant is a different jet: its flight is not the polynomial one.
+    let (e_nn, e_poly) = (num(&nn, "energy_j"), num(&poly, "energy_j"));
+    assert!(
+        (e_nn - e_poly).abs() > 1e-3 * e_poly,
+        "E lab-nn {e_nn} J vs polynomial {e_poly} J"
+    );
+}

@@ -11,6 +11,7 @@ use anyhow::{Context, bail};
 use clap::Args;
 use jc_store::StoreError;
 use jc_web::AppState;
+use jc_web::jet_networks::JetNetworks;
 use jc_web::manager::{DEFAULT_MAX_RUNNING, Manager, ManagerError};
 use jc_web::robots::Robots;
 use jc_web::security::{Security, check_token, generate_token};
@@ -53,6 +54,11 @@ pub struct ServeArgs {
     /// Variation spec (TOML) of the --model URDFs; default: the iRonCub-Mk3 one.
     #[arg(long, value_name = "FILE")]
     variation: Option<PathBuf>,
+    /// A lab jet network checkpoint (PyTorch zip, e.g. model_7.pth) new studies may fly with
+    /// (`jet_plant` lab-nn), `NAME=FILE` or just `FILE` (named after its file); repeatable.
+    /// The API names it; it never takes a path.
+    #[arg(long = "jet-nn", value_name = "[NAME=]FILE")]
+    jet_nns: Vec<String>,
 }
 
 /// The robots of the --model options, built (and hashed) once at start-up.
@@ -62,16 +68,7 @@ fn robots(args: &ServeArgs) -> anyhow::Result<Robots> {
         if m == "builtin" {
             continue;
         }
-        let (name, path) = match m.split_once('=') {
-            Some((name, path)) => (name.to_string(), path.to_string()),
-            None => {
-                let stem = std::path::Path::new(m)
-                    .file_stem()
-                    .map(|s| s.to_string_lossy().into_owned())
-                    .unwrap_or_default();
-                (stem, m.clone())
-            }
-        };
+        let (name, path) = named_path(m);
         let robot = RobotArgs {
             model: path,
             package_root: args.package_root.clone(),
@@ -82,9 +79,37 @@ fn robots(args: &ServeArgs) -> anyhow::Result<Robots> {
     Robots::new(extra).map_err(|e| anyhow::anyhow!("--model: {e}"))
 }
 
+/// `NAME=PATH`, or `PATH` named after its file stem.
+fn named_path(arg: &str) -> (String, String) {
+    match arg.split_once('=') {
+        Some((name, path)) => (name.to_string(), path.to_string()),
+        None => {
+            let stem = std::path::Path::new(arg)
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            (stem, arg.to_string())
+        }
+    }
+}
+
+/// The networks of the --jet-nn options, each checkpoint read once at start-up.
+fn jet_networks(args: &ServeArgs) -> anyhow::Result<JetNetworks> {
+    let entries = args
+        .jet_nns
+        .iter()
+        .map(|a| {
+            let (name, path) = named_path(a);
+            (name, PathBuf::from(path))
+        })
+        .collect();
+    JetNetworks::load(entries).map_err(|e| anyhow::anyhow!("--jet-nn: {e}"))
+}
+
 /// Runs the server until Ctrl-C or SIGTERM.
 pub fn run(args: ServeArgs) -> anyhow::Result<()> {
     let robots = robots(&args)?;
+    let jet_networks = jet_networks(&args)?;
     let ip: IpAddr = if args.host.eq_ignore_ascii_case("localhost") {
         IpAddr::V4(Ipv4Addr::LOCALHOST)
     } else {
@@ -162,7 +187,8 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
                 loopback,
             },
         )
-        .with_robots(robots.clone()),
+        .with_robots(robots.clone())
+        .with_jet_networks(jet_networks.clone()),
     );
 
     let shown_host = match ip {
@@ -182,6 +208,12 @@ pub fn run(args: ServeArgs) -> anyhow::Result<()> {
         args.max_running
     );
     println!("robots: {}", robots.names().join(", "));
+    if !jet_networks.names().is_empty() {
+        println!(
+            "lab jet networks (jet_plant lab-nn): {}",
+            jet_networks.names().join(", ")
+        );
+    }
     if ip.is_unspecified() {
         println!(
             "listening on every interface: open it with this machine's address instead of {shown_host}"

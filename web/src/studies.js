@@ -176,6 +176,9 @@ function body() {
     if (!Number.isFinite(n)) throw new ApiError(0, 'must be a number', key);
     out[key] = n;
   }
+  out.jet_plant = form.elements.jet_plant.value;
+  out.mpc_model = form.elements.mpc_model.value;
+  if (out.jet_plant === 'lab-nn') out.jet_nn = form.elements.jet_nn.value;
   if (form.elements.executor?.value === 'slurm') Object.assign(out, slurmBody());
   return out;
 }
@@ -211,6 +214,20 @@ api('GET', '/api/robots').then((robots) => {
     .map((r) => `<option value="${esc(r.name)}" title="${esc(r.source)}"${r.name === 'builtin' ? ' selected' : ''}>${esc(r.name)}${r.meshes ? ` (${r.meshes} meshes)` : ''}</option>`)
     .join('');
 }).catch(() => {});
+
+// The plant jets and MPC models the server offers; lab-nn only with a network (serve --jet-nn).
+api('GET', '/api/flight-options').then((choices) => {
+  const options = (names) => names.map((n, i) => `<option value="${esc(n)}"${i === 0 ? ' selected' : ''}>${esc(n)}</option>`).join('');
+  form.elements.jet_plant.innerHTML = options(choices.jet_plants);
+  form.elements.mpc_model.innerHTML = options(choices.mpc_models);
+  form.elements.jet_nn.innerHTML = choices.jet_networks
+    .map((n, i) => `<option value="${esc(n.name)}" title="${esc(n.path)}"${i === 0 ? ' selected' : ''}>${esc(n.name)}</option>`)
+    .join('');
+}).catch(() => {});
+
+form.elements.jet_plant.addEventListener('change', () => {
+  document.getElementById('jet-nn-field').hidden = form.elements.jet_plant.value !== 'lab-nn';
+});
 
 api('GET', '/api/executors').then((ex) => {
   if (!ex.slurm_available) return;

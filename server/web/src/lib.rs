@@ -8,6 +8,7 @@
 //!   resumes interrupted studies on start; fans out runner events to subscribers.
 //! - `api`: the JSON routes (`/api/...`), one file per resource; `error` is their error type.
 //! - `events`: the per-study WebSocket event stream.
+//! - `jet_networks`: the lab jet checkpoints the server was started with, by name.
 //! - `security`: loopback/token policy, Origin checks, body limits.
 //! - `pages`: the askama pages and static asset serving.
 //! - `meshcat`: meshcat's scene protocol (msgpack commands) and the replay scene of a flight.
@@ -15,6 +16,7 @@
 pub mod api;
 pub mod error;
 pub mod events;
+pub mod jet_networks;
 pub mod manager;
 pub mod meshcat;
 pub mod pages;

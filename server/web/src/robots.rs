@@ -10,6 +10,15 @@ use serde::Serialize;
 /// Name of the built-in iRonCub-Mk3.
 pub const BUILTIN: &str = "builtin";
 
+/// Whether `name` may name a robot or a jet network: 1–64 letters, digits, `-`, `_`, `.`.
+pub fn is_clean_name(name: &str) -> bool {
+    !name.is_empty()
+        && name.len() <= 64
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'))
+}
+
 /// Robots by name, built once at start-up.
 #[derive(Debug, Clone)]
 pub struct Robots(BTreeMap<String, Arc<Workbench>>);
@@ -38,12 +47,7 @@ impl Robots {
         let mut map = BTreeMap::new();
         map.insert(BUILTIN.to_string(), Arc::new(Workbench::builtin()));
         for (name, bench) in extra {
-            let clean = !name.is_empty()
-                && name.len() <= 64
-                && name
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
-            if !clean {
+            if !is_clean_name(&name) {
                 return Err(format!(
                     "robot name '{name}' must be 1-64 letters, digits, '-', '_' or '.'"
                 ));

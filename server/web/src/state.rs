@@ -4,6 +4,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use crate::api::replay::ReplayCache;
+use crate::jet_networks::JetNetworks;
 use crate::manager::Manager;
 use crate::robots::Robots;
 use crate::security::Security;
@@ -22,6 +23,8 @@ pub struct AppState {
     pub replays: ReplayCache,
     /// The robots new studies may co-design, by name.
     pub robots: Robots,
+    /// The lab jet networks new studies may fly with (`jet_plant` `lab-nn`), by name.
+    pub jet_networks: JetNetworks,
 }
 
 impl AppState {
@@ -39,11 +42,20 @@ impl AppState {
             security,
             replays: ReplayCache::new(),
             robots: Robots::default(),
+            jet_networks: JetNetworks::default(),
         }
     }
 
     /// The same state offering `robots` to new studies (the built-in only by default).
     pub fn with_robots(self, robots: Robots) -> Self {
         Self { robots, ..self }
+    }
+
+    /// The same state offering `jet_networks` to new studies (none by default).
+    pub fn with_jet_networks(self, jet_networks: JetNetworks) -> Self {
+        Self {
+            jet_networks,
+            ..self
+        }
     }
 }

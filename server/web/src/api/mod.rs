@@ -4,6 +4,7 @@
 pub mod designs;
 pub mod evaluations;
 pub mod executors;
+pub mod flight_options;
 pub mod replay;
 pub mod studies;
 
@@ -25,6 +26,7 @@ pub fn router() -> axum::Router<Arc<AppState>> {
         .route("/api/studies", get(studies::list).post(studies::create))
         .route("/api/executors", get(executors::list))
         .route("/api/robots", get(robots))
+        .route("/api/flight-options", get(flight_options::list))
         .route(
             "/api/studies/{id}",
             get(studies::detail).delete(studies::delete),

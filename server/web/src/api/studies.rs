@@ -14,6 +14,7 @@ use serde::Serialize;
 use serde_json::{Map, Value};
 
 use crate::api::executors::{EXECUTOR_KEYS, parse_executor};
+use crate::api::flight_options::{FlightOptionsView, parse_flight_options};
 use crate::api::{JsonObject, parse_id};
 use crate::error::{ApiError, blocking};
 use crate::manager::{Managed, Manager};
@@ -30,7 +31,7 @@ pub const MAX_GENERATIONS: usize = 1_000;
 pub const MAX_NAME_CHARS: usize = 200;
 
 /// The keys `POST /api/studies` accepts.
-pub const CREATE_KEYS: [&str; 12] = [
+pub const CREATE_KEYS: [&str; 15] = [
     "preset",
     "robot",
     "k",
@@ -43,6 +44,9 @@ pub const CREATE_KEYS: [&str; 12] = [
     "name",
     "qp",
     "pruning",
+    "jet_plant",
+    "jet_nn",
+    "mpc_model",
 ];
 
 /// One study in the list: the study's own [`summary::StudyItem`] (the fields `study list
@@ -66,6 +70,9 @@ pub struct StudyDetail {
     /// As in [`StudyItem`].
     pub eta_s: Option<f64>,
     pub queue_position: Option<usize>,
+    /// The plant jet and MPC model the study flies with (also in `config.flight_options`),
+    /// with the name this server gives its network.
+    pub flight_options: FlightOptionsView,
 }
 
 /// The robot a new study names (`builtin` when not given): one the server was started with.
@@ -140,10 +147,13 @@ pub async fn detail(
         let managed = state.manager.managed(id);
         let mut study = summary::study_detail(&store, id)?;
         study.item.stop_requested |= managed.stop_requested;
+        let flight_options =
+            FlightOptionsView::new(&study.config.flight_options, &state.jet_networks);
         Ok(Json(StudyDetail {
             study,
             eta_s: managed.eta_s,
             queue_position: managed.queue_position,
+            flight_options,
         }))
     })
     .await
@@ -288,6 +298,7 @@ pub fn parse_create(body: &Map<String, Value>) -> Result<(Preset, Overrides), Ap
         seed,
         mpc_period_s,
         qp_backend,
+        // Read with the server's networks by `create` (`parse_flight_options`).
         flight_options: None,
     };
     Ok((preset, overrides))
@@ -300,6 +311,7 @@ pub async fn create(
     JsonObject(body): JsonObject,
 ) -> Result<Response, ApiError> {
     let (preset, mut overrides) = parse_create(&body)?;
+    overrides.flight_options = parse_flight_options(&state.jet_networks, &body)?;
     let executor = parse_executor(&body)?;
     let robot = parse_robot(&state, &body)?;
     overrides.pruning = Some(executor.pruning(overrides.pruning)?);
