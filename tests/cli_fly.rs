@@ -216,10 +216,15 @@ fn lab_nn_plant_flies_the_opening_of_short() {
         max_poly < MAX_OPENING_COM_ERROR_M,
         "polynomial max CoM error {max_poly} m"
     );
-    // The network plant is a different jet: its flight is not the polynomial one.
+    // The network plant is another jet, and costs less thrust power here as on all of `short`
+    // (README: median E 703 J vs 1409 J); measured 34.8 J vs 43.5 J.
     let (e_nn, e_poly) = (num(&nn, "energy_j"), num(&poly, "energy_j"));
     assert!(
-        (e_nn - e_poly).abs() > 1e-3 * e_poly,
+        e_nn > 0.0 && e_nn < 0.9 * e_poly,
         "E lab-nn {e_nn} J vs polynomial {e_poly} J"
     );
 }
+
+/// Bound on the worst CoM error of the 0.1 m climb in 1 s (m): measured 0.0477 with lab-nn,
+/// 0.0413 with the polynomial plant (release build; the test build flies the same numbers).
+const MAX_OPENING_COM_ERROR_M: f64 = 0.06;
