@@ -6,8 +6,10 @@
         --out-dir DIR`) and writes DIR/<track>-<plant>-<mpc>.json: the nominal design and the
         representatives, default weights, for the four plant × controller combinations on
         `short` and `gates`.
-    python3 scripts/fidelity-report.py summary RESULTS.json...
-        one Markdown table row per results file (`jetcodesign evaluate --batch B --out R`).
+    python3 scripts/fidelity-report.py summary RESULTS.json[=BATCH_WALL_S]...
+        one Markdown table row per results file (`jetcodesign evaluate --batch B --out R`);
+        BATCH_WALL_S, the wall time of the batch as measured outside (e.g. `time`), fills the
+        "batch wall" column ("–" without it).
 """
 
 import json
@@ -43,9 +45,12 @@ def fmt(x, digits=4):
 
 def summary(paths):
     print("| track | plant × MPC | nominal MSE_total / E | feasible reps | median MSE_total | worst MSE_total "
-          "| median E | worst E | QP failures | flight CPU time | E shift 0.05 s: median / max | E at 1 ms vs E |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-    for path in paths:
+          "| median E | worst E | QP failures | Σ flight wall_s | batch wall | E shift 0.05 s: median / max "
+          "| E at 1 ms vs E |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    for arg in paths:
+        path, _, wall = arg.partition("=")
+        batch_wall = f"{float(wall):.0f} s" if wall else "–"
         res = json.load(open(path))["results"]
         nominal = next(r for r in res if r.get("label") == "nominal")
         reps = [r for r in res if r.get("label") != "nominal"]
@@ -66,10 +71,11 @@ def summary(paths):
             nom = "fails: " + (nd["failure_reason"] if nd else nominal.get("error", "?"))
         print(f"| {res[0]['track']} | {combo} | {nom} | {len(ok)} / {len(reps)} "
               f"| {fmt(statistics.median(mse)) if mse else '–'} | {fmt(mse[-1]) if mse else '–'} "
-              f"| {statistics.median(e):.0f} | {e[-1]:.0f} | {qp} | {cpu:.0f} s "
+              f"| {statistics.median(e):.0f} | {e[-1]:.0f} | {qp} | {cpu:.0f} s | {batch_wall} "
               f"| {100 * statistics.median(shift):.2f} % / {100 * max(shift):.2f} % "
               f"| {statistics.median(fine):.4f} |" if ok else
-              f"| {res[0]['track']} | {combo} | {nom} | 0 / {len(reps)} | – | – | – | – | {qp} | {cpu:.0f} s | – | – |")
+              f"| {res[0]['track']} | {combo} | {nom} | 0 / {len(reps)} | – | – | – | – | {qp} | {cpu:.0f} s "
+              f"| {batch_wall} | – | – |")
         if ok:
             spread = statistics.pstdev(e)
             print(f"<!-- {path}: E across designs: std {spread:.1f} J, IQR "

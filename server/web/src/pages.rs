@@ -296,6 +296,10 @@ mod tests {
         assert!(html.contains("data-page=\"{&#34;"));
         assert!(!html.contains("\"presets\""));
         assert!(html.contains("name=\"design_count\""));
+        // The flight options are plain select boxes named as the API's keys.
+        for key in ["jet_plant", "jet_nn", "mpc_model"] {
+            assert!(html.contains(&format!("<select id=\"f-{}\" name=\"{key}\"", key.replace('_', "-"))), "{key}");
+        }
     }
 
     #[test]
