@@ -59,6 +59,9 @@ pub struct StudyItem {
     pub eta_s: Option<f64>,
     /// 0 = next to start (queued studies only).
     pub queue_position: Option<usize>,
+    /// Why this server did not resume the study on start-up (its robot's files changed or
+    /// vanished); its state is the one the previous server left.
+    pub held: Option<String>,
 }
 
 /// One study in full: [`summary::StudyDetail`] (as `study show --json`) and what only this
@@ -70,6 +73,7 @@ pub struct StudyDetail {
     /// As in [`StudyItem`].
     pub eta_s: Option<f64>,
     pub queue_position: Option<usize>,
+    pub held: Option<String>,
     /// The plant jet and MPC model the study flies with (also in `config.flight_options`),
     /// with the name this server gives its network.
     pub flight_options: FlightOptionsView,
@@ -119,6 +123,7 @@ pub fn study_item(
         study: item,
         eta_s: managed.eta_s,
         queue_position: managed.queue_position,
+        held: managed.held.clone(),
     })
 }
 
@@ -153,6 +158,7 @@ pub async fn detail(
             study,
             eta_s: managed.eta_s,
             queue_position: managed.queue_position,
+            held: managed.held.clone(),
             flight_options,
         }))
     })
