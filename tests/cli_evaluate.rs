@@ -4,6 +4,7 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
+use jc_flight::flight::Timings;
 use serde_json::Value;
 
 fn jetcodesign(args: &[&str], dir: &Path) -> Output {
@@ -57,21 +58,10 @@ const BATCH: &str = r#"{"requests": [
    "settings": {"qp": "clarabel", "duration_s": 0.25}}
 ]}"#;
 
-/// Fields of the diagnostics that are wall-clock measurements.
-const TIMING: [&str; 7] = [
-    "wall_s",
-    "realtime_factor",
-    "physics_s",
-    "linearisation_s",
-    "qp_s",
-    "max_solve_s",
-    "mean_solve_s",
-];
-
 fn without_timing(mut v: Value) -> Value {
     for r in v["results"].as_array_mut().unwrap() {
         let d = r["diagnostics"].as_object_mut().unwrap();
-        for k in TIMING {
+        for k in Timings::FIELDS {
             assert!(d.remove(k).is_some(), "diagnostics carry {k}");
         }
     }

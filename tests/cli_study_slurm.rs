@@ -17,6 +17,7 @@ use std::process::{Child, Command, Output, Stdio};
 use std::sync::{Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
+use jc_flight::flight::Timings;
 use jc_flight::mpc::weights::WeightMultipliers;
 use jc_optimize::study::designs::prepare;
 use jc_optimize::study::executor::batch::{BatchSpec, Expected, label, read_results};
@@ -24,20 +25,9 @@ use jc_optimize::study::{Candidate, Evaluator, FlightEvaluator, Overrides, Prese
 use rusqlite::{Connection, OpenFlags};
 use serde_json::Value;
 
-/// The diagnostics that are timings (differ between any two runs of the same flight).
-const TIMINGS: [&str; 7] = [
-    "wall_s",
-    "realtime_factor",
-    "physics_s",
-    "linearisation_s",
-    "qp_s",
-    "max_solve_s",
-    "mean_solve_s",
-];
-
 fn without_timings(mut diagnostics: Value) -> Value {
     if let Some(flight) = diagnostics.get_mut("flight").and_then(Value::as_object_mut) {
-        for t in TIMINGS {
+        for t in Timings::FIELDS {
             flight.remove(t);
         }
     }
@@ -119,24 +109,17 @@ fn worker_matches_in_process(dir: &Path, config: &StudyConfig, candidates: &[Can
     let mut feasible = 0;
     for ((index, worker, wall_s), candidate) in outcomes.into_iter().zip(candidates) {
         let local = evaluator.evaluate(candidate);
+        // Values, not JSON: everything but the timings is equal.
+        assert_eq!(worker.outcome, local.outcome, "candidate {index}");
         let bits = |o: Option<[f64; 2]>| o.map(|o| o.map(f64::to_bits));
         assert_eq!(
-            bits(worker.objectives),
-            bits(local.objectives),
+            bits(worker.outcome.objectives),
+            bits(local.outcome.objectives),
             "candidate {index}"
         );
-        assert_eq!(
-            worker.violation.to_bits(),
-            local.violation.to_bits(),
-            "candidate {index}"
-        );
-        assert_eq!(
-            without_timings(worker.diagnostics.clone()),
-            without_timings(local.diagnostics.clone()),
-            "candidate {index}"
-        );
+        assert!(worker.outcome.flight.is_some(), "candidate {index} flew");
         assert!(wall_s > 0.0, "the worker's flight time is recorded");
-        feasible += usize::from(local.objectives.is_some());
+        feasible += usize::from(local.outcome.objectives.is_some());
     }
     feasible
 }

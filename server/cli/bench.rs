@@ -109,16 +109,16 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
 }
 
 fn figures(backend: QpBackend, r: &FlightResult) -> FlightFigures {
-    let d = &r.diagnostics;
+    let (d, t) = (&r.diagnostics, &r.timings);
     FlightFigures {
         backend: backend.to_string(),
-        wall_s: d.wall_s,
-        realtime_factor: d.realtime_factor,
+        wall_s: t.wall_s,
+        realtime_factor: t.realtime_factor,
         flown_s: d.flown_s,
-        physics_s: d.physics_s,
-        linearisation_s: d.linearisation_s,
-        qp_s: d.qp_s,
-        mean_solve_us: d.mean_solve_s * 1e6,
+        physics_s: t.physics_s,
+        linearisation_s: t.linearisation_s,
+        qp_s: t.qp_s,
+        mean_solve_us: t.mean_solve_s * 1e6,
         feasible: d.feasible,
         failure_reason: d.failure_reason.clone(),
         mse_total_m2: r.objectives.map(|o| o.mse_total_m2),
@@ -291,7 +291,7 @@ fn representatives_batch(a: &FlightBenchArgs, track: &Track) -> anyhow::Result<B
     let wall = started.elapsed().as_secs_f64();
     let flights: f64 = results
         .iter()
-        .filter_map(|r| r.diagnostics.as_ref().map(|d| d.wall_s))
+        .filter_map(|r| r.diagnostics.as_ref().map(|d| d.timings.wall_s))
         .sum();
     let figures = BatchFigures {
         designs: designs.len(),
@@ -301,7 +301,7 @@ fn representatives_batch(a: &FlightBenchArgs, track: &Track) -> anyhow::Result<B
         mean_flight_wall_s: flights / results.len().max(1) as f64,
         feasible: results
             .iter()
-            .filter(|r| r.diagnostics.as_ref().is_some_and(|d| d.feasible))
+            .filter(|r| r.diagnostics.as_ref().is_some_and(|d| d.diagnostics.feasible))
             .count(),
         could_not_start: results.iter().filter(|r| r.error.is_some()).count(),
     };

@@ -60,7 +60,7 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     let feasible = results
         .iter()
-        .filter(|r| r.diagnostics.as_ref().is_some_and(|d| d.feasible))
+        .filter(|r| r.diagnostics.as_ref().is_some_and(|d| d.diagnostics.feasible))
         .count();
     let errors = results.iter().filter(|r| r.error.is_some()).count();
     println!(

@@ -57,7 +57,7 @@ struct FlyOut {
     qp_failures: u64,
     wall_s: f64,
     realtime_factor: f64,
-    diagnostics: jc_flight::flight::Diagnostics,
+    diagnostics: jc_flight::flight::TimedDiagnostics,
 }
 
 fn weights(args: &FlyArgs) -> anyhow::Result<WeightMultipliers> {
@@ -114,7 +114,7 @@ pub fn run(args: FlyArgs) -> anyhow::Result<()> {
         jc_design::io::write_atomic(path, text.as_bytes())
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
-    let d = &result.diagnostics;
+    let (d, t) = (&result.diagnostics, &result.timings);
     let o = result.objectives.as_ref();
     let out = FlyOut {
         design: label,
@@ -133,9 +133,9 @@ pub fn run(args: FlyArgs) -> anyhow::Result<()> {
         energy_j: o.map(|o| o.energy_j),
         max_com_error_m: d.max_com_error_m,
         qp_failures: d.qp_failures,
-        wall_s: d.wall_s,
-        realtime_factor: d.realtime_factor,
-        diagnostics: d.clone(),
+        wall_s: t.wall_s,
+        realtime_factor: t.realtime_factor,
+        diagnostics: result.timed_diagnostics(),
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -166,7 +166,7 @@ pub fn run(args: FlyArgs) -> anyhow::Result<()> {
         );
         println!(
             "split           physics {:.2} s, linearisation {:.2} s, QP {:.2} s",
-            d.physics_s, d.linearisation_s, d.qp_s
+            t.physics_s, t.linearisation_s, t.qp_s
         );
     }
     Ok(())

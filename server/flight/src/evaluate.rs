@@ -44,7 +44,7 @@ use serde_json::Value;
 use jc_model::variation::{Variation, VariationSpec};
 use jc_model::{DesignParams, Robot};
 
-use crate::flight::{Diagnostics, FlightError, FlightResult, FlightSettings, fly};
+use crate::flight::{FlightError, FlightResult, FlightSettings, TimedDiagnostics, fly};
 use crate::mpc::weights::{WEIGHT_NAMES, WeightMultipliers};
 use crate::objectives::Objectives;
 use crate::qp::{ClarabelQp, ClarabelQpSettings};
@@ -191,7 +191,7 @@ pub struct EvaluationResult {
     pub settings: EvaluationSettings,
     /// Objectives over the flown part (None when the flight did not start or took no sample).
     pub objectives: Option<Objectives>,
-    pub diagnostics: Option<Diagnostics>,
+    pub diagnostics: Option<TimedDiagnostics>,
     /// Why the flight could not start.
     pub error: Option<String>,
 }
@@ -481,7 +481,7 @@ pub fn evaluate_one(
     match fly_with(&robot, &settings, request.settings.qp) {
         Ok(flight) => {
             result.objectives = flight.objectives;
-            result.diagnostics = Some(flight.diagnostics);
+            result.diagnostics = Some(flight.timed_diagnostics());
         }
         Err(e) => result.error = Some(e.to_string()),
     }

@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use jc_model::Robot;
 use jc_model::kinematics::Posture;
 
+pub use crate::diagnostics::{Diagnostics, TimedDiagnostics, Timings};
 use crate::jets::{JetModel, JetState, NUM_JETS};
 use crate::mpc::MpcError;
 use crate::mpc::controller::{Measurement, Mpc, MpcConfig, TickReport};
@@ -59,30 +60,6 @@ pub enum FlightError {
     Settings(String),
 }
 
-/// Everything kept with an evaluation besides the objectives.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct Diagnostics {
-    pub feasible: bool,
-    pub failure_reason: Option<String>,
-    /// Flown fraction of the track's duration plus the fraction of failed QP solves.
-    pub violation: f64,
-    pub flown_s: f64,
-    pub max_com_error_m: f64,
-    pub qp_solves: u64,
-    pub qp_failures: u64,
-    pub max_solve_s: f64,
-    pub mean_solve_s: f64,
-    pub peak_thrust_n: f64,
-    pub mean_thrust_n: f64,
-    pub throttle_limit_s: f64,
-    pub joint_limit_hits: u64,
-    pub wall_s: f64,
-    pub realtime_factor: f64,
-    pub physics_s: f64,
-    pub linearisation_s: f64,
-    pub qp_s: f64,
-}
-
 /// One replay sample.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct LogSample {
@@ -108,8 +85,21 @@ pub struct FlightLog {
 pub struct FlightResult {
     /// Objectives over the flown part (None when not even one sample was taken).
     pub objectives: Option<Objectives>,
+    /// The deterministic diagnostics: with the objectives, what a flight gives.
     pub diagnostics: Diagnostics,
+    /// Wall-clock measurements, kept apart since they differ on every run.
+    pub timings: Timings,
     pub log: Option<FlightLog>,
+}
+
+impl FlightResult {
+    /// The diagnostics and timings as one value (their JSON form).
+    pub fn timed_diagnostics(&self) -> TimedDiagnostics {
+        TimedDiagnostics {
+            diagnostics: self.diagnostics.clone(),
+            timings: self.timings,
+        }
+    }
 }
 
 /// The home posture of a robot as a name → angle map.
@@ -318,6 +308,7 @@ pub fn fly<S: QpSolver>(
 
     let mut acc = ObjectiveAccumulator::new();
     let mut d = Diagnostics::default();
+    let mut timings = Timings::default();
     let mut thrust_sum = 0.0;
     let mut thrust_samples = 0u64;
     let mut failure: Option<String> = None;
@@ -384,7 +375,7 @@ pub fn fly<S: QpSolver>(
         t_qp += (t2 - t1).as_secs_f64();
         d.qp_solves += 1;
         solve_sum += report.solve_time_s;
-        d.max_solve_s = d.max_solve_s.max(report.solve_time_s);
+        timings.max_solve_s = timings.max_solve_s.max(report.solve_time_s);
         if report.status != QpStatus::Solved {
             d.qp_failures += 1;
         }
@@ -415,7 +406,7 @@ pub fn fly<S: QpSolver>(
         ticks_done += 1;
     }
     d.flown_s = ticks_done as f64 * settings.mpc_period_s;
-    d.mean_solve_s = if d.qp_solves > 0 {
+    timings.mean_solve_s = if d.qp_solves > 0 {
         solve_sum / d.qp_solves as f64
     } else {
         0.0
@@ -438,15 +429,16 @@ pub fn fly<S: QpSolver>(
     d.violation = failed_fraction + qp_fraction;
     d.feasible = failure.is_none();
     d.failure_reason = failure;
-    d.wall_s = started.elapsed().as_secs_f64();
-    d.realtime_factor = d.flown_s / d.wall_s.max(1e-12);
-    d.physics_s = t_phys;
-    d.linearisation_s = t_lin;
-    d.qp_s = t_qp;
+    timings.wall_s = started.elapsed().as_secs_f64();
+    timings.realtime_factor = d.flown_s / timings.wall_s.max(1e-12);
+    timings.physics_s = t_phys;
+    timings.linearisation_s = t_lin;
+    timings.qp_s = t_qp;
     let objectives = acc.finish(OBJECTIVE_DT_S).ok();
     Ok(FlightResult {
         objectives,
         diagnostics: d,
+        timings,
         log,
     })
 }

@@ -1,3 +1,4 @@
+pub mod diagnostics;
 pub mod evaluate;
 pub mod flight;
 pub mod jets;

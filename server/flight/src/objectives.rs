@@ -6,6 +6,8 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::diagnostics::{f64_or_nan, f64s_or_nan};
+
 /// Sampling interval of the objectives (s).
 pub const OBJECTIVE_DT_S: f64 = 0.1;
 
@@ -43,14 +45,18 @@ pub struct ObjectiveSample {
     pub thrust_power_w: f64,
 }
 
-/// The objectives of one flight.
+/// The objectives of one flight. Read back from JSON, `null` (how serde_json writes a
+/// non-finite number) is NaN.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Objectives {
     /// Mean squared CoM error per world axis (m²).
+    #[serde(deserialize_with = "f64s_or_nan")]
     pub mse_m2: [f64; 3],
     /// ‖(MSE_x, MSE_y, MSE_z)‖₂ (m²).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub mse_total_m2: f64,
     /// Σ |P|·Δt (J).
+    #[serde(deserialize_with = "f64_or_nan")]
     pub energy_j: f64,
     /// Number of samples used.
     pub samples: usize,

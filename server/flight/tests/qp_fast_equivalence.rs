@@ -246,8 +246,8 @@ fn flights_agree_between_backends() {
         oc.mse_total_m2,
         of.energy_j,
         oc.energy_j,
-        fast.diagnostics.wall_s,
-        reference.diagnostics.wall_s
+        fast.timings.wall_s,
+        reference.timings.wall_s
     );
     // The issue asks for 0.5 %; per-tick differences of ~1e-9 (clarabel's accuracy) keep the
     // flights within ~1e-6 of each other, so 1e-4 still leaves a wide margin.

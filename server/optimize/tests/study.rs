@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use jc_optimize::study::runner::{representatives, study_config};
 use jc_optimize::study::{
-    Candidate, Evaluator, Event, Outcome, Overrides, Preset, RunOutcome, StudyConfig, StudyError,
+    Candidate, Evaluated, Evaluator, Event, Outcome, Overrides, Preset, RunOutcome, StudyConfig, StudyError,
     create_study, run_study,
 };
 use jc_optimize::{Evaluation, Genome, hypervolume_2d, non_dominated, run_with_observer};
@@ -32,24 +32,21 @@ impl Synthetic {
     fn outcome(c: &Candidate) -> Outcome {
         let x: Vec<f64> = c.weights.0.iter().map(|w| w.log10()).collect();
         if x[1] > 0.6 {
-            return Outcome::infeasible(
-                x[1] - 0.6,
-                serde_json::json!({"failure_reason": "synthetic: w_l too high"}),
-            );
+            return Outcome::infeasible(x[1] - 0.6, "synthetic: w_l too high");
         }
         let bowl: f64 = x[2..].iter().map(|v| v * v).sum::<f64>() * 0.05;
         let offset = 0.02 * (c.cluster % 4) as f64;
         let f1 = ((x[0] + 1.0) / 2.0).powi(2) + bowl + offset;
         let f2 = ((x[0] - 1.0) / 2.0).powi(2) + bowl + offset + 0.1 * x[1].abs();
-        Outcome::feasible(f1, 1000.0 * f2, serde_json::json!({"failure_reason": null}))
+        Outcome::feasible(f1, 1000.0 * f2)
     }
 }
 
 impl Evaluator for Synthetic {
-    fn evaluate(&self, c: &Candidate) -> Outcome {
+    fn evaluate(&self, c: &Candidate) -> Evaluated {
         self.calls.fetch_add(1, Ordering::SeqCst);
         std::thread::sleep(self.delay);
-        Self::outcome(c)
+        Self::outcome(c).into()
     }
 }
 
@@ -462,11 +459,11 @@ fn tampered_rows_are_detected_and_the_study_marked_failed() {
 struct Panicking;
 
 impl Evaluator for Panicking {
-    fn evaluate(&self, c: &Candidate) -> Outcome {
+    fn evaluate(&self, c: &Candidate) -> Evaluated {
         if c.cluster % 2 == 1 {
             panic!("synthetic bug in cluster {}", c.cluster);
         }
-        Synthetic::outcome(c)
+        Synthetic::outcome(c).into()
     }
 }
 

@@ -7,7 +7,9 @@ use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::trajectory::Track;
 use jc_model::DesignParams;
 use jc_model::variation::{VariationSpec, apply};
-use jc_optimize::study::{Candidate, Evaluator, FlightEvaluator, Overrides, Preset, StudyConfig};
+use jc_optimize::study::{
+    Candidate, Evaluated, Evaluator, FlightEvaluator, Overrides, Preset, StudyConfig,
+};
 
 fn track_file(dir: &std::path::Path, name: &str, rise_m: f64) -> String {
     let path = dir.join(name);
@@ -52,9 +54,10 @@ fn a_good_flight_gives_fly_with_objectives() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = config(track_file(dir.path(), "step.toml", 0.05));
     let weights = [1.0, 2.0, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0];
-    let outcome = FlightEvaluator::new(&cfg)
+    let evaluated = FlightEvaluator::new(&cfg)
         .unwrap()
         .evaluate(&candidate(weights));
+    let outcome = &evaluated.outcome;
 
     let robot = apply(
         &jc_model::builtin::ironcub_mk3(),
@@ -80,14 +83,16 @@ fn a_good_flight_gives_fly_with_objectives() {
     // The same deterministic flight: bit-identical objectives.
     assert_eq!(outcome.objectives, Some([o.mse_total_m2, o.energy_j]));
     assert_eq!(outcome.violation, 0.0);
-    assert_eq!(
-        outcome.diagnostics["failure_reason"],
-        serde_json::Value::Null
-    );
-    assert_eq!(
-        outcome.diagnostics["flight"]["qp_solves"].as_u64(),
-        Some(direct.diagnostics.qp_solves)
-    );
+    assert_eq!(outcome.failure_reason, None);
+    // The whole deterministic part is the flight's, as values (the timings are apart).
+    let flight = outcome.flight.as_ref().unwrap();
+    assert_eq!(flight.diagnostics, direct.diagnostics);
+    assert_eq!(flight.objectives, direct.objectives);
+    assert!(evaluated.timings.unwrap().wall_s > 0.0);
+    // Stored and read back, it is the same outcome (stored JSON round-trips exactly).
+    let json = evaluated.diagnostics_json();
+    let back = Evaluated::from_stored(outcome.objectives, outcome.violation, &json).unwrap();
+    assert_eq!(back, evaluated);
     // A 5 cm step: the tracking error is millimetres to centimetres (MSE well under 1e-2 m²).
     assert!(
         o.mse_total_m2 > 0.0 && o.mse_total_m2 < 1e-2,
@@ -103,22 +108,24 @@ fn a_failed_flight_is_infeasible_with_its_violation() {
     let track = track_file(dir.path(), "jump.toml", 20.0);
     Track::load(&track).unwrap();
     let cfg = config(track);
-    let outcome = FlightEvaluator::new(&cfg)
+    let evaluated = FlightEvaluator::new(&cfg)
         .unwrap()
         .evaluate(&candidate([1.0; 8]));
+    let outcome = &evaluated.outcome;
     assert_eq!(
         outcome.objectives, None,
         "a failed flight has no objective values"
     );
-    let d = &outcome.diagnostics["flight"];
-    assert_eq!(d["feasible"], serde_json::Value::Bool(false));
+    let d = &outcome.flight.as_ref().unwrap().diagnostics;
+    assert!(!d.feasible);
     // The flight stopped early, so its violation (unflown fraction + failed-QP fraction) is > 0.
-    assert_eq!(Some(outcome.violation), d["violation"].as_f64());
+    assert_eq!(outcome.violation, d.violation);
     assert!(
         outcome.violation > 0.0 && outcome.violation <= 2.0,
         "{}",
         outcome.violation
     );
-    let reason = outcome.diagnostics["failure_reason"].as_str().unwrap();
+    let reason = outcome.failure_reason.as_deref().unwrap();
+    assert_eq!(d.failure_reason.as_deref(), Some(reason));
     assert!(reason.contains("CoM error"), "{reason}");
 }

@@ -2,13 +2,13 @@
 //! objectives or a failure out.
 
 use jc_flight::evaluate::{QpBackend, fly_with};
-use jc_flight::flight::{FlightResult, FlightSettings};
+use jc_flight::flight::{Diagnostics, FlightResult, FlightSettings, TimedDiagnostics, Timings};
 use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::trajectory::Track;
 use jc_model::DesignParams;
 use jc_model::variation::{Variation, VariationSpec};
+use jc_flight::objectives::Objectives;
 use serde::{Deserialize, Serialize};
-use serde_json::Value;
 
 use crate::space::Genome;
 use crate::study::config::StudyConfig;
@@ -49,40 +49,127 @@ impl Candidate {
     }
 }
 
-/// What an evaluation gives: (MSE_total m², E J) for a success, only a violation for a failure.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// What an evaluation gives, all of it deterministic: (MSE_total m², E J) for a success, only
+/// a violation for a failure, and what the flight reported. The same candidate gives an equal
+/// `Outcome` (compared as values) from the local pool and from a Slurm worker.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Outcome {
     pub objectives: Option<[f64; 2]>,
+    /// 0 for a success, > 0 for a failure.
     pub violation: f64,
-    /// Stored as the evaluation's diagnostics; a top-level `failure_reason` string is shown in exports.
-    pub diagnostics: serde_json::Value,
+    /// Why the evaluation failed; shown in exports.
+    pub failure_reason: Option<String>,
+    /// The flight's own objectives and diagnostics; `None` when no flight was flown (it could
+    /// not start, or the evaluator is not a flight).
+    pub flight: Option<FlightOutcome>,
+}
+
+/// The deterministic part of a flown flight.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlightOutcome {
+    /// Over the flown part; `None` when not one sample was taken.
+    pub objectives: Option<Objectives>,
+    pub diagnostics: Diagnostics,
 }
 
 impl Outcome {
     /// A successful evaluation.
-    pub fn feasible(mse_total_m2: f64, energy_j: f64, diagnostics: serde_json::Value) -> Self {
+    pub fn feasible(mse_total_m2: f64, energy_j: f64) -> Self {
         Self {
             objectives: Some([mse_total_m2, energy_j]),
             violation: 0.0,
-            diagnostics,
+            failure_reason: None,
+            flight: None,
         }
     }
 
-    /// A failed evaluation: no objective values, only its violation (> 0).
-    pub fn infeasible(violation: f64, diagnostics: serde_json::Value) -> Self {
+    /// A failed evaluation: no objective values, only its violation (> 0) and why.
+    pub fn infeasible(violation: f64, failure_reason: impl Into<String>) -> Self {
         Self {
             objectives: None,
             violation,
-            diagnostics,
+            failure_reason: Some(failure_reason.into()),
+            flight: None,
         }
     }
+}
+
+/// An outcome with how long its flight took: the timings are stored, never compared.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluated {
+    pub outcome: Outcome,
+    pub timings: Option<Timings>,
+}
+
+impl From<Outcome> for Evaluated {
+    fn from(outcome: Outcome) -> Self {
+        Self {
+            outcome,
+            timings: None,
+        }
+    }
+}
+
+impl Evaluated {
+    /// The diagnostics stored with the evaluation (JSON, see [`StoredDiagnostics`]).
+    pub fn diagnostics_json(&self) -> String {
+        let flight = self.outcome.flight.as_ref();
+        let stored = StoredDiagnostics {
+            failure_reason: self.outcome.failure_reason.clone(),
+            objectives: flight.and_then(|f| f.objectives),
+            flight: flight.map(|f| TimedDiagnostics {
+                diagnostics: f.diagnostics.clone(),
+                timings: self.timings.unwrap_or_default(),
+            }),
+        };
+        // Through a `Value` so that the keys are sorted, as in every database written so far.
+        serde_json::to_value(&stored)
+            .unwrap_or(serde_json::Value::Null)
+            .to_string()
+    }
+
+    /// An evaluation as stored: its row's objectives and violation with its diagnostics JSON
+    /// (also those of databases written before the outcomes were typed: the same shape).
+    pub fn from_stored(
+        objectives: Option<[f64; 2]>,
+        violation: f64,
+        diagnostics_json: &str,
+    ) -> Result<Self, serde_json::Error> {
+        let stored: StoredDiagnostics = serde_json::from_str(diagnostics_json)?;
+        let timings = stored.flight.as_ref().map(|f| f.timings);
+        Ok(Self {
+            outcome: Outcome {
+                objectives,
+                violation,
+                failure_reason: stored.failure_reason,
+                flight: stored.flight.map(|f| FlightOutcome {
+                    objectives: stored.objectives,
+                    diagnostics: f.diagnostics,
+                }),
+            },
+            timings,
+        })
+    }
+}
+
+/// The diagnostics JSON of a stored evaluation: `{"failure_reason", "objectives", "flight"}`,
+/// `objectives` the flight's [`Objectives`] and `flight` its [`TimedDiagnostics`] (both `null`
+/// when it did not start).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StoredDiagnostics {
+    #[serde(default)]
+    pub failure_reason: Option<String>,
+    #[serde(default)]
+    pub objectives: Option<Objectives>,
+    #[serde(default)]
+    pub flight: Option<TimedDiagnostics>,
 }
 
 /// Evaluates candidates; must be deterministic (the same candidate always gives the same
 /// objectives and violation) for studies to resume identically.
 pub trait Evaluator: Sync {
     /// Evaluates one candidate.
-    fn evaluate(&self, candidate: &Candidate) -> Outcome;
+    fn evaluate(&self, candidate: &Candidate) -> Evaluated;
 }
 
 /// The real evaluation: realise the representative design and fly it along the study's track
@@ -134,81 +221,68 @@ impl FlightEvaluator {
 }
 
 impl Evaluator for FlightEvaluator {
-    fn evaluate(&self, candidate: &Candidate) -> Outcome {
-        // The messages of a flight that cannot start are the batch worker's
-        // (`jc_flight::evaluate::evaluate_one`), so both executors store the same diagnostics.
+    fn evaluate(&self, candidate: &Candidate) -> Evaluated {
+        // The messages of a flight that cannot start are the batch worker's, so both executors
+        // store the same diagnostics.
         let robot = match self.variation.realise(&candidate.params) {
             Ok(r) => r,
-            Err(e) => {
-                return flight_outcome(Some(&format!("design: {e}")), &Value::Null, &Value::Null);
-            }
+            Err(e) => return not_started(&format!("design: {e}")),
         };
         match fly_with(&robot, &self.settings(candidate, None), self.backend) {
-            Ok(r) => flight_outcome(None, &to_json(&r.objectives), &to_json(&r.diagnostics)),
-            Err(e) => flight_outcome(Some(&e.to_string()), &Value::Null, &Value::Null),
+            Ok(r) => flight_outcome(r.objectives, r.diagnostics, r.timings),
+            Err(e) => not_started(&e.to_string()),
         }
     }
 }
 
-/// The outcome of a flight given as JSON: `objectives` a serialised
-/// `Option<jc_flight::objectives::Objectives>`, `flight` a serialised
-/// `jc_flight::flight::Diagnostics`, and `not_started` why the flight could not start.
+/// The outcome of a flight that could not start (`why`: the trim or model error).
 ///
-/// Both executors go through here: the local one with the flight's own values, the Slurm one
-/// with the worker's results file, so a candidate gets the same stored outcome from either.
-/// Working on JSON is what makes that exact: a non-finite number is `null` in both (serde_json
-/// writes it so), and finite ones round-trip bit for bit.
-pub fn flight_outcome(not_started: Option<&str>, objectives: &Value, flight: &Value) -> Outcome {
-    if let Some(e) = not_started {
-        let diag = diagnostics_json(
-            Some(format!("flight did not start: {e}")),
-            Value::Null,
-            Value::Null,
-        );
-        return Outcome::infeasible(NOT_STARTED_VIOLATION, diag);
-    }
-    let number = |v: &Value, key: &str| v.get(key).and_then(Value::as_f64);
-    let mse = number(objectives, "mse_total_m2");
-    let energy = number(objectives, "energy_j");
-    let feasible = flight.get("feasible").and_then(Value::as_bool) == Some(true);
-    let failure_reason = if !feasible {
+/// Both executors go through here and [`flight_outcome`]: the local one with the flight's own
+/// values, the Slurm one with those read back from the worker's results file, which
+/// round-trip bit for bit (serde_json with `float_roundtrip`), so a candidate gets an equal
+/// outcome from either.
+pub fn not_started(why: &str) -> Evaluated {
+    Outcome::infeasible(NOT_STARTED_VIOLATION, format!("flight did not start: {why}")).into()
+}
+
+/// The outcome of a flown flight: feasible with (MSE_total, E) when the flight says so and
+/// both objectives are finite, else infeasible with the flight's violation.
+pub fn flight_outcome(
+    objectives: Option<Objectives>,
+    diagnostics: Diagnostics,
+    timings: Timings,
+) -> Evaluated {
+    let finite = objectives
+        .filter(|o| o.mse_total_m2.is_finite() && o.energy_j.is_finite())
+        .map(|o| [o.mse_total_m2, o.energy_j]);
+    let failure_reason = if !diagnostics.feasible {
         Some(
-            flight
-                .get("failure_reason")
-                .and_then(Value::as_str)
-                .unwrap_or("flight failed")
-                .to_string(),
+            diagnostics
+                .failure_reason
+                .clone()
+                .unwrap_or_else(|| "flight failed".into()),
         )
-    } else if mse.is_none() || energy.is_none() {
+    } else if finite.is_none() {
         Some("flight gave no finite objectives".to_string())
     } else {
         None
     };
-    // A non-finite violation was written as null.
-    let violation = number(flight, "violation");
-    let diag = diagnostics_json(failure_reason.clone(), objectives.clone(), flight.clone());
-    match (failure_reason, mse.zip(energy)) {
-        (None, Some((mse, energy))) => Outcome::feasible(mse, energy, diag),
-        _ => Outcome::infeasible(
-            violation.map_or(NOT_STARTED_VIOLATION, |v| v.max(MIN_FAILED_VIOLATION)),
-            diag,
-        ),
+    let violation = match (&failure_reason, finite) {
+        (None, Some(_)) => 0.0,
+        // A non-finite violation counts as the worst.
+        _ if diagnostics.violation.is_finite() => diagnostics.violation.max(MIN_FAILED_VIOLATION),
+        _ => NOT_STARTED_VIOLATION,
+    };
+    Evaluated {
+        outcome: Outcome {
+            objectives: finite.filter(|_| failure_reason.is_none()),
+            violation,
+            failure_reason,
+            flight: Some(FlightOutcome {
+                objectives,
+                diagnostics,
+            }),
+        },
+        timings: Some(timings),
     }
-}
-
-/// Diagnostics stored with a flight evaluation: `{failure_reason, objectives, flight}`.
-fn diagnostics_json(failure_reason: Option<String>, objectives: Value, flight: Value) -> Value {
-    let mut map = serde_json::Map::new();
-    map.insert(
-        "failure_reason".into(),
-        failure_reason.map_or(Value::Null, Value::String),
-    );
-    map.insert("objectives".into(), objectives);
-    map.insert("flight".into(), flight);
-    Value::Object(map)
-}
-
-fn to_json<T: Serialize>(value: &T) -> Value {
-    // Serialising plain structs of numbers and strings cannot fail; NaN becomes null.
-    serde_json::to_value(value).unwrap_or(Value::Null)
 }

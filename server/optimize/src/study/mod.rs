@@ -20,6 +20,6 @@ pub mod runner;
 pub use config::{Overrides, Preset, StudyConfig};
 pub use designs::{DesignBasis, Representative};
 pub use error::StudyError;
-pub use evaluator::{Candidate, Evaluator, FlightEvaluator, Outcome};
+pub use evaluator::{Candidate, Evaluated, Evaluator, FlightEvaluator, FlightOutcome, Outcome};
 pub use executor::{ExecutorSettings, SlurmSettings};
 pub use runner::{Event, RunOutcome, create_study, run_stored_study, run_study, run_study_with};

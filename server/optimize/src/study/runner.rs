@@ -23,7 +23,7 @@ use crate::space::Genome;
 use crate::study::config::StudyConfig;
 use crate::study::designs::{Representative, prepare};
 use crate::study::error::StudyError;
-use crate::study::evaluator::{Candidate, Evaluator, FlightEvaluator, Outcome};
+use crate::study::evaluator::{Candidate, Evaluated, Evaluator, FlightEvaluator};
 use crate::study::executor::{
     Executor, ExecutorSettings, LocalExecutor, Sink, SlurmExecutor, Work,
 };
@@ -519,7 +519,7 @@ struct Collector<'a> {
 }
 
 impl Sink for Collector<'_> {
-    fn deliver(&mut self, index: usize, outcome: Outcome, wall_s: f64) -> Result<(), StudyError> {
+    fn deliver(&mut self, index: usize, outcome: Evaluated, wall_s: f64) -> Result<(), StudyError> {
         if !self.missing.remove(&index) {
             return Ok(());
         }
@@ -586,7 +586,7 @@ fn store_outcome(
     index: usize,
     candidate: &Candidate,
     genes_json: &str,
-    outcome: Outcome,
+    outcome: Evaluated,
     wall_s: f64,
 ) -> Result<EvaluationRow, StudyError> {
     let record = NewEvaluation {
@@ -597,9 +597,9 @@ fn store_outcome(
         design_id: candidate.design_id,
         cluster: candidate.cluster,
         weights: candidate.weights.0,
-        objectives: outcome.objectives,
-        violation: outcome.violation,
-        diagnostics_json: outcome.diagnostics.to_string(),
+        objectives: outcome.outcome.objectives,
+        violation: outcome.outcome.violation,
+        diagnostics_json: outcome.diagnostics_json(),
         wall_s,
     };
     record.check().map_err(|reason| StudyError::Outcome {

@@ -6,14 +6,15 @@
 
 use std::collections::BTreeMap;
 
-use jc_flight::evaluate::{DesignSpec, EvaluationRequest, EvaluationSettings, TrackSource};
+use jc_flight::evaluate::{
+    DesignSpec, EvaluationOutput, EvaluationRequest, EvaluationSettings, TrackSource,
+};
 use jc_flight::mpc::weights::WEIGHT_NAMES;
 use jc_flight::trajectory::{Track, TrackSpec};
-use serde_json::Value;
 
 use crate::study::config::StudyConfig;
 use crate::study::error::StudyError;
-use crate::study::evaluator::{Candidate, Outcome, flight_outcome};
+use crate::study::evaluator::{Candidate, Evaluated, flight_outcome, not_started};
 
 /// How a study's candidates are written as batch requests.
 #[derive(Debug, Clone)]
@@ -110,14 +111,10 @@ pub struct Expected<'a> {
 pub fn read_results(
     text: &str,
     expected: &[Expected<'_>],
-) -> Result<Vec<(usize, Outcome, f64)>, String> {
-    // Read as JSON values, not typed results: a non-finite number is written as null, which
-    // the typed form cannot read back, and `flight_outcome` works on the values anyway.
-    let value: Value = serde_json::from_str(text).map_err(|e| format!("not valid JSON: {e}"))?;
-    let results = value
-        .get("results")
-        .and_then(Value::as_array)
-        .ok_or("no \"results\" array")?;
+) -> Result<Vec<(usize, Evaluated, f64)>, String> {
+    let output: EvaluationOutput =
+        serde_json::from_str(text).map_err(|e| format!("not a results file: {e}"))?;
+    let results = output.results;
     if results.len() != expected.len() {
         return Err(format!(
             "{} results for a batch of {}",
@@ -126,51 +123,44 @@ pub fn read_results(
         ));
     }
     results
-        .iter()
+        .into_iter()
         .zip(expected)
         .map(|(r, e)| {
-            let label = r.get("label").and_then(Value::as_str);
-            if label != Some(e.label.as_str()) {
+            if r.label.as_deref() != Some(e.label.as_str()) {
                 return Err(format!(
-                    "result labelled {label:?} where '{}' was expected",
-                    e.label
+                    "result labelled {:?} where '{}' was expected",
+                    r.label, e.label
                 ));
             }
-            let design = r.get("design_id").and_then(Value::as_u64);
-            if design != Some(u64::from(e.candidate.design_id)) {
+            if r.design_id != Some(e.candidate.design_id) {
                 return Err(format!(
-                    "{}: design {design:?}, expected {}",
-                    e.label, e.candidate.design_id
+                    "{}: design {:?}, expected {}",
+                    e.label, r.design_id, e.candidate.design_id
                 ));
             }
             let expected_weights = weights_by_name(&e.candidate.weights.0);
-            let weights_match = expected_weights.iter().all(|(name, w)| {
-                r.get("weights")
-                    .and_then(|ws| ws.get(name))
-                    .and_then(Value::as_f64)
-                    .is_some_and(|v| v.to_bits() == w.to_bits())
-            });
+            let weights_match = r.weights.len() == expected_weights.len()
+                && expected_weights.iter().all(|(name, w)| {
+                    r.weights
+                        .get(name)
+                        .is_some_and(|v| v.to_bits() == w.to_bits())
+                });
             if !weights_match {
                 return Err(format!("{}: weights differ from the candidate's", e.label));
             }
-            let null = Value::Null;
-            let objectives = r.get("objectives").unwrap_or(&null);
-            let diagnostics = r.get("diagnostics").unwrap_or(&null);
-            let error = match r.get("error") {
-                None | Some(Value::Null) => None,
-                Some(Value::String(s)) => Some(s.as_str()),
-                Some(other) => return Err(format!("{}: error {other} is not text", e.label)),
+            let evaluated = match (r.error, r.diagnostics) {
+                (Some(why), _) => not_started(&why),
+                (None, Some(d)) => flight_outcome(r.objectives, d.diagnostics, d.timings),
+                (None, None) => {
+                    return Err(format!("{}: neither diagnostics nor an error", e.label));
+                }
             };
-            if error.is_none() && !diagnostics.is_object() {
-                return Err(format!("{}: neither diagnostics nor an error", e.label));
-            }
-            let outcome = flight_outcome(error, objectives, diagnostics);
-            let wall_s = diagnostics
-                .get("wall_s")
-                .and_then(Value::as_f64)
+            let wall_s = evaluated
+                .timings
+                .map(|t| t.wall_s)
                 .filter(|w| *w >= 0.0)
                 .unwrap_or(0.0);
-            Ok((e.index, outcome, wall_s))
+            Ok((e.index, evaluated, wall_s))
         })
         .collect()
 }

@@ -9,7 +9,7 @@ use rayon::prelude::*;
 
 use super::{Executor, Sink, Work};
 use crate::study::error::StudyError;
-use crate::study::evaluator::{Evaluator, Outcome};
+use crate::study::evaluator::{Evaluated, Evaluator};
 use crate::study::runner::STOP_POLL;
 
 /// Evaluates on this machine's thread pool with `evaluator`.
@@ -27,7 +27,7 @@ impl<'a, E: Evaluator> LocalExecutor<'a, E> {
 impl<E: Evaluator> Executor for LocalExecutor<'_, E> {
     fn evaluate(&mut self, work: &Work<'_>, sink: &mut dyn Sink) -> Result<(), StudyError> {
         let halt = AtomicBool::new(false);
-        let (tx, rx) = mpsc::channel::<(usize, Outcome, f64)>();
+        let (tx, rx) = mpsc::channel::<(usize, Evaluated, f64)>();
         let evaluator = self.evaluator;
         let halt_ref = &halt;
         let (evaluated, written) = std::thread::scope(|s| {

@@ -11,7 +11,7 @@ use jc_store::{ExecutorRow, Store};
 use serde::{Deserialize, Serialize};
 
 use crate::study::error::StudyError;
-use crate::study::evaluator::{Candidate, Outcome};
+use crate::study::evaluator::{Candidate, Evaluated};
 
 pub use local::LocalExecutor;
 pub use slurm::{SlurmExecutor, SlurmSettings};
@@ -31,7 +31,8 @@ pub struct Work<'a> {
 pub trait Sink: Send {
     /// Checks and stores the outcome of evaluation `index` at once; an index that is not
     /// missing (stored earlier, or delivered twice) is ignored, so nothing is stored twice.
-    fn deliver(&mut self, index: usize, outcome: Outcome, wall_s: f64) -> Result<(), StudyError>;
+    fn deliver(&mut self, index: usize, outcome: Evaluated, wall_s: f64)
+        -> Result<(), StudyError>;
     /// Whether evaluation `index` still has to be delivered.
     fn is_missing(&self, index: usize) -> bool;
     /// Whether the study should stop (Ctrl-C or its database stop flag); once true, stays true.
