@@ -301,7 +301,11 @@ fn representatives_batch(a: &FlightBenchArgs, track: &Track) -> anyhow::Result<B
         mean_flight_wall_s: flights / results.len().max(1) as f64,
         feasible: results
             .iter()
-            .filter(|r| r.diagnostics.as_ref().is_some_and(|d| d.diagnostics.feasible))
+            .filter(|r| {
+                r.diagnostics
+                    .as_ref()
+                    .is_some_and(|d| d.diagnostics.feasible)
+            })
             .count(),
         could_not_start: results.iter().filter(|r| r.error.is_some()).count(),
     };

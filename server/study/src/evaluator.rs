@@ -4,16 +4,16 @@
 use jc_flight::evaluate::{QpBackend, fly_with};
 use jc_flight::flight::{Diagnostics, FlightResult, FlightSettings, TimedDiagnostics, Timings};
 use jc_flight::mpc::weights::WeightMultipliers;
+use jc_flight::objectives::Objectives;
 use jc_flight::trajectory::Track;
 use jc_model::DesignParams;
 use jc_model::variation::{Variation, VariationSpec};
-use jc_flight::objectives::Objectives;
+use jc_optimize::space::Genome;
 use serde::{Deserialize, Serialize};
 
-use crate::space::Genome;
-use crate::study::config::StudyConfig;
-use crate::study::designs::Representative;
-use crate::study::error::StudyError;
+use crate::config::StudyConfig;
+use crate::designs::Representative;
+use crate::error::StudyError;
 
 /// Violation recorded for a flight that could not even start (trim or model failure): the
 /// largest a flight can accumulate (whole track unflown, every QP failed; see `Diagnostics::violation`).
@@ -242,7 +242,11 @@ impl Evaluator for FlightEvaluator {
 /// round-trip bit for bit (serde_json with `float_roundtrip`), so a candidate gets an equal
 /// outcome from either.
 pub fn not_started(why: &str) -> Evaluated {
-    Outcome::infeasible(NOT_STARTED_VIOLATION, format!("flight did not start: {why}")).into()
+    Outcome::infeasible(
+        NOT_STARTED_VIOLATION,
+        format!("flight did not start: {why}"),
+    )
+    .into()
 }
 
 /// The outcome of a flown flight: feasible with (MSE_total, E) when the flight says so and
