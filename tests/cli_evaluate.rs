@@ -139,7 +139,7 @@ fn results_come_in_input_order_and_do_not_depend_on_the_thread_count() {
 #[test]
 fn bad_requests_are_reported_by_entry_and_field_and_nothing_is_written() {
     let dir = tempfile::tempdir().unwrap();
-    let cases: [(&str, &[&str]); 6] = [
+    let cases: [(&str, &[&str]); 9] = [
         (
             r#"[{"design": "nominal", "track": "short"}, {"label": "b", "design": "nominal", "track": "short", "weights": {"w_q": 2}}]"#,
             &["request 1 ('b')", "weights", "unknown weight 'w_q'"],
@@ -158,7 +158,19 @@ fn bad_requests_are_reported_by_entry_and_field_and_nothing_is_written() {
         ),
         (
             r#"[{"design": "nominal", "track": "short", "colour": "red"}]"#,
-            &["request 0", "unknown field 'colour'"],
+            &["request 0", "unknown field `colour`"],
+        ),
+        (
+            r#"{"requests": [{"design": "nominal", "track": "short"}, {"label": "q", "design": "nominal", "track": "short", "settings": {"qp": "fastest"}}]}"#,
+            &["request 1 ('q')", "settings.qp", "unknown variant `fastest`"],
+        ),
+        (
+            r#"[{"design": {"id": 4, "parameters": {}}, "track": "short"}]"#,
+            &["request 0", "design", "\"nominal\", {\"id\": …, \"params\": {…}} or the 8 parameters"],
+        ),
+        (
+            r#"[{"design": "nominal", "track": "short", "settings": {"duration_s": "long"}}]"#,
+            &["request 0", "settings.duration_s", "invalid type: string \"long\""],
         ),
         (r#"{"jobs": []}"#, &["expected an array of requests"]),
     ];

@@ -21,6 +21,7 @@ use jc_flight::flight::Timings;
 use jc_flight::mpc::weights::WeightMultipliers;
 use jc_study::designs::prepare;
 use jc_study::executor::batch::{BatchSpec, Expected, label, read_results};
+use jc_study::protocol::worker_args;
 use jc_study::{Candidate, Evaluator, FlightEvaluator, Overrides, Preset, StudyConfig};
 use rusqlite::{Connection, OpenFlags};
 use serde_json::Value;
@@ -85,15 +86,10 @@ fn worker_matches_in_process(dir: &Path, config: &StudyConfig, candidates: &[Can
     let batch = dir.join(format!("{}.json", config.track.name()));
     let out = dir.join(format!("{}.out.json", config.track.name()));
     std::fs::write(&batch, spec.batch_text(&requests).unwrap()).unwrap();
-    ok(&[
-        "evaluate",
-        "--batch",
-        batch.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--threads",
-        "2",
-    ]);
+    // The worker's command line exactly as the Slurm executor's task script spells it.
+    let args = worker_args(batch.to_str().unwrap(), out.to_str().unwrap(), 2);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    ok(&args);
     let expected: Vec<Expected<'_>> = candidates
         .iter()
         .enumerate()

@@ -8,14 +8,13 @@ use anyhow::{Context, bail};
 use clap::{Args, Subcommand};
 use jc_design::screening::Screener;
 use jc_design::{ClusterSettings, DoeSettings, cluster, generate};
-use jc_flight::evaluate::{
-    EvaluationSettings, PreparedEvaluation, QpBackend, evaluate_batch, fly_with,
-};
+use jc_flight::evaluate::{QpBackend, fly_with};
 use jc_flight::flight::{FlightResult, FlightSettings};
 use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::trajectory::{BUILTIN_TRACKS, Track};
 use jc_model::DesignParams;
 use jc_model::variation::{VariationSpec, apply};
+use jc_study::protocol::{EvaluationSettings, PreparedEvaluation, evaluate_batch};
 use serde::Serialize;
 
 /// Benchmarks.

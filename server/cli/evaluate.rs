@@ -1,14 +1,14 @@
 //! `jetcodesign evaluate`: flies a batch of (design, weights, track, settings) requests on all
 //! cores and writes objectives and diagnostics in input order — the worker a cluster job calls.
-//! File formats: `jc_flight::evaluate`.
+//! File formats: `jc_study::protocol`.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, bail};
 use clap::Args;
-use jc_flight::evaluate::{EvaluationOutput, evaluate_batch, parse_batch};
 use jc_model::variation::VariationSpec;
+use jc_study::protocol::{EvaluationOutput, evaluate_batch, parse_batch};
 
 use crate::model::base_robot;
 

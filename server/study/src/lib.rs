@@ -7,6 +7,8 @@
 //! - [`designs`]: the DoE and clustering a study searches, with content hashes.
 //! - [`evaluator`]: what one evaluation is (a flight, or any [`Evaluator`]).
 //! - [`executor`]: where evaluations run (the local thread pool or Slurm job arrays).
+//! - [`protocol`]: the batch-worker protocol (`jetcodesign evaluate --batch`), which Slurm
+//!   array tasks run.
 //! - [`runner`]: create, run and resume studies.
 //! - [`report`]: fronts, summaries, export and flight logs.
 
@@ -15,6 +17,7 @@ pub mod designs;
 mod error;
 pub mod evaluator;
 pub mod executor;
+pub mod protocol;
 pub mod report;
 pub mod runner;
 

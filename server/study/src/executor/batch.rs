@@ -1,20 +1,18 @@
 //! The files a Slurm array task reads and writes: one `jetcodesign evaluate --batch` request
-//! per candidate (formats in `jc_flight::evaluate`), and the mapping of its results back to
+//! per candidate (formats in [`crate::protocol`]), and the mapping of its results back to
 //! outcomes. The worker flies the same code with the same settings as the in-process
 //! [`FlightEvaluator`](crate::FlightEvaluator), and both go through
 //! [`flight_outcome`], so a candidate gets a bit-identical outcome from either.
 
-use std::collections::BTreeMap;
-
-use jc_flight::evaluate::{
-    DesignSpec, EvaluationOutput, EvaluationRequest, EvaluationSettings, TrackSource,
-};
-use jc_flight::mpc::weights::WEIGHT_NAMES;
 use jc_flight::trajectory::{Track, TrackSpec};
 
 use crate::config::StudyConfig;
 use crate::error::StudyError;
 use crate::evaluator::{Candidate, Evaluated, flight_outcome, not_started};
+use crate::protocol::{
+    BatchFile, DesignSpec, EvaluationOutput, EvaluationRequest, EvaluationSettings,
+    IdentifiedDesign, TrackSource, weights_by_name,
+};
 
 /// How a study's candidates are written as batch requests.
 #[derive(Debug, Clone)]
@@ -72,11 +70,11 @@ impl BatchSpec {
     pub fn request(&self, label: String, candidate: &Candidate) -> EvaluationRequest {
         EvaluationRequest {
             label: Some(label),
-            design: DesignSpec::Identified {
-                id: candidate.design_id,
+            design: DesignSpec::Identified(IdentifiedDesign {
+                id: Some(candidate.design_id),
                 params: candidate.params,
-            },
-            weights: weights_by_name(&candidate.weights.0),
+            }),
+            weights: weights_by_name(&candidate.weights),
             track: TrackSource::Inline(self.track.clone()),
             settings: self.settings,
         }
@@ -84,17 +82,11 @@ impl BatchSpec {
 
     /// A batch file's text: `{"requests": [...]}`.
     pub fn batch_text(&self, requests: &[EvaluationRequest]) -> Result<String, StudyError> {
-        serde_json::to_string(&serde_json::json!({ "requests": requests }))
-            .map_err(StudyError::json("batch"))
+        let file = BatchFile {
+            requests: requests.to_vec(),
+        };
+        serde_json::to_string(&file).map_err(StudyError::json("batch"))
     }
-}
-
-fn weights_by_name(weights: &[f64; 8]) -> BTreeMap<String, f64> {
-    WEIGHT_NAMES
-        .iter()
-        .zip(weights)
-        .map(|(n, w)| (n.to_string(), *w))
-        .collect()
 }
 
 /// One evaluation a results file must hold, in file order.
@@ -112,8 +104,8 @@ pub fn read_results(
     text: &str,
     expected: &[Expected<'_>],
 ) -> Result<Vec<(usize, Evaluated, f64)>, String> {
-    let output: EvaluationOutput =
-        serde_json::from_str(text).map_err(|e| format!("not a results file: {e}"))?;
+    let output =
+        EvaluationOutput::parse(text).map_err(|e| format!("not a results file: {e}"))?;
     let results = output.results;
     if results.len() != expected.len() {
         return Err(format!(
@@ -138,7 +130,7 @@ pub fn read_results(
                     e.label, r.design_id, e.candidate.design_id
                 ));
             }
-            let expected_weights = weights_by_name(&e.candidate.weights.0);
+            let expected_weights = weights_by_name(&e.candidate.weights);
             let weights_match = r.weights.len() == expected_weights.len()
                 && expected_weights.iter().all(|(name, w)| {
                     r.weights
