@@ -162,15 +162,27 @@ fn bad_requests_are_reported_by_entry_and_field_and_nothing_is_written() {
         ),
         (
             r#"{"requests": [{"design": "nominal", "track": "short"}, {"label": "q", "design": "nominal", "track": "short", "settings": {"qp": "fastest"}}]}"#,
-            &["request 1 ('q')", "settings.qp", "unknown variant `fastest`"],
+            &[
+                "request 1 ('q')",
+                "settings.qp",
+                "unknown variant `fastest`",
+            ],
         ),
         (
             r#"[{"design": {"id": 4, "parameters": {}}, "track": "short"}]"#,
-            &["request 0", "design", "\"nominal\", {\"id\": …, \"params\": {…}} or the 8 parameters"],
+            &[
+                "request 0",
+                "design",
+                "\"nominal\", {\"id\": …, \"params\": {…}} or the 8 parameters",
+            ],
         ),
         (
             r#"[{"design": "nominal", "track": "short", "settings": {"duration_s": "long"}}]"#,
-            &["request 0", "settings.duration_s", "invalid type: string \"long\""],
+            &[
+                "request 0",
+                "settings.duration_s",
+                "invalid type: string \"long\"",
+            ],
         ),
         (r#"{"jobs": []}"#, &["expected an array of requests"]),
     ];

@@ -104,8 +104,7 @@ pub fn read_results(
     text: &str,
     expected: &[Expected<'_>],
 ) -> Result<Vec<(usize, Evaluated, f64)>, String> {
-    let output =
-        EvaluationOutput::parse(text).map_err(|e| format!("not a results file: {e}"))?;
+    let output = EvaluationOutput::parse(text).map_err(|e| format!("not a results file: {e}"))?;
     let results = output.results;
     if results.len() != expected.len() {
         return Err(format!(

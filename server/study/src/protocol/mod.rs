@@ -156,7 +156,15 @@ mod tests {
         );
         assert_eq!(
             worker_args("b.json", "o.json", 2),
-            ["evaluate", "--batch", "b.json", "--out", "o.json", "--threads", "2"]
+            [
+                "evaluate",
+                "--batch",
+                "b.json",
+                "--out",
+                "o.json",
+                "--threads",
+                "2"
+            ]
         );
     }
 }

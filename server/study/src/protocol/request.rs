@@ -99,10 +99,8 @@ pub struct PreparedEvaluation {
 }
 
 /// What serde says about the untagged forms, which names no alternative.
-const DESIGN_FORMS: &str =
-    "expected \"nominal\", {\"id\": …, \"params\": {…}} or the 8 parameters";
-const TRACK_FORMS: &str =
-    "expected a built-in name, a file path, {\"file\": …} or a track spec";
+const DESIGN_FORMS: &str = "expected \"nominal\", {\"id\": …, \"params\": {…}} or the 8 parameters";
+const TRACK_FORMS: &str = "expected a built-in name, a file path, {\"file\": …} or a track spec";
 
 /// Parses and validates a batch file's text; `origin` names it in errors and `base_dir` is where
 /// relative track files are found.
@@ -134,15 +132,14 @@ pub fn parse_batch(
         .iter()
         .enumerate()
         .map(|(index, entry)| {
-            let request = typed_request(entry.get()).map_err(|(field, message)| {
-                ProtocolError::Request {
+            let request =
+                typed_request(entry.get()).map_err(|(field, message)| ProtocolError::Request {
                     origin: origin.to_string(),
                     index,
                     label: label_of(entry.get()),
                     field,
                     message,
-                }
-            })?;
+                })?;
             prepare(request, base_dir).map_err(|(field, message)| ProtocolError::Request {
                 origin: origin.to_string(),
                 index,

@@ -14,9 +14,11 @@
 //! submits only what is missing. Results never depend on any of this: an outcome is stored only
 //! for an index still missing, and it is the same outcome the local executor would compute.
 
-use std::collections::{BTreeMap, BTreeSet};
+pub mod sbatch;
+pub mod scheduler;
+
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::{Duration, Instant};
 
 use jc_store::{SlurmTaskRow, SlurmTaskState, StudyRow};
@@ -27,16 +29,35 @@ use super::batch::{BatchSpec, Expected, label, read_results};
 use super::{Executor, Sink, Work};
 use crate::config::StudyConfig;
 use crate::error::StudyError;
+use crate::protocol::{ARRAY_TASK_ID, worker_command_line};
+pub use sbatch::{Sbatch, sbatch_available};
+use scheduler::{ArrayJob, JobState, QueueStates, Scheduler, TaskId};
 
-/// How often results files are looked for.
-const FILE_POLL: Duration = Duration::from_millis(200);
-/// How often Slurm is asked about the tasks.
-const QUEUE_POLL: Duration = Duration::from_secs(1);
-/// How long a task Slurm reports COMPLETED may take to show its results file (shared
-/// filesystems cache directory listings).
-const FILE_GRACE: Duration = Duration::from_secs(10);
-/// How long the controller may stay unreachable before the run fails.
-const CONTROLLER_PATIENCE: Duration = Duration::from_secs(120);
+/// How the executor paces itself (the defaults suit a real cluster; tests with a fake
+/// scheduler shorten them).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Polling {
+    /// How often results files are looked for.
+    pub file: Duration,
+    /// How often the scheduler is asked about the tasks.
+    pub queue: Duration,
+    /// How long a task reported COMPLETED may take to show its results file (shared
+    /// filesystems cache directory listings).
+    pub file_grace: Duration,
+    /// How long the scheduler may stay unreachable before the run fails.
+    pub patience: Duration,
+}
+
+impl Default for Polling {
+    fn default() -> Self {
+        Self {
+            file: Duration::from_millis(200),
+            queue: Duration::from_secs(1),
+            file_grace: Duration::from_secs(10),
+            patience: Duration::from_secs(120),
+        }
+    }
+}
 
 /// Options of the Slurm executor, stored with the study.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -120,22 +141,10 @@ impl SlurmSettings {
     }
 }
 
-/// Whether `sbatch` is on the PATH (what the dashboard offers the Slurm executor on).
-pub fn sbatch_available() -> bool {
-    which("sbatch").is_some()
-}
-
-fn which(tool: &str) -> Option<PathBuf> {
-    let path = std::env::var_os("PATH")?;
-    std::env::split_paths(&path)
-        .map(|d| d.join(tool))
-        .find(|p| p.is_file())
-}
-
 /// A chunk as followed by the runner.
 struct Chunk {
     row: SlurmTaskRow,
-    /// When Slurm first said COMPLETED while no results file was there.
+    /// When the scheduler first said COMPLETED while no results file was there.
     completed_without_file: Option<Instant>,
 }
 
@@ -146,16 +155,30 @@ pub struct SlurmExecutor {
     worker: PathBuf,
     /// This study's folder in the work directory.
     dir: PathBuf,
+    scheduler: Box<dyn Scheduler>,
+    polling: Polling,
     log: Box<dyn FnMut(&str) + Send>,
 }
 
 impl SlurmExecutor {
-    /// The executor of `study` (configuration `config`) in database `db`.
+    /// The executor of `study` (configuration `config`) in database `db`, on the cluster of
+    /// the Slurm commands on the PATH.
     pub fn new(
         study: &StudyRow,
         config: &StudyConfig,
         settings: SlurmSettings,
         db: &Path,
+    ) -> Result<Self, StudyError> {
+        Self::with_scheduler(study, config, settings, db, Box::new(Sbatch))
+    }
+
+    /// The executor on another scheduler (a fake one in tests).
+    pub fn with_scheduler(
+        study: &StudyRow,
+        config: &StudyConfig,
+        settings: SlurmSettings,
+        db: &Path,
+        scheduler: Box<dyn Scheduler>,
     ) -> Result<Self, StudyError> {
         let fail = |message: String| StudyError::Slurm {
             study: study.id,
@@ -198,8 +221,15 @@ impl SlurmExecutor {
             batch,
             worker,
             dir,
+            scheduler,
+            polling: Polling::default(),
             log: Box::new(|_| {}),
         })
+    }
+
+    /// Changes how often files and the scheduler are looked at.
+    pub fn set_polling(&mut self, polling: Polling) {
+        self.polling = polling;
     }
 
     /// Where notes such as "submitted job 12" go (nowhere by default).
@@ -217,124 +247,25 @@ impl SlurmExecutor {
     }
 }
 
-fn batch_path(dir: &Path, chunk: u32) -> PathBuf {
-    dir.join(format!("chunk-{chunk}.json"))
+/// The batch file of a chunk (`chunk` a number, or the shell's [`ARRAY_TASK_ID`]).
+fn batch_path(dir: &str, chunk: impl std::fmt::Display) -> String {
+    format!("{dir}/chunk-{chunk}.json")
 }
 
-fn results_path(dir: &Path, chunk: u32) -> PathBuf {
-    dir.join(format!("chunk-{chunk}.out.json"))
+/// The results file the worker writes for a chunk.
+fn results_path(dir: &str, chunk: impl std::fmt::Display) -> String {
+    format!("{dir}/chunk-{chunk}.out.json")
 }
 
-/// `'…'` for sh.
-fn sh_quote(s: &str) -> String {
-    format!("'{}'", s.replace('\'', r"'\''"))
+/// [`results_path`] of a numbered chunk in `dir`.
+fn results_file(dir: &Path, chunk: u32) -> PathBuf {
+    PathBuf::from(results_path(&dir.display().to_string(), chunk))
 }
-
-/// `0-3,5,7-9`.
-fn array_list(chunks: &[u32]) -> String {
-    let mut parts = Vec::new();
-    let mut i = 0;
-    while i < chunks.len() {
-        let mut j = i;
-        while j + 1 < chunks.len() && chunks[j + 1] == chunks[j] + 1 {
-            j += 1;
-        }
-        parts.push(if i == j {
-            chunks[i].to_string()
-        } else {
-            format!("{}-{}", chunks[i], chunks[j])
-        });
-        i = j + 1;
-    }
-    parts.join(",")
-}
-
-/// Runs a Slurm command; its stdout, or its stderr as the error.
-fn run(program: &str, args: &[String]) -> Result<String, String> {
-    let out = Command::new(program).args(args).output().map_err(|e| {
-        if e.kind() == std::io::ErrorKind::NotFound {
-            format!("{program} not found on the PATH (the Slurm executor needs the Slurm client commands)")
-        } else {
-            format!("cannot run {program}: {e}")
-        }
-    })?;
-    if out.status.success() {
-        Ok(String::from_utf8_lossy(&out.stdout).into_owned())
-    } else {
-        Err(format!(
-            "{program} {} failed ({}): {}",
-            args.join(" "),
-            out.status,
-            String::from_utf8_lossy(&out.stderr).trim()
-        ))
-    }
-}
-
-/// What Slurm says about array tasks, by (job id, array index): (state, job name). Index
-/// `None` is an array's own record, which alone stands for tasks cancelled while pending.
-type QueueStates = BTreeMap<(String, Option<u32>), (String, String)>;
 
 /// The name of the job arrays of a generation; checked when following a job, since a
 /// controller started afresh numbers its jobs from 1 again.
 fn job_name(study: i64, generation: u64) -> String {
     format!("jc-study{study}-gen{generation}")
-}
-
-/// States of the array tasks of `jobs`. `Ok(None)`: the controller could not be asked.
-fn queue_states(jobs: &BTreeSet<String>) -> Result<Option<QueueStates>, String> {
-    let list = jobs.iter().cloned().collect::<Vec<_>>().join(",");
-    let args: Vec<String> = ["-h", "-r", "-t", "all", "-o", "%F %K %T %j", "-j", &list]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    let out = Command::new("squeue")
-        .args(&args)
-        .output()
-        .map_err(|e| format!("cannot run squeue: {e}"))?;
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    if !out.status.success() {
-        // Jobs the controller forgot (all of those asked about) are not an error: they vanished.
-        if stderr.contains("Invalid job id") {
-            return Ok(Some(BTreeMap::new()));
-        }
-        return Ok(None);
-    }
-    let mut states = BTreeMap::new();
-    for line in String::from_utf8_lossy(&out.stdout).lines() {
-        let mut fields = line.split_whitespace();
-        if let (Some(job), Some(task), Some(state), Some(name)) =
-            (fields.next(), fields.next(), fields.next(), fields.next())
-        {
-            let task = match task.parse::<u32>() {
-                Ok(t) => Some(t),
-                Err(_) if task == "N/A" => None,
-                Err(_) => continue,
-            };
-            states.insert(
-                (job.to_string(), task),
-                (state.to_string(), name.to_string()),
-            );
-        }
-    }
-    Ok(Some(states))
-}
-
-/// Whether a Slurm job state is final.
-fn terminal(state: &str) -> bool {
-    matches!(
-        state,
-        "COMPLETED"
-            | "FAILED"
-            | "CANCELLED"
-            | "TIMEOUT"
-            | "NODE_FAIL"
-            | "OUT_OF_MEMORY"
-            | "PREEMPTED"
-            | "BOOT_FAIL"
-            | "DEADLINE"
-            | "REVOKED"
-            | "SPECIAL_EXIT"
-    )
 }
 
 impl Executor for SlurmExecutor {
@@ -367,7 +298,7 @@ impl Executor for SlurmExecutor {
                 return Ok(());
             }
             self.submit_needed(work, sink, &mut chunks, &dir)?;
-            if last_queue.is_none_or(|t| t.elapsed() >= QUEUE_POLL) {
+            if last_queue.is_none_or(|t| t.elapsed() >= self.polling.queue) {
                 last_queue = Some(Instant::now());
                 let jobs: BTreeSet<String> = chunks
                     .iter()
@@ -375,24 +306,24 @@ impl Executor for SlurmExecutor {
                     .filter_map(|c| c.row.job_id.clone())
                     .collect();
                 if !jobs.is_empty() {
-                    match queue_states(&jobs).map_err(fail)? {
+                    match self.scheduler.query(&jobs).map_err(fail)? {
                         Some(states) => {
                             unreachable_since = None;
                             self.follow(work, sink, &mut chunks, &dir, &states)?;
                         }
                         None => {
                             let since = *unreachable_since.get_or_insert_with(Instant::now);
-                            if since.elapsed() > CONTROLLER_PATIENCE {
+                            if since.elapsed() > self.polling.patience {
                                 return Err(fail(format!(
                                     "squeue has failed for {} s (is slurmctld reachable?); the tasks may still run: resume the study to re-attach",
-                                    CONTROLLER_PATIENCE.as_secs()
+                                    self.polling.patience.as_secs()
                                 )));
                             }
                         }
                     }
                 }
             }
-            std::thread::sleep(FILE_POLL);
+            std::thread::sleep(self.polling.file);
         }
     }
 }
@@ -488,7 +419,7 @@ impl SlurmExecutor {
             if c.row.state == SlurmTaskState::Ingested {
                 continue;
             }
-            let path = results_path(dir, c.row.chunk);
+            let path = results_file(dir, c.row.chunk);
             let text = match std::fs::read_to_string(&path) {
                 Ok(t) => t,
                 Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
@@ -606,48 +537,37 @@ impl SlurmExecutor {
                 })
                 .collect();
             let text = self.batch.batch_text(&requests)?;
-            let path = batch_path(dir, c.chunk);
+            let path = PathBuf::from(batch_path(&dir.display().to_string(), c.chunk));
             jc_design::io::write_atomic(&path, text.as_bytes())
                 .map_err(|e| fail(format!("cannot write {}: {e}", path.display())))?;
         }
         let script = dir.join("task.sh");
+        let dir_text = dir.display().to_string();
         let text = format!(
-            "#!/bin/sh\n# One array task of a jetcodesign study: evaluates chunk $SLURM_ARRAY_TASK_ID of this folder.\nexec {} evaluate --batch {}/chunk-\"$SLURM_ARRAY_TASK_ID\".json --out {}/chunk-\"$SLURM_ARRAY_TASK_ID\".out.json --threads {}\n",
-            sh_quote(&self.worker.display().to_string()),
-            sh_quote(&dir.display().to_string()),
-            sh_quote(&dir.display().to_string()),
-            self.settings.cpus_per_task
+            "#!/bin/sh\n# One array task of a jetcodesign study: evaluates chunk {ARRAY_TASK_ID} of this folder.\n{}\n",
+            worker_command_line(
+                &self.worker,
+                &batch_path(&dir_text, ARRAY_TASK_ID),
+                &results_path(&dir_text, ARRAY_TASK_ID),
+                self.settings.cpus_per_task,
+            )
         );
         jc_design::io::write_atomic(&script, text.as_bytes())
             .map_err(|e| fail(format!("cannot write {}: {e}", script.display())))?;
         let ids: Vec<u32> = due.iter().map(|&k| chunks[k].row.chunk).collect();
-        let mut args = vec![
-            "--parsable".to_string(),
-            format!("--array={}", array_list(&ids)),
-            format!("--job-name={}", job_name(work.study, work.generation)),
-            format!("--chdir={}", dir.display()),
-            format!("--output={}/chunk-%a.job-%A.log", dir.display()),
-            "--ntasks=1".to_string(),
-            format!("--cpus-per-task={}", self.settings.cpus_per_task),
-        ];
-        if let Some(p) = &self.settings.partition {
-            args.push(format!("--partition={p}"));
-        }
-        args.extend(self.settings.extra_args.iter().cloned());
-        args.push(script.display().to_string());
-        let out = run("sbatch", &args).map_err(fail)?;
-        let job = out
-            .trim()
-            .split(';')
-            .next()
-            .filter(|j| !j.is_empty() && j.chars().all(|c| c.is_ascii_digit()))
-            .ok_or_else(|| {
-                fail(format!(
-                    "sbatch printed '{}' instead of a job id",
-                    out.trim()
-                ))
-            })?
-            .to_string();
+        let name = job_name(work.study, work.generation);
+        let job = self
+            .scheduler
+            .submit(&ArrayJob {
+                name: &name,
+                dir,
+                script: &script,
+                tasks: &ids,
+                cpus_per_task: self.settings.cpus_per_task,
+                partition: self.settings.partition.as_deref(),
+                extra_args: &self.settings.extra_args,
+            })
+            .map_err(fail)?;
         sink.store()
             .record_slurm_submission(work.study, work.generation, &ids, &job)?;
         for &k in &due {
@@ -687,39 +607,40 @@ impl SlurmExecutor {
             let Some(job) = c.row.job_id.clone() else {
                 continue;
             };
-            let slurm = states
+            let slurm: Option<JobState> = states
                 .get(&(job.clone(), Some(c.row.chunk)))
                 .or_else(|| {
                     states
                         .get(&(job.clone(), None))
-                        .filter(|(s, _)| terminal(s))
+                        .filter(|t| t.state.is_terminal())
                 })
-                .filter(|(_, n)| *n == name)
-                .map(|(s, _)| s.clone());
-            // Looked at after asking Slurm: a task writes its file before it ends.
-            let has_file = results_path(dir, c.row.chunk).exists();
-            let (state, failed) = match slurm.as_deref() {
+                .filter(|t| t.name == name)
+                .map(|t| t.state.clone());
+            // Looked at after asking the scheduler: a task writes its file before it ends.
+            let has_file = results_file(dir, c.row.chunk).exists();
+            let (state, failed) = match &slurm {
                 _ if has_file => continue, // ingested on the next pass
                 None => (SlurmTaskState::Lost, true),
-                Some("COMPLETED") => {
+                Some(JobState::Completed) => {
                     let since = *c.completed_without_file.get_or_insert_with(Instant::now);
-                    if since.elapsed() < FILE_GRACE {
+                    if since.elapsed() < self.polling.file_grace {
                         (SlurmTaskState::Running, false)
                     } else {
                         (SlurmTaskState::Failed, true)
                     }
                 }
-                Some(s) if terminal(s) => (SlurmTaskState::Failed, true),
-                Some("RUNNING" | "COMPLETING") => (SlurmTaskState::Running, false),
+                Some(s) if s.is_terminal() => (SlurmTaskState::Failed, true),
+                Some(s) if s.is_running() => (SlurmTaskState::Running, false),
                 Some(_) => (SlurmTaskState::Pending, false),
             };
-            if state != c.row.state || slurm != c.row.slurm_state || failed {
+            let slurm_name = slurm.as_ref().map(JobState::name);
+            if state != c.row.state || slurm_name != c.row.slurm_state.as_deref() || failed {
                 sink.store().update_slurm_task(
                     work.study,
                     work.generation,
                     c.row.chunk,
                     state,
-                    slurm.as_deref(),
+                    slurm_name,
                     failed,
                 )?;
                 if failed {
@@ -728,12 +649,12 @@ impl SlurmExecutor {
                         "generation {}: array task {job}_{} ended {} without results; submitting it again",
                         work.generation,
                         c.row.chunk,
-                        slurm.as_deref().unwrap_or("(forgotten by Slurm)")
+                        slurm_name.unwrap_or("(forgotten by Slurm)")
                     ));
                 }
                 c.row.state = state;
-                if slurm.is_some() {
-                    c.row.slurm_state = slurm;
+                if let Some(n) = slurm_name {
+                    c.row.slurm_state = Some(n.to_string());
                 }
             }
         }
@@ -766,13 +687,16 @@ impl SlurmExecutor {
         sink: &mut dyn Sink,
         chunks: &mut [Chunk],
     ) -> Result<(), StudyError> {
-        let mut tasks: Vec<String> = Vec::new();
+        let mut tasks: Vec<TaskId> = Vec::new();
         for c in chunks.iter_mut() {
             if !c.row.state.in_flight() {
                 continue;
             }
             if let Some(job) = &c.row.job_id {
-                tasks.push(format!("{job}_{}", c.row.chunk));
+                tasks.push(TaskId {
+                    job: job.clone(),
+                    task: c.row.chunk,
+                });
             }
             c.row.state = SlurmTaskState::Cancelled;
             sink.store().update_slurm_task(
@@ -785,15 +709,18 @@ impl SlurmExecutor {
             )?;
         }
         if !tasks.is_empty() {
-            run("scancel", &tasks).map_err(|message| StudyError::Slurm {
-                study: work.study,
-                message,
-            })?;
+            self.scheduler
+                .cancel(&tasks)
+                .map_err(|message| StudyError::Slurm {
+                    study: work.study,
+                    message,
+                })?;
+            let names: Vec<String> = tasks.iter().map(TaskId::to_string).collect();
             (self.log)(&format!(
                 "generation {}: cancelled Slurm task{} {}",
                 work.generation,
                 if tasks.len() == 1 { "" } else { "s" },
-                tasks.join(" ")
+                names.join(" ")
             ));
         }
         Ok(())
@@ -803,13 +730,6 @@ impl SlurmExecutor {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn array_lists_are_compressed_ranges() {
-        assert_eq!(array_list(&[0, 1, 2, 3]), "0-3");
-        assert_eq!(array_list(&[0, 2, 3, 4, 7, 9, 10]), "0,2-4,7,9-10");
-        assert_eq!(array_list(&[5]), "5");
-    }
 
     #[test]
     fn options_set_by_the_executor_are_refused() {
@@ -826,10 +746,5 @@ mod tests {
         s.chunk = 2;
         s.partition = Some("a b".into());
         assert_eq!(s.validate().unwrap_err().0, "slurm_partition");
-    }
-
-    #[test]
-    fn shell_quoting_survives_quotes() {
-        assert_eq!(sh_quote("/a b/it's"), r"'/a b/it'\''s'");
     }
 }

@@ -1,0 +1,520 @@
+//! The Slurm executor's state machine against a fake scheduler (no cluster): every chunk is
+//! ingested once; failed and vanished tasks are submitted again, up to the retries; a stop
+//! cancels the running tasks and a resume submits them again; an interrupted run leaves them
+//! running and the next run re-attaches to them without submitting anything.
+//!
+//! The fake plays each submitted array task by a script per chunk (complete, fail, vanish,
+//! hang) and "runs" a completing task by writing the results file a worker would write, with
+//! synthetic objectives (MSE = w_x, E = 100 w_uth) from the batch file the executor wrote.
+
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use jc_flight::flight::{Diagnostics, TimedDiagnostics, Timings};
+use jc_flight::mpc::weights::WeightMultipliers;
+use jc_flight::objectives::Objectives;
+use jc_store::{SlurmTaskState, Store};
+use jc_study::executor::slurm::scheduler::{
+    ArrayJob, JobState, QueueStates, Scheduler, TaskId, TaskStatus,
+};
+use jc_study::executor::slurm::{Polling, SlurmExecutor, SlurmSettings};
+use jc_study::executor::{Executor, Sink, Work};
+use jc_study::protocol::{BatchFile, DesignSpec, EvaluationOutput, EvaluationResult};
+use jc_study::runner::representatives;
+use jc_study::{Candidate, Evaluated, Overrides, Preset, StudyConfig, StudyError, create_study};
+
+/// What a fake array task does once it has run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Act {
+    /// Writes its results file, then says COMPLETED.
+    Complete,
+    /// Says FAILED, no file.
+    Fail,
+    /// Disappears from the queue, no file.
+    Vanish,
+    /// Stays RUNNING until cancelled or released.
+    Hang,
+}
+
+#[derive(Debug)]
+struct FakeTask {
+    task: u32,
+    state: JobState,
+    act: Act,
+}
+
+#[derive(Debug, Default)]
+struct ClusterState {
+    next_job: u32,
+    jobs: BTreeMap<String, (String, PathBuf, Vec<FakeTask>)>,
+    /// Per chunk, what its next submissions do (then `Complete`).
+    scripts: BTreeMap<u32, VecDeque<Act>>,
+    /// Hanging tasks complete from now on.
+    release: bool,
+    /// (job id, array indices) of every submission, in order.
+    submissions: Vec<(String, Vec<u32>)>,
+    cancelled: Vec<String>,
+    queries: usize,
+}
+
+/// The fake cluster; clones share it, so the test keeps a handle while the executor owns one.
+#[derive(Debug, Clone, Default)]
+struct FakeCluster(Arc<Mutex<ClusterState>>);
+
+impl FakeCluster {
+    fn script(&self, chunk: u32, acts: &[Act]) {
+        self.0
+            .lock()
+            .unwrap()
+            .scripts
+            .insert(chunk, acts.iter().copied().collect());
+    }
+    fn submissions(&self) -> Vec<(String, Vec<u32>)> {
+        self.0.lock().unwrap().submissions.clone()
+    }
+}
+
+/// The results file a worker would write for `dir/chunk-N.json`.
+fn run_chunk(dir: &Path, chunk: u32) {
+    let text = std::fs::read_to_string(dir.join(format!("chunk-{chunk}.json"))).unwrap();
+    let batch: BatchFile = serde_json::from_str(&text).unwrap();
+    let results = batch
+        .requests
+        .into_iter()
+        .enumerate()
+        .map(|(index, r)| {
+            let DesignSpec::Identified(design) = r.design else {
+                panic!("the executor names its designs")
+            };
+            let (mse, energy) = (r.weights["w_x"], 100.0 * r.weights["w_uth"]);
+            EvaluationResult {
+                index,
+                label: r.label,
+                design_id: design.id,
+                params: design.params,
+                weights: r.weights,
+                track: "inline track".into(),
+                settings: r.settings,
+                objectives: Some(Objectives {
+                    mse_m2: [mse, 0.0, 0.0],
+                    mse_total_m2: mse,
+                    energy_j: energy,
+                    samples: 10,
+                }),
+                diagnostics: Some(TimedDiagnostics {
+                    diagnostics: Diagnostics {
+                        feasible: true,
+                        flown_s: 1.0,
+                        qp_solves: 100,
+                        ..Diagnostics::default()
+                    },
+                    timings: Timings {
+                        wall_s: 0.25,
+                        ..Timings::default()
+                    },
+                }),
+                error: None,
+            }
+        })
+        .collect();
+    let out = serde_json::to_string(&EvaluationOutput { results }).unwrap();
+    std::fs::write(dir.join(format!("chunk-{chunk}.out.json")), out).unwrap();
+}
+
+impl Scheduler for FakeCluster {
+    fn submit(&mut self, job: &ArrayJob<'_>) -> Result<String, String> {
+        let mut c = self.0.lock().unwrap();
+        c.next_job += 1;
+        let id = c.next_job.to_string();
+        let tasks = job
+            .tasks
+            .iter()
+            .map(|&task| FakeTask {
+                task,
+                state: JobState::Pending,
+                act: c
+                    .scripts
+                    .get_mut(&task)
+                    .and_then(VecDeque::pop_front)
+                    .unwrap_or(Act::Complete),
+            })
+            .collect();
+        c.jobs.insert(
+            id.clone(),
+            (job.name.to_string(), job.dir.to_path_buf(), tasks),
+        );
+        c.submissions.push((id.clone(), job.tasks.to_vec()));
+        Ok(id)
+    }
+
+    /// Each query moves every task on by one step: pending → running → its act.
+    fn query(&mut self, jobs: &BTreeSet<String>) -> Result<Option<QueueStates>, String> {
+        let mut c = self.0.lock().unwrap();
+        c.queries += 1;
+        let release = c.release;
+        let mut out = QueueStates::new();
+        for (id, (name, dir, tasks)) in c.jobs.iter_mut() {
+            tasks.retain_mut(|t| {
+                match (&t.state, t.act) {
+                    (JobState::Pending, _) => t.state = JobState::Running,
+                    (JobState::Running, Act::Hang) if !release => {}
+                    (JobState::Running, Act::Complete | Act::Hang) => {
+                        run_chunk(dir, t.task);
+                        t.state = JobState::Completed;
+                    }
+                    (JobState::Running, Act::Fail) => t.state = JobState::Failed,
+                    (JobState::Running, Act::Vanish) => return false,
+                    _ => {}
+                }
+                true
+            });
+            if jobs.contains(id) {
+                for t in tasks.iter() {
+                    out.insert(
+                        (id.clone(), Some(t.task)),
+                        TaskStatus {
+                            state: t.state.clone(),
+                            name: name.clone(),
+                        },
+                    );
+                }
+            }
+        }
+        Ok(Some(out))
+    }
+
+    fn cancel(&mut self, tasks: &[TaskId]) -> Result<(), String> {
+        let mut c = self.0.lock().unwrap();
+        for id in tasks {
+            if let Some((_, _, ts)) = c.jobs.get_mut(&id.job) {
+                for t in ts.iter_mut().filter(|t| t.task == id.task) {
+                    t.state = JobState::Cancelled;
+                }
+            }
+            c.cancelled.push(id.to_string());
+        }
+        Ok(())
+    }
+}
+
+/// The runner's side, minus the runner: records what is delivered, stops when told.
+struct FakeSink {
+    store: Store,
+    missing: BTreeSet<usize>,
+    delivered: Vec<(usize, Evaluated)>,
+    /// Asks to stop at this call of `stop_requested`.
+    stop_at_poll: Option<usize>,
+    polls: usize,
+    interrupted: bool,
+}
+
+impl FakeSink {
+    fn new(db: &Path, missing: impl IntoIterator<Item = usize>) -> Self {
+        Self {
+            store: Store::open(db).unwrap(),
+            missing: missing.into_iter().collect(),
+            delivered: Vec::new(),
+            stop_at_poll: None,
+            polls: 0,
+            interrupted: false,
+        }
+    }
+    fn indices(&self) -> Vec<usize> {
+        let mut v: Vec<usize> = self.delivered.iter().map(|(i, _)| *i).collect();
+        v.sort_unstable();
+        v
+    }
+}
+
+impl Sink for FakeSink {
+    fn deliver(
+        &mut self,
+        index: usize,
+        outcome: Evaluated,
+        _wall_s: f64,
+    ) -> Result<(), StudyError> {
+        if self.missing.remove(&index) {
+            self.delivered.push((index, outcome));
+        }
+        Ok(())
+    }
+    fn is_missing(&self, index: usize) -> bool {
+        self.missing.contains(&index)
+    }
+    fn stop_requested(&mut self) -> Result<bool, StudyError> {
+        self.polls += 1;
+        Ok(self.stop_at_poll.is_some_and(|p| self.polls >= p))
+    }
+    fn interrupted(&self) -> bool {
+        self.interrupted
+    }
+    fn store(&mut self) -> &mut Store {
+        &mut self.store
+    }
+}
+
+/// A study in a fresh database, with 6 candidates on its representatives (chunks of 2).
+struct Setup {
+    _dir: tempfile::TempDir,
+    db: PathBuf,
+    work: PathBuf,
+    study: i64,
+    config: StudyConfig,
+    candidates: Vec<Candidate>,
+}
+
+fn setup() -> Setup {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("fake.db");
+    let config = StudyConfig::from_preset(
+        Preset::Paper50,
+        &Overrides {
+            k: Some(3),
+            design_count: Some(50),
+            population: Some(6),
+            generations: Some(1),
+            track: Some("short".into()),
+            ..Overrides::default()
+        },
+    )
+    .unwrap();
+    let mut store = Store::open(&db).unwrap();
+    let study = create_study(&mut store, &config).unwrap();
+    let reps = representatives(&store, &store.study(study).unwrap()).unwrap();
+    let candidates = (0..6)
+        .map(|i| {
+            let r = &reps[i % reps.len()];
+            let mut w = [1.0; 8];
+            w[0] = 0.5 + 0.25 * i as f64;
+            w[7] = 2.0 - 0.125 * i as f64;
+            Candidate {
+                cluster: r.cluster,
+                design_id: r.design_id,
+                params: r.params,
+                weights: WeightMultipliers(w),
+            }
+        })
+        .collect();
+    Setup {
+        work: dir.path().join("work"),
+        _dir: dir,
+        db,
+        study,
+        config,
+        candidates,
+    }
+}
+
+impl Setup {
+    fn executor(&self, cluster: &FakeCluster, retries: u32) -> SlurmExecutor {
+        let store = Store::open(&self.db).unwrap();
+        let settings = SlurmSettings {
+            chunk: 2,
+            retries,
+            workdir: Some(self.work.clone()),
+            worker: Some(PathBuf::from("/bin/sh")),
+            ..SlurmSettings::default()
+        };
+        let mut ex = SlurmExecutor::with_scheduler(
+            &store.study(self.study).unwrap(),
+            &self.config,
+            settings,
+            &self.db,
+            Box::new(cluster.clone()),
+        )
+        .unwrap();
+        ex.set_polling(Polling {
+            file: Duration::from_millis(1),
+            queue: Duration::ZERO,
+            file_grace: Duration::ZERO,
+            patience: Duration::from_secs(5),
+        });
+        ex
+    }
+
+    fn run(
+        &self,
+        ex: &mut SlurmExecutor,
+        sink: &mut FakeSink,
+        missing: &[usize],
+    ) -> Result<(), StudyError> {
+        ex.evaluate(
+            &Work {
+                study: self.study,
+                generation: 0,
+                missing,
+                candidates: &self.candidates,
+            },
+            sink,
+        )
+    }
+
+    /// (chunk, state, submissions, failures) of every stored chunk.
+    fn chunks(&self) -> Vec<(u32, SlurmTaskState, u32, u32)> {
+        Store::open(&self.db)
+            .unwrap()
+            .slurm_tasks(self.study, Some(0))
+            .unwrap()
+            .into_iter()
+            .map(|r| (r.chunk, r.state, r.submissions, r.failures))
+            .collect()
+    }
+
+    /// Each delivered outcome is the synthetic one of its candidate, exactly.
+    fn check_outcomes(&self, sink: &FakeSink) {
+        for (index, e) in &sink.delivered {
+            let w = self.candidates[*index].weights.0;
+            assert_eq!(
+                e.outcome.objectives,
+                Some([w[0], 100.0 * w[7]]),
+                "index {index}"
+            );
+            assert_eq!(e.outcome.violation, 0.0);
+            assert_eq!(e.timings.unwrap().wall_s, 0.25);
+        }
+    }
+}
+
+const ALL: [usize; 6] = [0, 1, 2, 3, 4, 5];
+
+#[test]
+fn failed_and_vanished_tasks_are_submitted_again_and_everything_is_ingested_once() {
+    let s = setup();
+    let cluster = FakeCluster::default();
+    cluster.script(1, &[Act::Fail]);
+    cluster.script(2, &[Act::Vanish]);
+    let mut ex = s.executor(&cluster, 3);
+    let mut sink = FakeSink::new(&s.db, ALL);
+    s.run(&mut ex, &mut sink, &ALL).unwrap();
+    // One array of the 3 chunks, then one array of the failed and the vanished chunk.
+    assert_eq!(
+        cluster.submissions(),
+        [
+            ("1".to_string(), vec![0, 1, 2]),
+            ("2".to_string(), vec![1, 2])
+        ]
+    );
+    assert_eq!(sink.indices(), ALL);
+    assert_eq!(sink.delivered.len(), 6, "nothing delivered twice");
+    s.check_outcomes(&sink);
+    assert_eq!(
+        s.chunks(),
+        [
+            (0, SlurmTaskState::Ingested, 1, 0),
+            (1, SlurmTaskState::Ingested, 2, 1),
+            (2, SlurmTaskState::Ingested, 2, 1),
+        ]
+    );
+    // The task script runs the worker's command line on this chunk's files.
+    let script = std::fs::read_to_string(ex.dir().join("generation-0000/task.sh")).unwrap();
+    assert!(
+        script.contains(r#"'evaluate' '--batch'"#) && script.contains(r#"'--threads' '1'"#),
+        "{script}"
+    );
+}
+
+#[test]
+fn a_task_failing_beyond_its_retries_fails_the_run_after_ingesting_the_others() {
+    let s = setup();
+    let cluster = FakeCluster::default();
+    cluster.script(0, &[Act::Fail, Act::Fail, Act::Fail]);
+    let mut ex = s.executor(&cluster, 1);
+    let mut sink = FakeSink::new(&s.db, ALL);
+    let err = s.run(&mut ex, &mut sink, &ALL).unwrap_err().to_string();
+    assert!(
+        err.contains("array task 0 of generation 0 (evaluations [0, 1]) failed 2 times")
+            && err.contains("last Slurm state FAILED"),
+        "{err}"
+    );
+    // Submitted once and retried once (retries = 1), the others ingested.
+    assert_eq!(
+        cluster.submissions(),
+        [("1".to_string(), vec![0, 1, 2]), ("2".to_string(), vec![0])]
+    );
+    assert_eq!(sink.indices(), [2, 3, 4, 5]);
+    s.check_outcomes(&sink);
+    assert_eq!(s.chunks()[0], (0, SlurmTaskState::Failed, 2, 2));
+}
+
+#[test]
+fn a_stop_cancels_the_running_tasks_and_a_resume_submits_them_again() {
+    let s = setup();
+    let cluster = FakeCluster::default();
+    for chunk in 1..3 {
+        cluster.script(chunk, &[Act::Hang]);
+    }
+    let mut ex = s.executor(&cluster, 3);
+    let mut sink = FakeSink::new(&s.db, ALL);
+    // Poll 1 submits, polls 2–3 see the tasks run (chunk 0 completes): stop at poll 6.
+    sink.stop_at_poll = Some(6);
+    s.run(&mut ex, &mut sink, &ALL).unwrap();
+    assert_eq!(sink.indices(), [0, 1]);
+    assert_eq!(cluster.0.lock().unwrap().cancelled, ["1_1", "1_2"]);
+    assert_eq!(
+        s.chunks(),
+        [
+            (0, SlurmTaskState::Ingested, 1, 0),
+            (1, SlurmTaskState::Cancelled, 1, 0),
+            (2, SlurmTaskState::Cancelled, 1, 0),
+        ]
+    );
+    // Resumed (a new executor, as after a restart): only the cancelled chunks run again.
+    let mut ex = s.executor(&cluster, 3);
+    let mut sink = FakeSink::new(&s.db, [2, 3, 4, 5]);
+    s.run(&mut ex, &mut sink, &[2, 3, 4, 5]).unwrap();
+    assert_eq!(cluster.submissions()[1], ("2".to_string(), vec![1, 2]));
+    assert_eq!(cluster.submissions().len(), 2);
+    assert_eq!(sink.indices(), [2, 3, 4, 5]);
+    s.check_outcomes(&sink);
+    assert_eq!(s.chunks()[1], (1, SlurmTaskState::Ingested, 2, 0));
+}
+
+#[test]
+fn an_interrupted_run_leaves_its_tasks_running_and_the_next_run_re_attaches() {
+    let s = setup();
+    let cluster = FakeCluster::default();
+    for chunk in 1..3 {
+        cluster.script(chunk, &[Act::Hang]);
+    }
+    let mut ex = s.executor(&cluster, 3);
+    let mut sink = FakeSink::new(&s.db, ALL);
+    sink.stop_at_poll = Some(6);
+    sink.interrupted = true;
+    s.run(&mut ex, &mut sink, &ALL).unwrap();
+    assert_eq!(sink.indices(), [0, 1]);
+    assert!(
+        cluster.0.lock().unwrap().cancelled.is_empty(),
+        "nothing cancelled"
+    );
+    let states: Vec<SlurmTaskState> = s.chunks().iter().map(|c| c.1).collect();
+    assert_eq!(
+        states,
+        [
+            SlurmTaskState::Ingested,
+            SlurmTaskState::Running,
+            SlurmTaskState::Running
+        ]
+    );
+    // The tasks finish while no runner watches; the next run ingests them, submitting nothing.
+    cluster.0.lock().unwrap().release = true;
+    let mut ex = s.executor(&cluster, 3);
+    let mut sink = FakeSink::new(&s.db, [2, 3, 4, 5]);
+    s.run(&mut ex, &mut sink, &[2, 3, 4, 5]).unwrap();
+    assert_eq!(
+        cluster.submissions().len(),
+        1,
+        "re-attached, not resubmitted"
+    );
+    assert_eq!(sink.indices(), [2, 3, 4, 5]);
+    s.check_outcomes(&sink);
+    assert_eq!(
+        s.chunks(),
+        [
+            (0, SlurmTaskState::Ingested, 1, 0),
+            (1, SlurmTaskState::Ingested, 1, 0),
+            (2, SlurmTaskState::Ingested, 1, 0),
+        ]
+    );
+}
