@@ -1,5 +1,4 @@
 pub mod diagnostics;
-pub mod evaluate;
 pub mod flight;
 pub mod jets;
 pub mod mpc;

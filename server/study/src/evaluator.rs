@@ -1,8 +1,8 @@
 //! One evaluation of a study: a candidate (representative design + weight multipliers) in,
 //! objectives or a failure out.
 
-use jc_flight::evaluate::{QpBackend, fly_with};
 use jc_flight::flight::{Diagnostics, FlightResult, FlightSettings, TimedDiagnostics, Timings};
+use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::objectives::Objectives;
 use jc_flight::trajectory::Track;

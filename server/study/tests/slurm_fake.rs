@@ -15,13 +15,15 @@ use std::time::Duration;
 use jc_flight::flight::{Diagnostics, TimedDiagnostics, Timings};
 use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::objectives::Objectives;
-use jc_store::{SlurmTaskState, Store};
+use jc_store::Store;
 use jc_study::executor::slurm::scheduler::{
     ArrayJob, JobState, QueueStates, Scheduler, TaskId, TaskStatus,
 };
 use jc_study::executor::slurm::{Polling, SlurmExecutor, SlurmSettings};
 use jc_study::executor::{Executor, Sink, Work};
+use jc_study::persist::StudyStore;
 use jc_study::protocol::{BatchFile, DesignSpec, EvaluationOutput, EvaluationResult};
+use jc_study::records::SlurmTaskState;
 use jc_study::runner::representatives;
 use jc_study::{Candidate, Evaluated, Overrides, Preset, StudyConfig, StudyError, create_study};
 
@@ -250,7 +252,7 @@ impl Sink for FakeSink {
     fn interrupted(&self) -> bool {
         self.interrupted
     }
-    fn store(&mut self) -> &mut Store {
+    fn store(&mut self) -> &mut dyn StudyStore {
         &mut self.store
     }
 }

@@ -21,7 +21,6 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use jc_store::{SlurmTaskRow, SlurmTaskState, StudyRow};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
@@ -30,6 +29,7 @@ use super::{Executor, Sink, Work};
 use crate::config::StudyConfig;
 use crate::error::StudyError;
 use crate::protocol::{ARRAY_TASK_ID, worker_command_line};
+use crate::records::{SlurmTaskRow, SlurmTaskState, StudyRow};
 pub use sbatch::{Sbatch, sbatch_available};
 use scheduler::{ArrayJob, JobState, QueueStates, Scheduler, TaskId};
 

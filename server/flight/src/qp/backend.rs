@@ -1,12 +1,11 @@
-//! One flight with a chosen QP backend ([`fly_with`]); the batch-worker protocol built on it
-//! lives in the study crate (`jc_study::protocol`).
+//! Choosing the QP backend of a flight by name (command line, JSON, study settings).
 
 use serde::{Deserialize, Serialize};
 
 use jc_model::Robot;
 
+use super::{ClarabelQp, ClarabelQpSettings};
 use crate::flight::{FlightError, FlightResult, FlightSettings, fly};
-use crate::qp::{ClarabelQp, ClarabelQpSettings};
 use crate::qp_fast::{FastQp, FastQpSettings};
 
 /// Which QP solver the MPC uses.
