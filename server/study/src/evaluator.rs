@@ -2,9 +2,9 @@
 //! objectives or a failure out.
 
 use jc_flight::flight::{Diagnostics, FlightResult, FlightSettings, TimedDiagnostics, Timings};
-use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::objectives::Objectives;
+use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::trajectory::Track;
 use jc_model::DesignParams;
 use jc_model::variation::{Variation, VariationSpec};
@@ -288,5 +288,55 @@ pub fn flight_outcome(
             }),
         },
         timings: Some(timings),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A failed flight's diagnostics as a database written before the outcomes were typed
+    /// stores them (`study run --preset paper-50 --k 5 --population 8 --generations 2 --track
+    /// short --seed 4`).
+    const STORED: &str = r#"{"failure_reason":"CoM error 2.51 m above 2.5 m at t = 9.70 s","flight":{"failure_reason":"CoM error 2.51 m above 2.5 m at t = 9.70 s","feasible":false,"flown_s":9.700000000000001,"joint_limit_hits":1310,"linearisation_s":0.3669675850000001,"max_com_error_m":2.5112835550185344,"max_solve_s":0.139822527,"mean_solve_s":0.006379262907731964,"mean_thrust_n":182.20460090347274,"peak_thrust_n":219.73022533708757,"physics_s":1.2978452899999986,"qp_failures":0,"qp_s":13.266789243999993,"qp_solves":1940,"realtime_factor":0.6495607254990137,"throttle_limit_s":1.7999999999999836,"violation":0.3533333333333333,"wall_s":14.933168862},"objectives":{"energy_j":2438.7980618324286,"mse_m2":[0.08788630184125758,0.000051028031330930594,0.15135339390764985],"mse_total_m2":0.17501958319730063,"samples":97}}"#;
+
+    #[test]
+    fn stored_diagnostics_of_existing_databases_read_typed_and_write_back_unchanged() {
+        let e = Evaluated::from_stored(None, 0.3533333333333333, STORED).unwrap();
+        let flight = e.outcome.flight.as_ref().unwrap();
+        assert!(!flight.diagnostics.feasible);
+        assert_eq!(flight.diagnostics.qp_solves, 1940);
+        assert_eq!(flight.diagnostics.joint_limit_hits, 1310);
+        assert_eq!(flight.objectives.unwrap().samples, 97);
+        assert_eq!(
+            e.outcome.failure_reason.as_deref(),
+            Some("CoM error 2.51 m above 2.5 m at t = 9.70 s")
+        );
+        assert_eq!(e.timings.unwrap().wall_s, 14.933168862);
+        // The same bytes back: every float round-trips and the keys keep their order.
+        assert_eq!(e.diagnostics_json(), STORED);
+        // And it is what the flight's own values give.
+        let again = flight_outcome(
+            flight.objectives,
+            flight.diagnostics.clone(),
+            e.timings.unwrap(),
+        );
+        assert_eq!(again, e);
+    }
+
+    #[test]
+    fn a_flight_that_did_not_start_is_stored_with_null_flight_and_objectives() {
+        let e = not_started("design: no trim");
+        assert_eq!(e.outcome.violation, NOT_STARTED_VIOLATION);
+        let json = e.diagnostics_json();
+        assert_eq!(
+            json,
+            r#"{"failure_reason":"flight did not start: design: no trim","flight":null,"objectives":null}"#
+        );
+        let back = Evaluated::from_stored(None, NOT_STARTED_VIOLATION, &json).unwrap();
+        assert_eq!(back, e);
+        // Synthetic evaluators of older test databases stored only a reason.
+        let old = Evaluated::from_stored(None, 0.5, r#"{"failure_reason": "synthetic"}"#).unwrap();
+        assert_eq!(old.outcome, Outcome::infeasible(0.5, "synthetic"));
     }
 }

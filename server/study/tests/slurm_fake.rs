@@ -364,6 +364,32 @@ impl Setup {
             .collect()
     }
 
+    /// A run stopped at its 6th poll while chunks 1 and 2 hang (chunk 0 is in by then: poll 1
+    /// submits, polls 2–3 see the tasks run), by the stop flag or, `interrupted`, by Ctrl-C.
+    fn stopped_mid_generation(&self, interrupted: bool) -> FakeCluster {
+        let cluster = FakeCluster::default();
+        for chunk in 1..3 {
+            cluster.script(chunk, &[Act::Hang]);
+        }
+        let mut ex = self.executor(&cluster, 3);
+        let mut sink = FakeSink::new(&self.db, ALL);
+        sink.stop_at_poll = Some(6);
+        sink.interrupted = interrupted;
+        self.run(&mut ex, &mut sink, &ALL).unwrap();
+        assert_eq!(sink.indices(), [0, 1]);
+        self.check_outcomes(&sink);
+        cluster
+    }
+
+    /// The next run (a new executor, as after a restart) on the indices still missing.
+    fn resume_the_rest(&self, cluster: &FakeCluster) {
+        let mut ex = self.executor(cluster, 3);
+        let mut sink = FakeSink::new(&self.db, [2, 3, 4, 5]);
+        self.run(&mut ex, &mut sink, &[2, 3, 4, 5]).unwrap();
+        assert_eq!(sink.indices(), [2, 3, 4, 5]);
+        self.check_outcomes(&sink);
+    }
+
     /// Each delivered outcome is the synthetic one of its candidate, exactly.
     fn check_outcomes(&self, sink: &FakeSink) {
         for (index, e) in &sink.delivered {
@@ -443,16 +469,7 @@ fn a_task_failing_beyond_its_retries_fails_the_run_after_ingesting_the_others() 
 #[test]
 fn a_stop_cancels_the_running_tasks_and_a_resume_submits_them_again() {
     let s = setup();
-    let cluster = FakeCluster::default();
-    for chunk in 1..3 {
-        cluster.script(chunk, &[Act::Hang]);
-    }
-    let mut ex = s.executor(&cluster, 3);
-    let mut sink = FakeSink::new(&s.db, ALL);
-    // Poll 1 submits, polls 2–3 see the tasks run (chunk 0 completes): stop at poll 6.
-    sink.stop_at_poll = Some(6);
-    s.run(&mut ex, &mut sink, &ALL).unwrap();
-    assert_eq!(sink.indices(), [0, 1]);
+    let cluster = s.stopped_mid_generation(false);
     assert_eq!(cluster.0.lock().unwrap().cancelled, ["1_1", "1_2"]);
     assert_eq!(
         s.chunks(),
@@ -462,30 +479,22 @@ fn a_stop_cancels_the_running_tasks_and_a_resume_submits_them_again() {
             (2, SlurmTaskState::Cancelled, 1, 0),
         ]
     );
-    // Resumed (a new executor, as after a restart): only the cancelled chunks run again.
-    let mut ex = s.executor(&cluster, 3);
-    let mut sink = FakeSink::new(&s.db, [2, 3, 4, 5]);
-    s.run(&mut ex, &mut sink, &[2, 3, 4, 5]).unwrap();
-    assert_eq!(cluster.submissions()[1], ("2".to_string(), vec![1, 2]));
-    assert_eq!(cluster.submissions().len(), 2);
-    assert_eq!(sink.indices(), [2, 3, 4, 5]);
-    s.check_outcomes(&sink);
+    // Resumed: only the cancelled chunks run again, as one new array.
+    s.resume_the_rest(&cluster);
+    assert_eq!(
+        cluster.submissions(),
+        [
+            ("1".to_string(), vec![0, 1, 2]),
+            ("2".to_string(), vec![1, 2])
+        ]
+    );
     assert_eq!(s.chunks()[1], (1, SlurmTaskState::Ingested, 2, 0));
 }
 
 #[test]
 fn an_interrupted_run_leaves_its_tasks_running_and_the_next_run_re_attaches() {
     let s = setup();
-    let cluster = FakeCluster::default();
-    for chunk in 1..3 {
-        cluster.script(chunk, &[Act::Hang]);
-    }
-    let mut ex = s.executor(&cluster, 3);
-    let mut sink = FakeSink::new(&s.db, ALL);
-    sink.stop_at_poll = Some(6);
-    sink.interrupted = true;
-    s.run(&mut ex, &mut sink, &ALL).unwrap();
-    assert_eq!(sink.indices(), [0, 1]);
+    let cluster = s.stopped_mid_generation(true);
     assert!(
         cluster.0.lock().unwrap().cancelled.is_empty(),
         "nothing cancelled"
@@ -501,16 +510,12 @@ fn an_interrupted_run_leaves_its_tasks_running_and_the_next_run_re_attaches() {
     );
     // The tasks finish while no runner watches; the next run ingests them, submitting nothing.
     cluster.0.lock().unwrap().release = true;
-    let mut ex = s.executor(&cluster, 3);
-    let mut sink = FakeSink::new(&s.db, [2, 3, 4, 5]);
-    s.run(&mut ex, &mut sink, &[2, 3, 4, 5]).unwrap();
+    s.resume_the_rest(&cluster);
     assert_eq!(
         cluster.submissions().len(),
         1,
         "re-attached, not resubmitted"
     );
-    assert_eq!(sink.indices(), [2, 3, 4, 5]);
-    s.check_outcomes(&sink);
     assert_eq!(
         s.chunks(),
         [

@@ -2,9 +2,9 @@
 
 use std::collections::BTreeMap;
 
-use jc_flight::qp::fly_with;
 use jc_flight::flight::{FlightSettings, TimedDiagnostics};
 use jc_flight::objectives::Objectives;
+use jc_flight::qp::fly_with;
 use jc_model::variation::{Variation, VariationSpec};
 use jc_model::{DesignParams, Robot};
 use rayon::prelude::*;
@@ -44,7 +44,7 @@ pub struct EvaluationOutput {
 
 impl EvaluationOutput {
     /// Reads a results file's text; an error names the field at fault
-    /// (`results[3].diagnostics.qp_solves`).
+    /// (`results[3].objectives.energy_j`; within the flat `diagnostics` object only the object).
     pub fn parse(text: &str) -> Result<Self, String> {
         let mut de = serde_json::Deserializer::from_str(text);
         serde_path_to_error::deserialize(&mut de).map_err(|e| {
@@ -121,4 +121,59 @@ pub fn evaluate_one(
         Err(e) => result.error = Some(e.to_string()),
     }
     result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const RESULT: &str = r#"{"results": [{"index": 0, "label": "a", "design_id": 3,
+        "params": {"jet_angle_deg": 0, "jet_offset_mm": 0, "jet_height_mm": 0, "forearm_mm": 0,
+                   "shoulder_mm": 0, "hip_mm": 0, "ankle_mm": 0, "foot_mm": 0},
+        "weights": {"w_x": 0.30000000000000004}, "track": "short",
+        "settings": {"mpc_period_ms": 5.0, "qp": "fast", "duration_s": null},
+        "objectives": {"mse_m2": [1e-5, null, 2e-5], "mse_total_m2": 3e-5, "energy_j": 1234.5, "samples": 151},
+        "diagnostics": {"feasible": true, "failure_reason": null, "violation": 0.0, "flown_s": 15.0,
+            "max_com_error_m": 0.01, "qp_solves": 3000, "qp_failures": 0, "peak_thrust_n": 200.0,
+            "mean_thrust_n": null, "throttle_limit_s": 0.0, "joint_limit_hits": 0,
+            "wall_s": 1.5, "realtime_factor": 10.0, "physics_s": 0.5, "linearisation_s": 0.4,
+            "qp_s": 0.6, "max_solve_s": 0.001, "mean_solve_s": 0.0002},
+        "error": null}]}"#;
+
+    #[test]
+    fn a_results_file_reads_typed_with_nulls_as_nan_and_exact_floats() {
+        let out = EvaluationOutput::parse(RESULT).unwrap();
+        let r = &out.results[0];
+        assert_eq!(r.weights["w_x"].to_bits(), (0.1f64 + 0.2).to_bits());
+        let o = r.objectives.unwrap();
+        assert!(o.mse_m2[1].is_nan());
+        assert_eq!(o.energy_j, 1234.5);
+        let d = r.diagnostics.as_ref().unwrap();
+        assert_eq!(d.diagnostics.qp_solves, 3000);
+        assert!(d.diagnostics.mean_thrust_n.is_nan());
+        assert_eq!(d.timings.qp_s, 0.6);
+    }
+
+    #[test]
+    fn a_malformed_results_file_names_the_field() {
+        let bad = RESULT.replace(r#""qp_solves": 3000"#, r#""qp_solves": "many""#);
+        let e = EvaluationOutput::parse(&bad).unwrap_err();
+        // The flat diagnostics are two flattened structs: the path stops at the object.
+        assert!(
+            e.starts_with("results[0].diagnostics: invalid type: string \"many\", expected u64"),
+            "{e}"
+        );
+        let bad = RESULT.replace(r#""samples": 151"#, r#""samples": -1"#);
+        let e = EvaluationOutput::parse(&bad).unwrap_err();
+        assert!(
+            e.starts_with("results[0].objectives.samples: invalid value"),
+            "{e}"
+        );
+        let bad = RESULT.replace(r#""track": "short","#, "");
+        let e = EvaluationOutput::parse(&bad).unwrap_err();
+        assert!(
+            e.contains("results[0]") && e.contains("missing field `track`"),
+            "{e}"
+        );
+    }
 }
