@@ -21,7 +21,7 @@ use jc_flight::flight::Timings;
 use jc_flight::mpc::weights::WeightMultipliers;
 use jc_study::designs::prepare;
 use jc_study::executor::batch::{BatchSpec, Expected, label, read_results};
-use jc_study::protocol::worker_args;
+use jc_study::protocol::{WorkerFiles, worker_args};
 use jc_study::{Candidate, Evaluator, FlightEvaluator, Overrides, Preset, StudyConfig};
 use rusqlite::{Connection, OpenFlags};
 use serde_json::Value;
@@ -87,7 +87,12 @@ fn worker_matches_in_process(dir: &Path, config: &StudyConfig, candidates: &[Can
     let out = dir.join(format!("{}.out.json", config.track.name()));
     std::fs::write(&batch, spec.batch_text(&requests).unwrap()).unwrap();
     // The worker's command line exactly as the Slurm executor's task script spells it.
-    let args = worker_args(batch.to_str().unwrap(), out.to_str().unwrap(), 2);
+    let files = WorkerFiles {
+        batch: batch.to_str().unwrap(),
+        out: out.to_str().unwrap(),
+        robot_record: None,
+    };
+    let args = worker_args(&files, 2);
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     ok(&args);
     let expected: Vec<Expected<'_>> = candidates
@@ -101,7 +106,7 @@ fn worker_matches_in_process(dir: &Path, config: &StudyConfig, candidates: &[Can
         .collect();
     let text = std::fs::read_to_string(&out).unwrap();
     let outcomes = read_results(&text, &expected).unwrap();
-    let evaluator = FlightEvaluator::new(config).unwrap();
+    let evaluator = FlightEvaluator::new(config, &jc_design::Workbench::builtin()).unwrap();
     let mut feasible = 0;
     for ((index, worker, wall_s), candidate) in outcomes.into_iter().zip(candidates) {
         let local = evaluator.evaluate(candidate);
@@ -138,7 +143,9 @@ fn batch_worker_outcomes_are_bit_identical_to_the_in_process_evaluator() {
     };
     // Representatives of a real clustering, with weights across the search range.
     let step = config(step_track(dir.path(), "step", 0.05));
-    let reps = prepare(&step).unwrap().representatives;
+    let reps = prepare(&step, &jc_design::Workbench::builtin())
+        .unwrap()
+        .representatives;
     let weights = [
         [1.0; 8],
         [0.1, 10.0, 0.5, 2.0, 1.0, 0.3, 7.0, 1.5],

@@ -30,4 +30,6 @@ pub use designs::{DesignBasis, Representative};
 pub use error::StudyError;
 pub use evaluator::{Candidate, Evaluated, Evaluator, FlightEvaluator, FlightOutcome, Outcome};
 pub use executor::{ExecutorSettings, SlurmSettings};
-pub use runner::{Event, RunOutcome, create_study, run_stored_study, run_study, run_study_with};
+pub use runner::{
+    Event, RunOutcome, create_study, run_stored_study, run_study, run_study_with, study_robot,
+};

@@ -5,7 +5,8 @@
 //! - [`request`]: the batch file, typed, and its validation ([`parse_batch`]).
 //! - [`result`]: flying the requests ([`evaluate_batch`]) and the results file.
 //! - [`worker_args`] / [`worker_command_line`]: the worker's command line, the one place it is
-//!   spelled (the Slurm executor's task script is built from it).
+//!   spelled (the Slurm executor's task script is built from it; `--robot-record` names the
+//!   robot of a study on a user's URDF).
 //!
 //! # Batch file (JSON)
 //!
@@ -91,26 +92,42 @@ fn label_note(label: &Option<String>) -> String {
 /// The shell variable holding a Slurm array task's index.
 pub const ARRAY_TASK_ID: &str = "$SLURM_ARRAY_TASK_ID";
 
-/// The worker's arguments after the binary: `evaluate --batch BATCH --out OUT --threads N`.
-pub fn worker_args(batch: &str, out: &str, threads: usize) -> Vec<String> {
-    [
+/// The files a worker reads and writes.
+#[derive(Debug, Clone, Copy)]
+pub struct WorkerFiles<'a> {
+    pub batch: &'a str,
+    pub out: &'a str,
+    /// The study's robot record (`--robot-record`), for a study on another robot than the
+    /// built-in one.
+    pub robot_record: Option<&'a Path>,
+}
+
+/// The worker's arguments after the binary:
+/// `evaluate --batch BATCH --out OUT --threads N [--robot-record FILE]`.
+pub fn worker_args(files: &WorkerFiles<'_>, threads: usize) -> Vec<String> {
+    let mut args: Vec<String> = [
         "evaluate",
         "--batch",
-        batch,
+        files.batch,
         "--out",
-        out,
+        files.out,
         "--threads",
         &threads.to_string(),
     ]
     .map(String::from)
-    .to_vec()
+    .to_vec();
+    if let Some(record) = files.robot_record {
+        args.push("--robot-record".into());
+        args.push(record.display().to_string());
+    }
+    args
 }
 
 /// The worker's command line for `sh`, `exec`ing `worker` with [`worker_args`]: every word
 /// quoted, except that [`ARRAY_TASK_ID`] inside a word is left for the shell to expand.
-pub fn worker_command_line(worker: &Path, batch: &str, out: &str, threads: usize) -> String {
+pub fn worker_command_line(worker: &Path, files: &WorkerFiles<'_>, threads: usize) -> String {
     let mut words = vec!["exec".to_string(), sh_word(&worker.display().to_string())];
-    words.extend(worker_args(batch, out, threads).iter().map(|a| sh_word(a)));
+    words.extend(worker_args(files, threads).iter().map(|a| sh_word(a)));
     words.join(" ")
 }
 
@@ -144,18 +161,23 @@ mod tests {
 
     #[test]
     fn the_command_line_quotes_paths_and_leaves_the_task_id_to_the_shell() {
-        let line = worker_command_line(
-            Path::new("/opt/jc it's/jetcodesign"),
-            "/w d/chunk-$SLURM_ARRAY_TASK_ID.json",
-            "/w d/chunk-$SLURM_ARRAY_TASK_ID.out.json",
-            3,
-        );
+        let files = WorkerFiles {
+            batch: "/w d/chunk-$SLURM_ARRAY_TASK_ID.json",
+            out: "/w d/chunk-$SLURM_ARRAY_TASK_ID.out.json",
+            robot_record: None,
+        };
+        let line = worker_command_line(Path::new("/opt/jc it's/jetcodesign"), &files, 3);
         assert_eq!(
             line,
             r#"exec '/opt/jc it'\''s/jetcodesign' 'evaluate' '--batch' '/w d/chunk-'"$SLURM_ARRAY_TASK_ID"'.json' '--out' '/w d/chunk-'"$SLURM_ARRAY_TASK_ID"'.out.json' '--threads' '3'"#
         );
+        let files = WorkerFiles {
+            batch: "b.json",
+            out: "o.json",
+            robot_record: Some(Path::new("/s/robot.json")),
+        };
         assert_eq!(
-            worker_args("b.json", "o.json", 2),
+            worker_args(&files, 2),
             [
                 "evaluate",
                 "--batch",
@@ -163,7 +185,9 @@ mod tests {
                 "--out",
                 "o.json",
                 "--threads",
-                "2"
+                "2",
+                "--robot-record",
+                "/s/robot.json"
             ]
         );
     }

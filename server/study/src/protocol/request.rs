@@ -3,9 +3,9 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use jc_flight::qp::QpBackend;
 use jc_flight::mpc::grid::Grid;
 use jc_flight::mpc::weights::{WEIGHT_NAMES, WeightMultipliers};
+use jc_flight::qp::QpBackend;
 use jc_flight::trajectory::{BUILTIN_TRACKS, Track, TrackSpec};
 use jc_model::DesignParams;
 use serde::{Deserialize, Serialize};

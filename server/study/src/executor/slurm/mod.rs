@@ -16,22 +16,23 @@
 
 pub mod sbatch;
 pub mod scheduler;
+mod settings;
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use super::batch::{BatchSpec, Expected, label, read_results};
 use super::{Executor, Sink, Work};
 use crate::config::StudyConfig;
 use crate::error::StudyError;
-use crate::protocol::{ARRAY_TASK_ID, worker_command_line};
+use crate::protocol::{ARRAY_TASK_ID, WorkerFiles, worker_command_line};
 use crate::records::{SlurmTaskRow, SlurmTaskState, StudyRow};
 pub use sbatch::{Sbatch, sbatch_available};
 use scheduler::{ArrayJob, JobState, QueueStates, Scheduler, TaskId};
+pub use settings::SlurmSettings;
 
 /// How the executor paces itself (the defaults suit a real cluster; tests with a fake
 /// scheduler shorten them).
@@ -59,88 +60,6 @@ impl Default for Polling {
     }
 }
 
-/// Options of the Slurm executor, stored with the study.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SlurmSettings {
-    /// `--partition`; the cluster's default partition when `None`.
-    #[serde(default)]
-    pub partition: Option<String>,
-    /// Evaluations per array task.
-    pub chunk: usize,
-    /// `--cpus-per-task`, also the worker's thread count.
-    pub cpus_per_task: usize,
-    /// More `sbatch` arguments, one per element (e.g. `--time=1:00:00`).
-    #[serde(default)]
-    pub extra_args: Vec<String>,
-    /// Shared folder for batch and results files; `None`: `<database>.slurm` next to it.
-    #[serde(default)]
-    pub workdir: Option<PathBuf>,
-    /// The `jetcodesign` binary the tasks run, as the nodes see it; `None`: the running binary.
-    #[serde(default)]
-    pub worker: Option<PathBuf>,
-    /// How many times a failed or vanished task is submitted again before the run fails.
-    pub retries: u32,
-}
-
-impl Default for SlurmSettings {
-    fn default() -> Self {
-        Self {
-            partition: None,
-            chunk: 4,
-            cpus_per_task: 1,
-            extra_args: Vec::new(),
-            workdir: None,
-            worker: None,
-            retries: 3,
-        }
-    }
-}
-
-/// sbatch options the executor sets itself.
-const OWN_OPTIONS: [&str; 8] = [
-    "--array",
-    "-a",
-    "--parsable",
-    "--wrap",
-    "--output",
-    "-o",
-    "--chdir",
-    "-D",
-];
-
-impl SlurmSettings {
-    /// Checks the options; `field` names the offending one.
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        if self.chunk == 0 {
-            return Err(("slurm_chunk", "must be at least 1".into()));
-        }
-        if self.cpus_per_task == 0 {
-            return Err(("slurm_cpus_per_task", "must be at least 1".into()));
-        }
-        if let Some(p) = &self.partition
-            && (p.is_empty() || p.chars().any(|c| c.is_whitespace() || c == ','))
-        {
-            return Err(("slurm_partition", format!("'{p}' is not a partition name")));
-        }
-        for a in &self.extra_args {
-            let name = a.split('=').next().unwrap_or(a);
-            if OWN_OPTIONS.contains(&name) {
-                return Err((
-                    "slurm_extra",
-                    format!("{name} is set by jetcodesign itself and cannot be given"),
-                ));
-            }
-        }
-        Ok(())
-    }
-
-    /// Splits `--slurm-extra "ARGS"` into arguments at white space (no shell quoting).
-    pub fn split_extra(args: &str) -> Vec<String> {
-        args.split_whitespace().map(String::from).collect()
-    }
-}
-
 /// A chunk as followed by the runner.
 struct Chunk {
     row: SlurmTaskRow,
@@ -153,6 +72,8 @@ pub struct SlurmExecutor {
     settings: SlurmSettings,
     batch: BatchSpec,
     worker: PathBuf,
+    /// The robot record the workers rebuild the robot from (`None`: the built-in robot).
+    robot_record: Option<PathBuf>,
     /// This study's folder in the work directory.
     dir: PathBuf,
     scheduler: Box<dyn Scheduler>,
@@ -216,11 +137,23 @@ impl SlurmExecutor {
         let dir = dir
             .canonicalize()
             .map_err(|e| fail(format!("{}: {e}", dir.display())))?;
+        // A study of another robot than the built-in one hands its record to the workers, which
+        // rebuild the robot from it and refuse changed files as the runner does.
+        let robot_record = match &study.robot_json {
+            Some(json) if !crate::runner::study_robot(study)?.source().is_builtin() => {
+                let path = dir.join("robot.json");
+                jc_design::io::write_atomic(&path, json.as_bytes())
+                    .map_err(|e| fail(format!("cannot write {}: {e}", path.display())))?;
+                Some(path)
+            }
+            _ => None,
+        };
         Ok(Self {
             settings,
             batch,
             worker,
             dir,
+            robot_record,
             scheduler,
             polling: Polling::default(),
             log: Box::new(|_| {}),
@@ -547,8 +480,11 @@ impl SlurmExecutor {
             "#!/bin/sh\n# One array task of a jetcodesign study: evaluates chunk {ARRAY_TASK_ID} of this folder.\n{}\n",
             worker_command_line(
                 &self.worker,
-                &batch_path(&dir_text, ARRAY_TASK_ID),
-                &results_path(&dir_text, ARRAY_TASK_ID),
+                &WorkerFiles {
+                    batch: &batch_path(&dir_text, ARRAY_TASK_ID),
+                    out: &results_path(&dir_text, ARRAY_TASK_ID),
+                    robot_record: self.robot_record.as_deref(),
+                },
                 self.settings.cpus_per_task,
             )
         );
@@ -724,27 +660,5 @@ impl SlurmExecutor {
             ));
         }
         Ok(())
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn options_set_by_the_executor_are_refused() {
-        let mut s = SlurmSettings {
-            extra_args: SlurmSettings::split_extra("--time=10 --array=0-3"),
-            ..SlurmSettings::default()
-        };
-        assert_eq!(s.validate().unwrap_err().0, "slurm_extra");
-        s.extra_args = SlurmSettings::split_extra("  --time=10   --qos=short ");
-        assert_eq!(s.extra_args, ["--time=10", "--qos=short"]);
-        assert!(s.validate().is_ok());
-        s.chunk = 0;
-        assert_eq!(s.validate().unwrap_err().0, "slurm_chunk");
-        s.chunk = 2;
-        s.partition = Some("a b".into());
-        assert_eq!(s.validate().unwrap_err().0, "slurm_partition");
     }
 }
