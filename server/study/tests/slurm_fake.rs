@@ -283,7 +283,7 @@ fn setup() -> Setup {
     )
     .unwrap();
     let mut store = Store::open(&db).unwrap();
-    let study = create_study(&mut store, &config).unwrap();
+    let study = create_study(&mut store, &config, &jc_design::Workbench::builtin()).unwrap();
     let reps = representatives(&store, &store.study(study).unwrap()).unwrap();
     let candidates = (0..6)
         .map(|i| {
