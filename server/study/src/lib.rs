@@ -10,7 +10,8 @@
 //! - [`protocol`]: the batch-worker protocol (`jetcodesign evaluate --batch`), which Slurm
 //!   array tasks run.
 //! - [`runner`]: create, run and resume studies.
-//! - [`report`]: fronts, summaries, export and flight logs.
+//! - [`report`]: fronts, the export of every evaluation, flight logs.
+//! - [`summary`]: the list item and detail of a study, as the CLI and the API print them.
 //! - [`persist`]: what the study needs from its database, over the plain [`records`]
 //!   (implemented by `jc-store`, which comes after this crate).
 
@@ -24,6 +25,7 @@ pub mod protocol;
 pub mod records;
 pub mod report;
 pub mod runner;
+pub mod summary;
 
 pub use config::{Overrides, Preset, StudyConfig};
 pub use designs::{DesignBasis, Representative};
