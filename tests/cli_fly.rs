@@ -136,3 +136,4 @@ fn short_hover_prints_objectives_and_diagnostics() {
         26
     );
 }
+

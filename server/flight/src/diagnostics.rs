@@ -39,6 +39,14 @@ pub struct Diagnostics {
     pub throttle_limit_s: f64,
     /// Arm joint targets commanded at a limit, summed over joints and ticks.
     pub joint_limit_hits: u64,
+    /// The energy integral ∫|P| dt at the physics rate (1 ms) instead of the objective's 0.1 s
+    /// samples (J). Absent in evaluations stored before it existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub energy_physics_rate_j: Option<f64>,
+    /// The objective's E with its 0.1 s samples taken 0.05 s later (J): how much E depends on
+    /// the sampling phase. Absent for a failed flight and in evaluations stored before it existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub energy_shifted_j: Option<f64>,
 }
 
 /// Wall-clock measurements of one flight (s, except the ratio).
@@ -119,6 +127,8 @@ mod tests {
                 mean_thrust_n: f64::NAN,
                 throttle_limit_s: 0.015,
                 joint_limit_hits: 7,
+                energy_physics_rate_j: Some(412.5),
+                energy_shifted_j: None,
             },
             timings: Timings {
                 wall_s: 1.25,

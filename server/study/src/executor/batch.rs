@@ -47,6 +47,9 @@ impl BatchSpec {
                 mpc_period_ms,
                 qp: config.qp_backend,
                 duration_s: None,
+                jet_plant: config.flight_options.jet_plant,
+                jet_nn: config.flight_options.jet_nn.clone(),
+                mpc_model: config.flight_options.mpc_model,
             },
         };
         // The worker rebuilds the track from its JSON spec: it must be the study's track.
@@ -76,7 +79,7 @@ impl BatchSpec {
             }),
             weights: weights_by_name(&candidate.weights),
             track: TrackSource::Inline(self.track.clone()),
-            settings: self.settings,
+            settings: self.settings.clone(),
         }
     }
 

@@ -31,7 +31,9 @@
 //!   the batch file's folder), `{"file": "…"}`, or a track spec inline (`{"name": …,
 //!   "waypoints": […]}`, the track file format).
 //! - `settings` (optional): `mpc_period_ms` (5; must divide 100 ms), `qp` (`fast` or
-//!   `clarabel`), `duration_s` (default: the track's end).
+//!   `clarabel`), `duration_s` (default: the track's end), `jet_plant` (`polynomial` or
+//!   `lab-nn`), `jet_nn` (the lab's network checkpoint for `lab-nn`; relative to the batch
+//!   file's folder), `mpc_model` (`attitude` or `lab`); see [`jc_flight::options`].
 //!
 //! Unknown fields are refused. A malformed request is an error naming its position, label and
 //! the field at fault (`request 3 ('rep-2'): settings.qp: unknown variant …`); nothing is flown.

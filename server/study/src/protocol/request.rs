@@ -4,7 +4,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use jc_flight::mpc::grid::Grid;
+use jc_flight::mpc::model::MpcModel;
 use jc_flight::mpc::weights::{WEIGHT_NAMES, WeightMultipliers};
+use jc_flight::options::{FlightOptions, JetPlantKind};
 use jc_flight::qp::QpBackend;
 use jc_flight::trajectory::{BUILTIN_TRACKS, Track, TrackSpec};
 use jc_model::DesignParams;
@@ -47,13 +49,29 @@ pub enum TrackSource {
 }
 
 /// Controller and simulation settings of a request.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct EvaluationSettings {
     pub mpc_period_ms: f64,
     pub qp: QpBackend,
     /// Flight duration (s); `None` flies the whole track.
     pub duration_s: Option<f64>,
+    pub jet_plant: JetPlantKind,
+    /// The jet network checkpoint of `lab-nn` (made absolute against the batch file's folder).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub jet_nn: Option<PathBuf>,
+    pub mpc_model: MpcModel,
+}
+
+impl EvaluationSettings {
+    /// The flight's model options.
+    pub fn flight_options(&self) -> FlightOptions {
+        FlightOptions {
+            jet_plant: self.jet_plant,
+            jet_nn: self.jet_nn.clone(),
+            mpc_model: self.mpc_model,
+        }
+    }
 }
 
 impl Default for EvaluationSettings {
@@ -62,6 +80,9 @@ impl Default for EvaluationSettings {
             mpc_period_ms: 5.0,
             qp: QpBackend::Fast,
             duration_s: None,
+            jet_plant: JetPlantKind::default(),
+            jet_nn: None,
+            mpc_model: MpcModel::default(),
         }
     }
 }
@@ -197,7 +218,17 @@ fn prepare(
     let (design_id, params) = design_of(request.design).map_err(|m| ("design", m))?;
     let weights = weights_of(&request.weights).map_err(|m| ("weights", m))?;
     let track = track_of(request.track, base_dir).map_err(|m| ("track", m))?;
-    let settings = request.settings;
+    let mut settings = request.settings;
+    if let Some(p) = settings.jet_nn.as_mut()
+        && p.is_relative()
+    {
+        *p = base_dir.join(&*p);
+    }
+    // Read the network now, so a bad checkpoint fails the batch before any flight.
+    settings
+        .flight_options()
+        .load_network()
+        .map_err(|e| ("settings", e.to_string()))?;
     Grid::new(settings.mpc_period_ms / 1000.0)
         .map_err(|e| ("settings", format!("mpc_period_ms: {e}")))?;
     if let Some(d) = settings.duration_s

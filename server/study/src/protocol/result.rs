@@ -93,7 +93,7 @@ pub fn evaluate_one(
         params: request.params,
         weights: weights_by_name(&request.weights),
         track: request.track.name().to_string(),
-        settings: request.settings,
+        settings: request.settings.clone(),
         objectives: None,
         diagnostics: None,
         error: None,
@@ -112,6 +112,7 @@ pub fn evaluate_one(
         log_rate_hz: None,
         push: None,
         duration_s: request.settings.duration_s,
+        options: request.settings.flight_options(),
     };
     match fly_with(&robot, &settings, request.settings.qp) {
         Ok(flight) => {
