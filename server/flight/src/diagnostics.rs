@@ -9,7 +9,8 @@
 //! [`TimedDiagnostics`] is the JSON form of both together, one flat object (the `diagnostics` of
 //! `jetcodesign evaluate --batch` results and the `flight` of a study's stored diagnostics).
 //! serde_json writes a non-finite number as `null`; the readers here take `null` back as NaN,
-//! so that everything written can be read again.
+//! so that everything written can be read again. An optional number is absent when `None`, so
+//! that its `null` too means a non-finite `Some` and reads back as one.
 
 use serde::{Deserialize, Deserializer, Serialize};
 
@@ -41,11 +42,19 @@ pub struct Diagnostics {
     pub joint_limit_hits: u64,
     /// The energy integral ∫|P| dt at the physics rate (1 ms) instead of the objective's 0.1 s
     /// samples (J). Absent in evaluations stored before it existed.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "some_f64_or_nan"
+    )]
     pub energy_physics_rate_j: Option<f64>,
     /// The objective's E with its 0.1 s samples taken 0.05 s later (J): how much E depends on
     /// the sampling phase. Absent for a failed flight and in evaluations stored before it existed.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "some_f64_or_nan"
+    )]
     pub energy_shifted_j: Option<f64>,
 }
 
@@ -100,6 +109,14 @@ pub struct TimedDiagnostics {
 /// An `f64` that serde_json wrote as `null` because it was not finite.
 pub(crate) fn f64_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// An optional `f64` that is present: `Some`, NaN when serde_json wrote it as `null` (a
+/// non-finite `Some`; `None` is written as no field at all and `#[serde(default)]` reads it).
+/// Without this, `Some(NaN)` would come back as `None`: a flight's diagnostics read from a
+/// Slurm worker's results file would differ from the same flight's flown locally.
+fn some_f64_or_nan<'de, D: Deserializer<'de>>(d: D) -> Result<Option<f64>, D::Error> {
+    f64_or_nan(d).map(Some)
 }
 
 /// [`f64_or_nan`] for each element of a 3-vector.
@@ -160,10 +177,20 @@ mod tests {
         let d = sample();
         let text = serde_json::to_string(&d).unwrap();
         let v: Value = serde_json::from_str(&text).unwrap();
-        assert_eq!(v.as_object().unwrap().len(), 18, "one flat object: {text}");
+        // 11 required deterministic fields, the one optional field that is `Some`, 7 timings:
+        // the `None` optional is left out, not written as null.
+        assert_eq!(
+            v.as_object().unwrap().len(),
+            11 + 1 + 7,
+            "one flat object: {text}"
+        );
+        assert!(v.get("energy_shifted_j").is_none(), "{text}");
+        assert_eq!(v["energy_physics_rate_j"], 412.5);
         assert!(v["mean_thrust_n"].is_null());
         let back: TimedDiagnostics = serde_json::from_str(&text).unwrap();
         assert!(back.diagnostics.mean_thrust_n.is_nan());
+        assert_eq!(back.diagnostics.energy_shifted_j, None);
+        assert_eq!(back.diagnostics.energy_physics_rate_j, Some(412.5));
         assert_eq!(
             back.diagnostics.violation.to_bits(),
             d.diagnostics.violation.to_bits()
@@ -178,6 +205,26 @@ mod tests {
         a.mean_thrust_n = 0.0;
         b.mean_thrust_n = 0.0;
         assert_eq!(a, b);
+    }
+
+    #[test]
+    fn a_non_finite_optional_number_reads_back_as_some_nan_not_none() {
+        let mut d = sample();
+        d.diagnostics.energy_physics_rate_j = Some(f64::INFINITY);
+        d.diagnostics.energy_shifted_j = Some(f64::NAN);
+        let text = serde_json::to_string(&d).unwrap();
+        let v: Value = serde_json::from_str(&text).unwrap();
+        assert!(v["energy_physics_rate_j"].is_null() && v["energy_shifted_j"].is_null());
+        let back: TimedDiagnostics = serde_json::from_str(&text).unwrap();
+        assert!(
+            back.diagnostics
+                .energy_physics_rate_j
+                .is_some_and(f64::is_nan)
+        );
+        assert!(back.diagnostics.energy_shifted_j.is_some_and(f64::is_nan));
+        // Written again, the same text: what a Slurm worker reports is stored as the local
+        // executor stores it.
+        assert_eq!(serde_json::to_string(&back).unwrap(), text);
     }
 
     #[test]

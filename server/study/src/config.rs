@@ -6,8 +6,8 @@ use std::path::Path;
 use std::str::FromStr;
 
 use jc_design::{ClusterSettings, DoeSettings};
-use jc_flight::options::FlightOptions;
 use jc_flight::mpc::grid::Grid;
+use jc_flight::options::FlightOptions;
 use jc_flight::plant::PHYSICS_DT_S;
 use jc_flight::qp::QpBackend;
 use jc_flight::trajectory::{BUILTIN_TRACKS, Track};
@@ -116,6 +116,8 @@ pub struct Overrides {
     pub qp_backend: Option<QpBackend>,
     /// Plant jet and MPC prediction model.
     pub flight_options: Option<FlightOptions>,
+    /// Exact pruning of offspring that cannot survive ([`crate::pruning`]); on by default.
+    pub pruning: Option<bool>,
 }
 
 /// How the 9 genes map onto a candidate.
@@ -163,6 +165,11 @@ pub struct StudyConfig {
     pub nsga2: Nsga2Settings,
     /// See [`REFERENCE_SCALE`].
     pub reference_scale: f64,
+    /// Stop offspring flights that cannot survive selection ([`crate::pruning`]). Absent from
+    /// studies created before pruning existed (and written only when on), so those resume
+    /// without it, to the rows they already have.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub pruning: bool,
 }
 
 fn setting(field: &'static str, value: impl ToString, reason: impl Into<String>) -> StudyError {
@@ -236,6 +243,7 @@ impl StudyConfig {
                 ..Nsga2Settings::default()
             },
             reference_scale: REFERENCE_SCALE,
+            pruning: overrides.pruning.unwrap_or(true),
         };
         config.validate()?;
         Ok(config)

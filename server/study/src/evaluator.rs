@@ -4,8 +4,8 @@
 use jc_design::Workbench;
 use jc_flight::flight::{Diagnostics, FlightResult, FlightSettings, TimedDiagnostics, Timings};
 use jc_flight::mpc::weights::WeightMultipliers;
-use jc_flight::objectives::Objectives;
-use jc_flight::qp::{QpBackend, fly_with};
+use jc_flight::objectives::{ObjectiveBound, Objectives};
+use jc_flight::qp::{QpBackend, fly_with, fly_with_until};
 use jc_flight::trajectory::Track;
 use jc_model::DesignParams;
 use jc_model::variation::Variation;
@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::StudyConfig;
 use crate::designs::Representative;
 use crate::error::StudyError;
+use crate::pruning::{PruneRule, PrunedBound};
 
 /// Violation recorded for a flight that could not even start (trim or model failure): the
 /// largest a flight can accumulate (whole track unflown, every QP failed; see `Diagnostics::violation`).
@@ -63,6 +64,10 @@ pub struct Outcome {
     /// The flight's own objectives and diagnostics; `None` when no flight was flown (it could
     /// not start, or the evaluator is not a flight).
     pub flight: Option<FlightOutcome>,
+    /// Set when the flight was stopped because it could not survive selection
+    /// ([`crate::pruning`]); `objectives` is then `None` and `violation` > 0, so that the
+    /// database's rule holds (a row has objectives or a positive violation).
+    pub pruned: Option<PrunedBound>,
 }
 
 /// The deterministic part of a flown flight.
@@ -81,6 +86,7 @@ impl Outcome {
             violation: 0.0,
             failure_reason: None,
             flight: None,
+            pruned: None,
         }
     }
 
@@ -91,6 +97,20 @@ impl Outcome {
             violation,
             failure_reason: Some(failure_reason.into()),
             flight: None,
+            pruned: None,
+        }
+    }
+
+    /// A flight stopped because it could not survive selection: its lower bounds, no
+    /// objectives, `violation` the fraction of the track it did not fly (at least
+    /// [`MIN_FAILED_VIOLATION`]), and why.
+    pub fn pruned(bound: PrunedBound, violation: f64, failure_reason: impl Into<String>) -> Self {
+        Self {
+            objectives: None,
+            violation: violation.max(MIN_FAILED_VIOLATION),
+            failure_reason: Some(failure_reason.into()),
+            flight: None,
+            pruned: Some(bound),
         }
     }
 }
@@ -129,11 +149,13 @@ impl Evaluated {
             .to_string()
     }
 
-    /// An evaluation as stored: its row's objectives and violation with its diagnostics JSON
-    /// (also those of databases written before the outcomes were typed: the same shape).
+    /// An evaluation as stored: its row's objectives, violation and pruning bounds with its
+    /// diagnostics JSON (also those of databases written before the outcomes were typed: the
+    /// same shape).
     pub fn from_stored(
         objectives: Option<[f64; 2]>,
         violation: f64,
+        pruned: Option<PrunedBound>,
         diagnostics_json: &str,
     ) -> Result<Self, serde_json::Error> {
         let stored: StoredDiagnostics = serde_json::from_str(diagnostics_json)?;
@@ -147,6 +169,7 @@ impl Evaluated {
                     objectives: stored.objectives,
                     diagnostics: f.diagnostics,
                 }),
+                pruned,
             },
             timings,
         })
@@ -171,6 +194,14 @@ pub struct StoredDiagnostics {
 pub trait Evaluator: Sync {
     /// Evaluates one candidate.
     fn evaluate(&self, candidate: &Candidate) -> Evaluated;
+
+    /// Evaluates one candidate, stopping as soon as `rule` proves it cannot survive selection
+    /// (then a [`Outcome::pruned`]); must be deterministic too. By default the candidate is
+    /// evaluated in full (an evaluator without running bounds prunes nothing).
+    fn evaluate_pruned(&self, candidate: &Candidate, rule: &PruneRule) -> Evaluated {
+        let _ = rule;
+        self.evaluate(candidate)
+    }
 }
 
 /// The real evaluation: realise the representative design and fly it along the study's track
@@ -223,18 +254,76 @@ impl FlightEvaluator {
     }
 }
 
-impl Evaluator for FlightEvaluator {
-    fn evaluate(&self, candidate: &Candidate) -> Evaluated {
+impl FlightEvaluator {
+    /// Flies a candidate to its outcome, stopped early when `rule` proves it cannot survive.
+    fn outcome(&self, candidate: &Candidate, rule: Option<&PruneRule>) -> Evaluated {
         // The messages of a flight that cannot start are the batch worker's, so both executors
         // store the same diagnostics.
         let robot = match self.variation.realise(&candidate.params) {
             Ok(r) => r,
             Err(e) => return not_started(&format!("design: {e}")),
         };
-        match fly_with(&robot, &self.settings(candidate, None), self.backend) {
-            Ok(r) => flight_outcome(r.objectives, r.diagnostics, r.timings),
-            Err(e) => not_started(&e.to_string()),
+        let mut stopped: Option<ObjectiveBound> = None;
+        let settings = self.settings(candidate, None);
+        let flown = match rule {
+            None => fly_with(&robot, &settings, self.backend),
+            Some(rule) => fly_with_until(&robot, &settings, self.backend, |b| {
+                let stop = rule.cannot_survive([b.mse_total_m2, b.energy_j]);
+                if stop {
+                    stopped = Some(*b);
+                }
+                stop
+            }),
+        };
+        match (flown, stopped) {
+            (Ok(r), Some(b)) => {
+                pruned_outcome(&b, self.track.end_time_s(), r.diagnostics, r.timings)
+            }
+            (Ok(r), None) => flight_outcome(r.objectives, r.diagnostics, r.timings),
+            (Err(e), _) => not_started(&e.to_string()),
         }
+    }
+}
+
+impl Evaluator for FlightEvaluator {
+    fn evaluate(&self, candidate: &Candidate) -> Evaluated {
+        self.outcome(candidate, None)
+    }
+
+    fn evaluate_pruned(&self, candidate: &Candidate, rule: &PruneRule) -> Evaluated {
+        self.outcome(candidate, Some(rule))
+    }
+}
+
+/// The outcome of a flight pruned at `bound` on a track of `track_s`: the bounds and flown
+/// time, the flight's diagnostics, and no objectives (those of the flown part are not the
+/// flight's, so none are stored).
+pub fn pruned_outcome(
+    bound: &ObjectiveBound,
+    track_s: f64,
+    diagnostics: Diagnostics,
+    timings: Timings,
+) -> Evaluated {
+    let reason = format!(
+        "pruned at t = {:.1} s: dominated by every parent (MSE_total >= {:.6} m², E >= {:.1} J)",
+        bound.time_s, bound.mse_total_m2, bound.energy_j
+    );
+    let mut outcome = Outcome::pruned(
+        PrunedBound {
+            mse_total_m2: bound.mse_total_m2,
+            energy_j: bound.energy_j,
+            flown_s: bound.time_s,
+        },
+        1.0 - (bound.time_s / track_s).min(1.0),
+        reason,
+    );
+    outcome.flight = Some(FlightOutcome {
+        objectives: None,
+        diagnostics,
+    });
+    Evaluated {
+        outcome,
+        timings: Some(timings),
     }
 }
 
@@ -289,6 +378,7 @@ pub fn flight_outcome(
                 objectives,
                 diagnostics,
             }),
+            pruned: None,
         },
         timings: Some(timings),
     }
@@ -305,7 +395,7 @@ mod tests {
 
     #[test]
     fn stored_diagnostics_of_existing_databases_read_typed_and_write_back_unchanged() {
-        let e = Evaluated::from_stored(None, 0.3533333333333333, STORED).unwrap();
+        let e = Evaluated::from_stored(None, 0.3533333333333333, None, STORED).unwrap();
         let flight = e.outcome.flight.as_ref().unwrap();
         assert!(!flight.diagnostics.feasible);
         assert_eq!(flight.diagnostics.qp_solves, 1940);
@@ -336,10 +426,50 @@ mod tests {
             json,
             r#"{"failure_reason":"flight did not start: design: no trim","flight":null,"objectives":null}"#
         );
-        let back = Evaluated::from_stored(None, NOT_STARTED_VIOLATION, &json).unwrap();
+        let back = Evaluated::from_stored(None, NOT_STARTED_VIOLATION, None, &json).unwrap();
         assert_eq!(back, e);
         // Synthetic evaluators of older test databases stored only a reason.
-        let old = Evaluated::from_stored(None, 0.5, r#"{"failure_reason": "synthetic"}"#).unwrap();
+        let old =
+            Evaluated::from_stored(None, 0.5, None, r#"{"failure_reason": "synthetic"}"#).unwrap();
         assert_eq!(old.outcome, Outcome::infeasible(0.5, "synthetic"));
+    }
+
+    #[test]
+    fn a_pruned_flight_keeps_its_bounds_and_diagnostics_through_the_store() {
+        let flown = Evaluated::from_stored(None, 0.3533333333333333, None, STORED).unwrap();
+        let flight = flown.outcome.flight.unwrap();
+        let bound = ObjectiveBound {
+            time_s: 6.0,
+            mse_total_m2: 0.0125,
+            energy_j: 1500.0,
+        };
+        let e = pruned_outcome(
+            &bound,
+            15.0,
+            flight.diagnostics.clone(),
+            flown.timings.unwrap(),
+        );
+        let p = e.outcome.pruned.unwrap();
+        assert_eq!(
+            (p.mse_total_m2, p.energy_j, p.flown_s),
+            (0.0125, 1500.0, 6.0)
+        );
+        // The unflown 9 s of 15 s, within rounding of 1 − 6/15.
+        assert!(
+            (e.outcome.violation - 0.6).abs() < 1e-15,
+            "{}",
+            e.outcome.violation
+        );
+        assert_eq!(e.outcome.objectives, None);
+        let reason = e.outcome.failure_reason.clone().unwrap();
+        assert!(reason.starts_with("pruned at t = 6.0 s"), "{reason}");
+        // Stored: the reason, the flown part's diagnostics, no objectives; read back with the
+        // row's bounds, the same outcome.
+        let json = e.diagnostics_json();
+        let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+        assert!(v["objectives"].is_null());
+        assert_eq!(v["flight"]["qp_solves"], 1940);
+        let back = Evaluated::from_stored(None, e.outcome.violation, Some(p), &json).unwrap();
+        assert_eq!(back, e);
     }
 }

@@ -10,6 +10,7 @@
 //! - [`protocol`]: the batch-worker protocol (`jetcodesign evaluate --batch`), which Slurm
 //!   array tasks run.
 //! - [`runner`]: create, run and resume studies.
+//! - [`pruning`]: exact early stops of offspring flights that cannot survive selection.
 //! - [`report`]: fronts, the export of every evaluation, flight logs.
 //! - [`summary`]: the list item and detail of a study, as the CLI and the API print them.
 //! - [`persist`]: what the study needs from its database, over the plain [`records`]
@@ -22,6 +23,7 @@ pub mod evaluator;
 pub mod executor;
 pub mod persist;
 pub mod protocol;
+pub mod pruning;
 pub mod records;
 pub mod report;
 pub mod runner;
@@ -32,6 +34,7 @@ pub use designs::{DesignBasis, Representative};
 pub use error::StudyError;
 pub use evaluator::{Candidate, Evaluated, Evaluator, FlightEvaluator, FlightOutcome, Outcome};
 pub use executor::{ExecutorSettings, SlurmSettings};
+pub use pruning::{PruneRule, PrunedBound};
 pub use runner::{
     Event, RunOutcome, create_study, run_stored_study, run_study, run_study_with, study_robot,
 };

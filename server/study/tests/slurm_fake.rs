@@ -348,6 +348,7 @@ impl Setup {
                 generation: 0,
                 missing,
                 candidates: &self.candidates,
+                prune: None,
             },
             sink,
         )

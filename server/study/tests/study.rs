@@ -698,6 +698,7 @@ impl EvaluationRecords for MemoryStore {
                 diagnostics_json: e.diagnostics_json.clone(),
                 wall_s: e.wall_s,
                 finished_at: NOW.into(),
+                pruned: e.pruned,
             });
             Ok(id)
         })

@@ -80,7 +80,7 @@ fn a_good_flight_gives_fly_with_objectives() {
     assert!(evaluated.timings.unwrap().wall_s > 0.0);
     // Stored and read back, it is the same outcome (stored JSON round-trips exactly).
     let json = evaluated.diagnostics_json();
-    let back = Evaluated::from_stored(outcome.objectives, outcome.violation, &json).unwrap();
+    let back = Evaluated::from_stored(outcome.objectives, outcome.violation, None, &json).unwrap();
     assert_eq!(back, evaluated);
     // A 5 cm step: the tracking error is millimetres to centimetres (MSE well under 1e-2 m²).
     assert!(

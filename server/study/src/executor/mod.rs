@@ -11,6 +11,7 @@ pub mod slurm;
 use crate::error::StudyError;
 use crate::evaluator::{Candidate, Evaluated};
 use crate::persist::StudyStore;
+use crate::pruning::PruneRule;
 
 pub use local::LocalExecutor;
 pub use settings::{ExecutorRequest, ExecutorSettings, Origin};
@@ -25,6 +26,10 @@ pub struct Work<'a> {
     pub missing: &'a [usize],
     /// Every candidate of the generation, by index.
     pub candidates: &'a [Candidate],
+    /// When set, flights that cannot survive selection are stopped early
+    /// ([`crate::pruning`]); executors that cannot prune must refuse the work (see
+    /// [`Executor::prunes`]).
+    pub prune: Option<&'a PruneRule>,
 }
 
 /// The runner's side of an executor: stores outcomes, says when to stop.
@@ -50,4 +55,10 @@ pub trait Executor {
     /// Evaluates `work.missing`, delivering each outcome to `sink` as soon as it is known.
     /// Returns when all are delivered, or earlier (some undelivered) when the sink asks to stop.
     fn evaluate(&mut self, work: &Work<'_>, sink: &mut dyn Sink) -> Result<(), StudyError>;
+
+    /// Whether the executor honours [`Work::prune`]. The runner never hands a pruning rule to
+    /// one that does not: a study's rows must not depend on where it ran.
+    fn prunes(&self) -> bool {
+        false
+    }
 }

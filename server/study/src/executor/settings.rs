@@ -25,6 +25,22 @@ pub enum ExecutorSettings {
 }
 
 impl ExecutorSettings {
+    /// Whether a study on this executor prunes ([`crate::pruning`]), given what was asked
+    /// (`None`: on wherever the executor can prune). The Slurm worker flies whole flights, so
+    /// asking for pruning there is an error.
+    pub fn pruning(&self, requested: Option<bool>) -> Result<bool, StudyError> {
+        match (self, requested) {
+            (Self::Local, r) => Ok(r.unwrap_or(true)),
+            (Self::Slurm(_), Some(true)) => Err(StudyError::Setting {
+                field: "pruning",
+                value: "true".into(),
+                reason: "the Slurm executor flies every evaluation in full (turn pruning off)"
+                    .into(),
+            }),
+            (Self::Slurm(_), _) => Ok(false),
+        }
+    }
+
     /// `local` or `slurm`.
     pub fn kind(&self) -> &'static str {
         match self {
