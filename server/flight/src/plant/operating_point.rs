@@ -1,0 +1,235 @@
+//! The MPC's operating point, measured on the plant: the locked rigid body the prediction
+//! model linearises about (thrust map, Λ, inertia, momenta in body axes) and the measured
+//! state it starts from.
+
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+
+use jc_dynamics::{
+    JOINT_Q_OFFSET, JOINT_V_OFFSET, ReferenceFrame, centroidal_momentum,
+    centroidal_momentum_matrix, com_jacobian, forward_kinematics, frame_com_offset_jacobian,
+    frame_jacobian, frame_placement, frame_velocity, relative_frame_jacobian,
+};
+
+use super::{Plant, PlantError};
+use crate::jets::{JetLinearisation, NUM_JETS};
+use crate::mpc::model::{MpcModel, NS, NV, OperatingPoint};
+
+/// The MPC's operating point with the measured CoM, momentum (chest axes) and arm angles.
+#[derive(Debug, Clone, Copy)]
+pub struct OperatingMeasurement {
+    pub op: OperatingPoint,
+    pub com_m: Vector3<f64>,
+    pub linear_momentum_body: Vector3<f64>,
+    pub angular_momentum_body: Vector3<f64>,
+    pub arm_joints_rad: SVector<f64, NS>,
+    /// Roll, pitch, yaw of the chest itself (`op.rpy` is the locked body's).
+    pub chest_rpy: Vector3<f64>,
+}
+
+impl Plant {
+    /// The MPC's operating point and the measured state at the current configuration.
+    ///
+    /// The MPC models the robot as one locked rigid body (lab-mpc-reference §1.2), but the plant's
+    /// chest rocks on the light torso and hip servos (≈ 5–7 Hz, barely damped) while the total
+    /// angular momentum stays put: at hover ≈ 98 % of the chest's angular rate is such internal
+    /// motion. Handed the chest's instantaneous pose, the MPC freezes one phase of that rocking
+    /// over its 1.1 s horizon (a ±0.05 rad chest tilt reads as a ±30 N sustained side force through
+    /// Rᵀg), answers with the arms and throttles, and so pumps the rocking until the flight
+    /// diverges. So the operating point is taken on the robot made rigid at its commanded posture
+    /// (every joint at its servo target: the MPC's joint increments are added to the commands, so
+    /// this is also the configuration they are increments of), plus each servo's slowly varying
+    /// sag under load (the deflection low-passed with [`SERVO_DEFLECTION_TAU_S`]; without it the
+    /// ≈ 5 mrad torso sag alone biases the modelled thrust by ≈ 3 N), and turned so that its locked-body
+    /// attitude equals the measured one ([`Self::locked_body_turn`]). B is the chest of that rigid
+    /// robot: thrust map, Λ and inertia are evaluated in it, momenta are measured (exactly, in the
+    /// world) and expressed in its axes, ω is the locked-body rate I⁻¹k and φ (`op.rpy`) is the
+    /// measured locked-body attitude. CoM and momenta are the plant's own, unaffected by the choice.
+    pub fn operating_point(
+        &mut self,
+        thrust_for_lambda: &[f64; NUM_JETS],
+    ) -> Result<OperatingMeasurement, PlantError> {
+        self.operating_point_as(MpcModel::Attitude, thrust_for_lambda)
+    }
+
+    /// The operating point of a prediction model: [`MpcModel::Attitude`] is
+    /// [`Self::operating_point`]; [`MpcModel::Lab`] is the lab's (§1.2): everything evaluated on
+    /// the measured configuration, B the chest itself, R its rotation, ω its measured angular
+    /// rate and φ its attitude.
+    pub fn operating_point_as(
+        &mut self,
+        kind: MpcModel,
+        thrust_for_lambda: &[f64; NUM_JETS],
+    ) -> Result<OperatingMeasurement, PlantError> {
+        let lab = kind == MpcModel::Lab;
+        let (q, v) = (self.q.as_slice(), self.v.as_slice());
+        let mut chest_omega_body = Vector3::zeros();
+        if lab {
+            // The gyro: the chest's angular velocity in its own axes.
+            forward_kinematics(&self.model, &mut self.data, q, Some(v))?;
+            let twist = frame_velocity(
+                &self.model,
+                &self.data,
+                self.base_frame,
+                ReferenceFrame::Local,
+            )?;
+            chest_omega_body = twist.fixed_rows::<3>(3).into_owned();
+        }
+        centroidal_momentum(&self.model, &mut self.data, q, v)?;
+        let measured_com = self.data.com;
+        let h = self.data.centroidal_momentum;
+        // Locked-body attitude of the measured configuration.
+        centroidal_momentum_matrix(&self.model, &mut self.data, q)?;
+        let chest_rot = frame_placement(&self.model, &self.data, self.base_frame)?.rotation;
+        let locked_rot = if lab {
+            chest_rot
+        } else {
+            let turn = self.locked_body_turn(false)?;
+            nalgebra::Rotation3::new(-turn).into_inner() * chest_rot
+        };
+        let mut arms = SVector::<f64, NS>::zeros();
+        for (c, &k) in self.arm_joints.iter().enumerate() {
+            arms[c] = self.q[JOINT_Q_OFFSET + k];
+        }
+        self.q_lin.copy_from(&self.q);
+        if !lab {
+            for k in 0..self.model.n_joints {
+                let target = self.joint_targets[k].clamp(self.lower[k], self.upper[k]);
+                self.q_lin[JOINT_Q_OFFSET + k] = target + self.servo_deflection[k];
+            }
+        }
+        let q = self.q_lin.as_slice();
+        // Each algorithm refreshes the kinematics and marks other results stale: keep this order.
+        centroidal_momentum_matrix(&self.model, &mut self.data, q)?;
+        com_jacobian(&self.model, &mut self.data, q)?;
+        let lin_chest_rot = frame_placement(&self.model, &self.data, self.base_frame)?.rotation;
+        let rot = if lab {
+            lin_chest_rot
+        } else {
+            let lin_turn = self.locked_body_turn(true)?;
+            // The rigid robot turned as a whole so that its locked attitude is the measured one;
+            // body-axes quantities of the rigid robot are invariant under that turn.
+            let lin_locked_rot = nalgebra::Rotation3::new(-lin_turn).into_inner() * lin_chest_rot;
+            locked_rot * lin_locked_rot.transpose() * lin_chest_rot
+        };
+        let rt = rot.transpose();
+        let lrt = lin_chest_rot.transpose();
+        let com = self.data.com;
+        let lin_body = rt * h.fixed_rows::<3>(0);
+        let ang_body = rt * h.fixed_rows::<3>(3);
+        let inertia_body = lrt * self.data.centroidal_inertia * lin_chest_rot;
+        let omega_body = if lab {
+            chest_omega_body
+        } else {
+            inertia_body.try_inverse().unwrap_or_else(Matrix3::zeros) * ang_body
+        };
+        let mut thrust_map = SMatrix::<f64, 6, NV>::zeros();
+        let mut joint_map = SMatrix::<f64, 6, NS>::zeros();
+        for (i, &f) in self.jet_frames.iter().enumerate() {
+            let p = frame_placement(&self.model, &self.data, f)?;
+            let a = lrt * (-p.rotation.column(2).into_owned());
+            let r = lrt * (p.translation - com);
+            thrust_map.fixed_view_mut::<3, 1>(0, i).copy_from(&a);
+            thrust_map
+                .fixed_view_mut::<3, 1>(3, i)
+                .copy_from(&r.cross(&a));
+            // Λ = ∂(A_B(s) T₀)/∂s: d a = −S(a) J_ω ds, d r = (J_p − J_G) ds, both in chest axes.
+            relative_frame_jacobian(
+                &self.model,
+                &self.data,
+                f,
+                self.base_frame,
+                &mut self.jac_rel,
+            )?;
+            frame_com_offset_jacobian(&self.model, &self.data, f, &mut self.jac_base)?;
+            let s_a = jc_dynamics::spatial::skew(&a);
+            let t0 = thrust_for_lambda[i];
+            for (c, &k) in self.arm_joints.iter().enumerate() {
+                let col = JOINT_V_OFFSET + k;
+                let jw = Vector3::new(
+                    self.jac_rel[(3, col)],
+                    self.jac_rel[(4, col)],
+                    self.jac_rel[(5, col)],
+                );
+                let jp = lrt
+                    * Vector3::new(
+                        self.jac_base[(0, col)],
+                        self.jac_base[(1, col)],
+                        self.jac_base[(2, col)],
+                    );
+                let da = -s_a * jw;
+                let dr = jp;
+                let lin = da * t0;
+                let ang = (dr.cross(&a) + r.cross(&da)) * t0;
+                for row in 0..3 {
+                    joint_map[(row, c)] += lin[row];
+                    joint_map[(3 + row, c)] += ang[row];
+                }
+            }
+        }
+        let op = OperatingPoint {
+            mass_kg: self.data.mass_kg,
+            rotation: rot,
+            omega_body,
+            inertia_body,
+            rpy: rpy_of(&locked_rot),
+            thrust_map,
+            joint_map,
+            jets: [JetLinearisation {
+                h_thrust: 0.0,
+                h_rate: 0.0,
+                input_gain: 0.0,
+                affine: 0.0,
+            }; NUM_JETS],
+            gravity: self.model.gravity,
+        };
+        Ok(OperatingMeasurement {
+            op,
+            com_m: measured_com,
+            linear_momentum_body: lin_body,
+            angular_momentum_body: ang_body,
+            arm_joints_rad: arms,
+            chest_rpy: rpy_of(&chest_rot),
+        })
+    }
+
+    /// How far (world axes, rad) the joints' displacement from the start posture has turned the
+    /// chest relative to the locked body, for the measured (`rigid` false) or the commanded
+    /// configuration. The locked body turns at I⁻¹k by definition, and with the floating base held
+    /// a joint motion q̇ turns the chest by J_c q̇ and the locked body by I⁻¹ A_j q̇ (J_c: the
+    /// chest's angular Jacobian, A_j: the joint columns of the angular rows of the centroidal
+    /// momentum matrix), so to first order the turn is (J_c − I⁻¹ A_j)(q − q_start).
+    /// Needs the kinematics and the centroidal matrix current at that configuration.
+    fn locked_body_turn(&mut self, rigid: bool) -> Result<Vector3<f64>, PlantError> {
+        frame_jacobian(
+            &self.model,
+            &self.data,
+            self.base_frame,
+            ReferenceFrame::LocalWorldAligned,
+            &mut self.jac_chest,
+        )?;
+        let inertia_inv = self
+            .data
+            .centroidal_inertia
+            .try_inverse()
+            .unwrap_or_else(Matrix3::zeros);
+        let q = if rigid { &self.q_lin } else { &self.q };
+        let mut chest_turn = Vector3::zeros();
+        let mut momentum = Vector3::zeros();
+        for k in 0..self.model.n_joints {
+            let dq = q[JOINT_Q_OFFSET + k] - self.posture_ref[k];
+            let col = JOINT_V_OFFSET + k;
+            for r in 0..3 {
+                chest_turn[r] += self.jac_chest[(3 + r, col)] * dq;
+                momentum[r] += self.data.centroidal_matrix[(3 + r, col)] * dq;
+            }
+        }
+        Ok(chest_turn - inertia_inv * momentum)
+    }
+}
+
+/// Roll, pitch, yaw of R = Rz(yaw) Ry(pitch) Rx(roll).
+pub fn rpy_of(rot: &Matrix3<f64>) -> Vector3<f64> {
+    let r = nalgebra::Rotation3::from_matrix_unchecked(*rot);
+    let (a, b, c) = r.euler_angles();
+    Vector3::new(a, b, c)
+}
