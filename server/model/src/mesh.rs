@@ -1,4 +1,4 @@
-//! Triangle meshes: STL/OBJ reading, binary STL writing, scaling, vertex stretches, bounding
+//! Triangle meshes: STL/OBJ/DAE reading, binary STL writing, scaling, vertex stretches, bounding
 //! boxes and the mass properties of closed meshes (divergence theorem).
 
 use std::collections::HashMap;
@@ -55,7 +55,8 @@ pub struct MassProperties {
 }
 
 impl TriMesh {
-    /// Reads an STL (binary or ASCII) or OBJ file, chosen by extension.
+    /// Reads an STL (binary or ASCII), OBJ or COLLADA (`.dae`, see [`crate::collada`]) file,
+    /// chosen by extension.
     pub fn read(path: &Path) -> Result<Self, ModelError> {
         let ext = path
             .extension()
@@ -64,9 +65,10 @@ impl TriMesh {
         match ext.as_deref() {
             Some("stl") => Self::read_stl(path),
             Some("obj") => Self::read_obj(path),
+            Some("dae") => crate::collada::read_dae(path),
             _ => Err(ModelError::Mesh {
                 path: path.to_path_buf(),
-                message: "unsupported mesh format (expected .stl or .obj)".into(),
+                message: "unsupported mesh format (expected .stl, .obj or .dae)".into(),
             }),
         }
     }
@@ -153,6 +155,29 @@ impl TriMesh {
         }
         mesh.check(path)?;
         Ok(mesh)
+    }
+
+    /// The colour an OBJ file's material gives it: the diffuse colour (alpha from `d`) of the
+    /// first `usemtl` material in its `mtllib`, else of the library's first material. None
+    /// without a readable material: a colour only matters for display, and the URDF's own
+    /// colour comes first anyway.
+    pub fn obj_material_rgba(path: &Path) -> Option<[f64; 4]> {
+        let text = std::fs::read_to_string(path).ok()?;
+        let directive = |name: &str| {
+            text.lines()
+                .filter_map(|l| l.trim().strip_prefix(name))
+                .find(|rest| rest.starts_with(char::is_whitespace))
+                .map(str::trim)
+        };
+        let library = path.parent()?.join(directive("mtllib")?);
+        let (materials, by_name) = tobj::load_mtl(&library).ok()?;
+        let material = match directive("usemtl").and_then(|n| by_name.get(n)) {
+            Some(&k) => materials.get(k)?,
+            None => materials.first()?,
+        };
+        let [r, g, b] = material.diffuse?;
+        let alpha = material.dissolve.unwrap_or(1.0);
+        Some([r, g, b, alpha].map(|c| f64::from(c).clamp(0.0, 1.0)))
     }
 
     /// The three corners of a triangle (None when an index is out of range).

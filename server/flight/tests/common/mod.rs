@@ -7,7 +7,7 @@ use jc_testkit::{TrackFile, reference_root, reference_urdf};
 
 pub fn reference_robot() -> Robot {
     let mut robot = jc_model::urdf::load_urdf(&reference_urdf(), Some(&reference_root())).unwrap();
-    let builtin = jc_model::builtin::ironcub_mk3();
+    let builtin = jc_design::Workbench::builtin().base().clone();
     robot.home_posture = builtin.home_posture;
     robot.servos = builtin.servos;
     robot

@@ -3,7 +3,7 @@
 
 use jc_design::{RobotRecord, Workbench};
 
-use crate::config::StudyConfig;
+use crate::config::{StudyConfig, base_model_of};
 use crate::designs::{Representative, prepare};
 use crate::error::StudyError;
 use crate::persist::StudyRecords;
@@ -16,6 +16,11 @@ pub fn create_study(
     config: &StudyConfig,
     robot: &Workbench,
 ) -> Result<i64, StudyError> {
+    // The stored configuration names the robot it co-designs (the built-in's is unchanged).
+    let config = &StudyConfig {
+        base_model: base_model_of(robot),
+        ..config.clone()
+    };
     config.validate()?;
     let basis = prepare(config, robot)?;
     let config_json = serde_json::to_string(config).map_err(StudyError::json("study config"))?;

@@ -55,6 +55,9 @@ pub struct StudyItem {
     pub eta_s: Option<f64>,
     /// 0 = next to start (queued studies only).
     pub queue_position: Option<usize>,
+    /// Why this server did not resume the study on start-up (its robot's files changed or
+    /// vanished); its state is the one the previous server left.
+    pub held: Option<String>,
 }
 
 /// One study in full: [`summary::StudyDetail`] (as `study show --json`) and what only this
@@ -66,6 +69,7 @@ pub struct StudyDetail {
     /// As in [`StudyItem`].
     pub eta_s: Option<f64>,
     pub queue_position: Option<usize>,
+    pub held: Option<String>,
 }
 
 /// The robot a new study names (`builtin` when not given): one the server was started with.
@@ -112,6 +116,7 @@ pub fn study_item(
         study: item,
         eta_s: managed.eta_s,
         queue_position: managed.queue_position,
+        held: managed.held.clone(),
     })
 }
 
@@ -144,6 +149,7 @@ pub async fn detail(
             study,
             eta_s: managed.eta_s,
             queue_position: managed.queue_position,
+            held: managed.held.clone(),
         }))
     })
     .await
