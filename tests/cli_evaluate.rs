@@ -1,6 +1,7 @@
 //! Integration tests of `jetcodesign evaluate` (the real binary): batch in, results out in input
 //! order, the same whatever the thread count, clear errors for bad requests.
 
+use jc_flight::flight::Timings;
 use jc_testkit::{Cli, TrackFile};
 use serde_json::Value;
 
@@ -28,21 +29,10 @@ const BATCH: &str = r#"{"requests": [
    "settings": {"qp": "clarabel", "duration_s": 0.25}}
 ]}"#;
 
-/// Fields of the diagnostics that are wall-clock measurements.
-const TIMING: [&str; 7] = [
-    "wall_s",
-    "realtime_factor",
-    "physics_s",
-    "linearisation_s",
-    "qp_s",
-    "max_solve_s",
-    "mean_solve_s",
-];
-
 fn without_timing(mut v: Value) -> Value {
     for r in v["results"].as_array_mut().unwrap() {
         let d = r["diagnostics"].as_object_mut().unwrap();
-        for k in TIMING {
+        for k in Timings::FIELDS {
             assert!(d.remove(k).is_some(), "diagnostics carry {k}");
         }
     }
@@ -114,7 +104,7 @@ fn results_come_in_input_order_and_do_not_depend_on_the_thread_count() {
 #[test]
 fn bad_requests_are_reported_by_entry_and_field_and_nothing_is_written() {
     let dir = tempfile::tempdir().unwrap();
-    let cases: [(&str, &[&str]); 6] = [
+    let cases: [(&str, &[&str]); 9] = [
         (
             r#"[{"design": "nominal", "track": "short"}, {"label": "b", "design": "nominal", "track": "short", "weights": {"w_q": 2}}]"#,
             &["request 1 ('b')", "weights", "unknown weight 'w_q'"],
@@ -133,7 +123,31 @@ fn bad_requests_are_reported_by_entry_and_field_and_nothing_is_written() {
         ),
         (
             r#"[{"design": "nominal", "track": "short", "colour": "red"}]"#,
-            &["request 0", "unknown field 'colour'"],
+            &["request 0", "unknown field `colour`"],
+        ),
+        (
+            r#"{"requests": [{"design": "nominal", "track": "short"}, {"label": "q", "design": "nominal", "track": "short", "settings": {"qp": "fastest"}}]}"#,
+            &[
+                "request 1 ('q')",
+                "settings.qp",
+                "unknown variant `fastest`",
+            ],
+        ),
+        (
+            r#"[{"design": {"id": 4, "parameters": {}}, "track": "short"}]"#,
+            &[
+                "request 0",
+                "design",
+                "\"nominal\", {\"id\": …, \"params\": {…}} or the 8 parameters",
+            ],
+        ),
+        (
+            r#"[{"design": "nominal", "track": "short", "settings": {"duration_s": "long"}}]"#,
+            &[
+                "request 0",
+                "settings.duration_s",
+                "invalid type: string \"long\"",
+            ],
         ),
         (r#"{"jobs": []}"#, &["expected an array of requests"]),
     ];

@@ -17,9 +17,11 @@ use std::process::{Child, Command, Stdio};
 use std::sync::{Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
+use jc_flight::flight::Timings;
 use jc_flight::mpc::weights::WeightMultipliers;
 use jc_study::designs::prepare;
 use jc_study::executor::batch::{BatchSpec, Expected, label, read_results};
+use jc_study::protocol::{WorkerFiles, worker_args};
 use jc_study::{Candidate, Evaluator, FlightEvaluator, Overrides, Preset, StudyConfig};
 use jc_testkit::{Cli, TrackFile};
 use rusqlite::{Connection, OpenFlags};
@@ -27,20 +29,9 @@ use serde_json::Value;
 
 const BIN: &str = env!("CARGO_BIN_EXE_jetcodesign");
 
-/// The diagnostics that are timings (differ between any two runs of the same flight).
-const TIMINGS: [&str; 7] = [
-    "wall_s",
-    "realtime_factor",
-    "physics_s",
-    "linearisation_s",
-    "qp_s",
-    "max_solve_s",
-    "mean_solve_s",
-];
-
 fn without_timings(mut diagnostics: Value) -> Value {
     if let Some(flight) = diagnostics.get_mut("flight").and_then(Value::as_object_mut) {
-        for t in TIMINGS {
+        for t in Timings::FIELDS {
             flight.remove(t);
         }
     }
@@ -62,15 +53,15 @@ fn worker_matches_in_process(dir: &Path, config: &StudyConfig, candidates: &[Can
     let batch = dir.join(format!("{}.json", config.track.name()));
     let out = dir.join(format!("{}.out.json", config.track.name()));
     std::fs::write(&batch, spec.batch_text(&requests).unwrap()).unwrap();
-    cli.ok(&[
-        "evaluate",
-        "--batch",
-        batch.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--threads",
-        "2",
-    ]);
+    // The worker's command line exactly as the Slurm executor's task script spells it.
+    let files = WorkerFiles {
+        batch: batch.to_str().unwrap(),
+        out: out.to_str().unwrap(),
+        robot_record: None,
+    };
+    let args = worker_args(&files, 2);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    cli.ok(&args);
     let expected: Vec<Expected<'_>> = candidates
         .iter()
         .enumerate()
@@ -86,24 +77,17 @@ fn worker_matches_in_process(dir: &Path, config: &StudyConfig, candidates: &[Can
     let mut feasible = 0;
     for ((index, worker, wall_s), candidate) in outcomes.into_iter().zip(candidates) {
         let local = evaluator.evaluate(candidate);
+        // Values, not JSON: everything but the timings is equal.
+        assert_eq!(worker.outcome, local.outcome, "candidate {index}");
         let bits = |o: Option<[f64; 2]>| o.map(|o| o.map(f64::to_bits));
         assert_eq!(
-            bits(worker.objectives),
-            bits(local.objectives),
+            bits(worker.outcome.objectives),
+            bits(local.outcome.objectives),
             "candidate {index}"
         );
-        assert_eq!(
-            worker.violation.to_bits(),
-            local.violation.to_bits(),
-            "candidate {index}"
-        );
-        assert_eq!(
-            without_timings(worker.diagnostics.clone()),
-            without_timings(local.diagnostics.clone()),
-            "candidate {index}"
-        );
+        assert!(worker.outcome.flight.is_some(), "candidate {index} flew");
         assert!(wall_s > 0.0, "the worker's flight time is recorded");
-        feasible += usize::from(local.objectives.is_some());
+        feasible += usize::from(local.outcome.objectives.is_some());
     }
     feasible
 }

@@ -1,13 +1,13 @@
 //! `jetcodesign evaluate`: flies a batch of (design, weights, track, settings) requests on all
 //! cores and writes objectives and diagnostics in input order — the worker a cluster job calls.
-//! File formats: `jc_flight::evaluate`.
+//! File formats: `jc_study::protocol`.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, bail};
 use clap::Args;
-use jc_flight::evaluate::{EvaluationOutput, evaluate_batch, parse_batch};
+use jc_study::protocol::{EvaluationOutput, evaluate_batch, parse_batch};
 
 use crate::robot::RobotArgs;
 
@@ -64,7 +64,11 @@ pub fn run(args: EvaluateArgs) -> anyhow::Result<()> {
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     let feasible = results
         .iter()
-        .filter(|r| r.diagnostics.as_ref().is_some_and(|d| d.feasible))
+        .filter(|r| {
+            r.diagnostics
+                .as_ref()
+                .is_some_and(|d| d.diagnostics.feasible)
+        })
         .count();
     let errors = results.iter().filter(|r| r.error.is_some()).count();
     println!(

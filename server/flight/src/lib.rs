@@ -1,4 +1,4 @@
-pub mod evaluate;
+pub mod diagnostics;
 pub mod flight;
 pub mod jets;
 pub mod lab_jet;

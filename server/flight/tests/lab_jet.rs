@@ -272,7 +272,7 @@ fn lab_nn_plant_hovers() {
     let d = &r.diagnostics;
     eprintln!(
         "lab-nn hover: max CoM error {:.5} m, mean thrust {:.2} N, physics {:.2} s, wall {:.2} s",
-        d.max_com_error_m, d.mean_thrust_n, d.physics_s, d.wall_s
+        d.max_com_error_m, d.mean_thrust_n, r.timings.physics_s, r.timings.wall_s
     );
     assert!(d.feasible, "{:?}", d.failure_reason);
     assert_eq!(d.qp_failures, 0);
@@ -306,7 +306,7 @@ fn lab_nn_plant_flies_the_first_30_s_of_gates() {
     let o = r.objectives.as_ref().unwrap();
     eprintln!(
         "lab-nn gates 30 s: max CoM error {:.4} m, MSE_total {:.6} m², E {:.1} J \
-         (1 ms: {:.1} J, shifted: {:?} J), {} QP failures",
+         (1 ms: {:?} J, shifted: {:?} J), {} QP failures",
         d.max_com_error_m,
         o.mse_total_m2,
         o.energy_j,

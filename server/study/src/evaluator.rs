@@ -2,16 +2,15 @@
 //! objectives or a failure out.
 
 use jc_design::Workbench;
-use jc_flight::flight::{FlightResult, FlightSettings};
+use jc_flight::flight::{Diagnostics, FlightResult, FlightSettings, TimedDiagnostics, Timings};
 use jc_flight::mpc::weights::WeightMultipliers;
-use jc_flight::objectives::ObjectiveBound;
+use jc_flight::objectives::{ObjectiveBound, Objectives};
 use jc_flight::qp::{QpBackend, fly_with, fly_with_until};
 use jc_flight::trajectory::Track;
 use jc_model::DesignParams;
 use jc_model::variation::Variation;
 use jc_optimize::space::Genome;
 use serde::{Deserialize, Serialize};
-use serde_json::Value;
 
 use crate::config::StudyConfig;
 use crate::designs::Representative;
@@ -52,64 +51,154 @@ impl Candidate {
     }
 }
 
-/// What an evaluation gives: (MSE_total m², E J) for a success, only a violation for a failure.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// What an evaluation gives, all of it deterministic: (MSE_total m², E J) for a success, only
+/// a violation for a failure, and what the flight reported. The same candidate gives an equal
+/// `Outcome` (compared as values) from the local pool and from a Slurm worker.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Outcome {
     pub objectives: Option<[f64; 2]>,
+    /// 0 for a success, > 0 for a failure.
     pub violation: f64,
-    /// Stored as the evaluation's diagnostics; a top-level `failure_reason` string is shown in exports.
-    pub diagnostics: serde_json::Value,
+    /// Why the evaluation failed; shown in exports.
+    pub failure_reason: Option<String>,
+    /// The flight's own objectives and diagnostics; `None` when no flight was flown (it could
+    /// not start, or the evaluator is not a flight).
+    pub flight: Option<FlightOutcome>,
     /// Set when the flight was stopped because it could not survive selection
     /// ([`crate::pruning`]); `objectives` is then `None` and `violation` > 0, so that the
     /// database's rule holds (a row has objectives or a positive violation).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pruned: Option<PrunedBound>,
+}
+
+/// The deterministic part of a flown flight.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlightOutcome {
+    /// Over the flown part; `None` when not one sample was taken.
+    pub objectives: Option<Objectives>,
+    pub diagnostics: Diagnostics,
 }
 
 impl Outcome {
     /// A successful evaluation.
-    pub fn feasible(mse_total_m2: f64, energy_j: f64, diagnostics: serde_json::Value) -> Self {
+    pub fn feasible(mse_total_m2: f64, energy_j: f64) -> Self {
         Self {
             objectives: Some([mse_total_m2, energy_j]),
             violation: 0.0,
-            diagnostics,
+            failure_reason: None,
+            flight: None,
             pruned: None,
         }
     }
 
-    /// A failed evaluation: no objective values, only its violation (> 0).
-    pub fn infeasible(violation: f64, diagnostics: serde_json::Value) -> Self {
+    /// A failed evaluation: no objective values, only its violation (> 0) and why.
+    pub fn infeasible(violation: f64, failure_reason: impl Into<String>) -> Self {
         Self {
             objectives: None,
             violation,
-            diagnostics,
+            failure_reason: Some(failure_reason.into()),
+            flight: None,
             pruned: None,
         }
     }
 
     /// A flight stopped because it could not survive selection: its lower bounds, no
-    /// objectives, and `violation` the fraction of the track it did not fly (at least
-    /// [`MIN_FAILED_VIOLATION`]).
-    pub fn pruned(bound: PrunedBound, violation: f64, diagnostics: serde_json::Value) -> Self {
+    /// objectives, `violation` the fraction of the track it did not fly (at least
+    /// [`MIN_FAILED_VIOLATION`]), and why.
+    pub fn pruned(bound: PrunedBound, violation: f64, failure_reason: impl Into<String>) -> Self {
         Self {
             objectives: None,
             violation: violation.max(MIN_FAILED_VIOLATION),
-            diagnostics,
+            failure_reason: Some(failure_reason.into()),
+            flight: None,
             pruned: Some(bound),
         }
     }
+}
+
+/// An outcome with how long its flight took: the timings are stored, never compared.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluated {
+    pub outcome: Outcome,
+    pub timings: Option<Timings>,
+}
+
+impl From<Outcome> for Evaluated {
+    fn from(outcome: Outcome) -> Self {
+        Self {
+            outcome,
+            timings: None,
+        }
+    }
+}
+
+impl Evaluated {
+    /// The diagnostics stored with the evaluation (JSON, see [`StoredDiagnostics`]).
+    pub fn diagnostics_json(&self) -> String {
+        let flight = self.outcome.flight.as_ref();
+        let stored = StoredDiagnostics {
+            failure_reason: self.outcome.failure_reason.clone(),
+            objectives: flight.and_then(|f| f.objectives),
+            flight: flight.map(|f| TimedDiagnostics {
+                diagnostics: f.diagnostics.clone(),
+                timings: self.timings.unwrap_or_default(),
+            }),
+        };
+        // Through a `Value` so that the keys are sorted, as in every database written so far.
+        serde_json::to_value(&stored)
+            .unwrap_or(serde_json::Value::Null)
+            .to_string()
+    }
+
+    /// An evaluation as stored: its row's objectives, violation and pruning bounds with its
+    /// diagnostics JSON (also those of databases written before the outcomes were typed: the
+    /// same shape).
+    pub fn from_stored(
+        objectives: Option<[f64; 2]>,
+        violation: f64,
+        pruned: Option<PrunedBound>,
+        diagnostics_json: &str,
+    ) -> Result<Self, serde_json::Error> {
+        let stored: StoredDiagnostics = serde_json::from_str(diagnostics_json)?;
+        let timings = stored.flight.as_ref().map(|f| f.timings);
+        Ok(Self {
+            outcome: Outcome {
+                objectives,
+                violation,
+                failure_reason: stored.failure_reason,
+                flight: stored.flight.map(|f| FlightOutcome {
+                    objectives: stored.objectives,
+                    diagnostics: f.diagnostics,
+                }),
+                pruned,
+            },
+            timings,
+        })
+    }
+}
+
+/// The diagnostics JSON of a stored evaluation: `{"failure_reason", "objectives", "flight"}`,
+/// `objectives` the flight's [`Objectives`] and `flight` its [`TimedDiagnostics`] (both `null`
+/// when it did not start).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StoredDiagnostics {
+    #[serde(default)]
+    pub failure_reason: Option<String>,
+    #[serde(default)]
+    pub objectives: Option<Objectives>,
+    #[serde(default)]
+    pub flight: Option<TimedDiagnostics>,
 }
 
 /// Evaluates candidates; must be deterministic (the same candidate always gives the same
 /// objectives and violation) for studies to resume identically.
 pub trait Evaluator: Sync {
     /// Evaluates one candidate.
-    fn evaluate(&self, candidate: &Candidate) -> Outcome;
+    fn evaluate(&self, candidate: &Candidate) -> Evaluated;
 
     /// Evaluates one candidate, stopping as soon as `rule` proves it cannot survive selection
     /// (then a [`Outcome::pruned`]); must be deterministic too. By default the candidate is
     /// evaluated in full (an evaluator without running bounds prunes nothing).
-    fn evaluate_pruned(&self, candidate: &Candidate, rule: &PruneRule) -> Outcome {
+    fn evaluate_pruned(&self, candidate: &Candidate, rule: &PruneRule) -> Evaluated {
         let _ = rule;
         self.evaluate(candidate)
     }
@@ -167,14 +256,12 @@ impl FlightEvaluator {
 
 impl FlightEvaluator {
     /// Flies a candidate to its outcome, stopped early when `rule` proves it cannot survive.
-    fn outcome(&self, candidate: &Candidate, rule: Option<&PruneRule>) -> Outcome {
-        // The messages of a flight that cannot start are the batch worker's
-        // (`jc_flight::evaluate::evaluate_one`), so both executors store the same diagnostics.
+    fn outcome(&self, candidate: &Candidate, rule: Option<&PruneRule>) -> Evaluated {
+        // The messages of a flight that cannot start are the batch worker's, so both executors
+        // store the same diagnostics.
         let robot = match self.variation.realise(&candidate.params) {
             Ok(r) => r,
-            Err(e) => {
-                return flight_outcome(Some(&format!("design: {e}")), &Value::Null, &Value::Null);
-            }
+            Err(e) => return not_started(&format!("design: {e}")),
         };
         let mut stopped: Option<ObjectiveBound> = None;
         let settings = self.settings(candidate, None);
@@ -190,104 +277,199 @@ impl FlightEvaluator {
         };
         match (flown, stopped) {
             (Ok(r), Some(b)) => {
-                pruned_outcome(&b, self.track.end_time_s(), &to_json(&r.diagnostics))
+                pruned_outcome(&b, self.track.end_time_s(), r.diagnostics, r.timings)
             }
-            (Ok(r), None) => {
-                flight_outcome(None, &to_json(&r.objectives), &to_json(&r.diagnostics))
-            }
-            (Err(e), _) => flight_outcome(Some(&e.to_string()), &Value::Null, &Value::Null),
+            (Ok(r), None) => flight_outcome(r.objectives, r.diagnostics, r.timings),
+            (Err(e), _) => not_started(&e.to_string()),
         }
     }
 }
 
 impl Evaluator for FlightEvaluator {
-    fn evaluate(&self, candidate: &Candidate) -> Outcome {
+    fn evaluate(&self, candidate: &Candidate) -> Evaluated {
         self.outcome(candidate, None)
     }
 
-    fn evaluate_pruned(&self, candidate: &Candidate, rule: &PruneRule) -> Outcome {
+    fn evaluate_pruned(&self, candidate: &Candidate, rule: &PruneRule) -> Evaluated {
         self.outcome(candidate, Some(rule))
     }
 }
 
 /// The outcome of a flight pruned at `bound` on a track of `track_s`: the bounds and flown
 /// time, the flight's diagnostics, and no objectives (those of the flown part are not the
-/// flight's).
-pub fn pruned_outcome(bound: &ObjectiveBound, track_s: f64, flight: &Value) -> Outcome {
+/// flight's, so none are stored).
+pub fn pruned_outcome(
+    bound: &ObjectiveBound,
+    track_s: f64,
+    diagnostics: Diagnostics,
+    timings: Timings,
+) -> Evaluated {
     let reason = format!(
         "pruned at t = {:.1} s: dominated by every parent (MSE_total >= {:.6} m², E >= {:.1} J)",
         bound.time_s, bound.mse_total_m2, bound.energy_j
     );
-    Outcome::pruned(
+    let mut outcome = Outcome::pruned(
         PrunedBound {
             mse_total_m2: bound.mse_total_m2,
             energy_j: bound.energy_j,
             flown_s: bound.time_s,
         },
         1.0 - (bound.time_s / track_s).min(1.0),
-        diagnostics_json(Some(reason), Value::Null, flight.clone()),
-    )
+        reason,
+    );
+    outcome.flight = Some(FlightOutcome {
+        objectives: None,
+        diagnostics,
+    });
+    Evaluated {
+        outcome,
+        timings: Some(timings),
+    }
 }
 
-/// The outcome of a flight given as JSON: `objectives` a serialised
-/// `Option<jc_flight::objectives::Objectives>`, `flight` a serialised
-/// `jc_flight::flight::Diagnostics`, and `not_started` why the flight could not start.
+/// The outcome of a flight that could not start (`why`: the trim or model error).
 ///
-/// Both executors go through here: the local one with the flight's own values, the Slurm one
-/// with the worker's results file, so a candidate gets the same stored outcome from either.
-/// Working on JSON is what makes that exact: a non-finite number is `null` in both (serde_json
-/// writes it so), and finite ones round-trip bit for bit.
-pub fn flight_outcome(not_started: Option<&str>, objectives: &Value, flight: &Value) -> Outcome {
-    if let Some(e) = not_started {
-        let diag = diagnostics_json(
-            Some(format!("flight did not start: {e}")),
-            Value::Null,
-            Value::Null,
-        );
-        return Outcome::infeasible(NOT_STARTED_VIOLATION, diag);
-    }
-    let number = |v: &Value, key: &str| v.get(key).and_then(Value::as_f64);
-    let mse = number(objectives, "mse_total_m2");
-    let energy = number(objectives, "energy_j");
-    let feasible = flight.get("feasible").and_then(Value::as_bool) == Some(true);
-    let failure_reason = if !feasible {
+/// Both executors go through here and [`flight_outcome`]: the local one with the flight's own
+/// values, the Slurm one with those read back from the worker's results file, which
+/// round-trip bit for bit (serde_json with `float_roundtrip`), so a candidate gets an equal
+/// outcome from either.
+pub fn not_started(why: &str) -> Evaluated {
+    Outcome::infeasible(
+        NOT_STARTED_VIOLATION,
+        format!("flight did not start: {why}"),
+    )
+    .into()
+}
+
+/// The outcome of a flown flight: feasible with (MSE_total, E) when the flight says so and
+/// both objectives are finite, else infeasible with the flight's violation.
+pub fn flight_outcome(
+    objectives: Option<Objectives>,
+    diagnostics: Diagnostics,
+    timings: Timings,
+) -> Evaluated {
+    let finite = objectives
+        .filter(|o| o.mse_total_m2.is_finite() && o.energy_j.is_finite())
+        .map(|o| [o.mse_total_m2, o.energy_j]);
+    let failure_reason = if !diagnostics.feasible {
         Some(
-            flight
-                .get("failure_reason")
-                .and_then(Value::as_str)
-                .unwrap_or("flight failed")
-                .to_string(),
+            diagnostics
+                .failure_reason
+                .clone()
+                .unwrap_or_else(|| "flight failed".into()),
         )
-    } else if mse.is_none() || energy.is_none() {
+    } else if finite.is_none() {
         Some("flight gave no finite objectives".to_string())
     } else {
         None
     };
-    // A non-finite violation was written as null.
-    let violation = number(flight, "violation");
-    let diag = diagnostics_json(failure_reason.clone(), objectives.clone(), flight.clone());
-    match (failure_reason, mse.zip(energy)) {
-        (None, Some((mse, energy))) => Outcome::feasible(mse, energy, diag),
-        _ => Outcome::infeasible(
-            violation.map_or(NOT_STARTED_VIOLATION, |v| v.max(MIN_FAILED_VIOLATION)),
-            diag,
-        ),
+    let violation = match (&failure_reason, finite) {
+        (None, Some(_)) => 0.0,
+        // A non-finite violation counts as the worst.
+        _ if diagnostics.violation.is_finite() => diagnostics.violation.max(MIN_FAILED_VIOLATION),
+        _ => NOT_STARTED_VIOLATION,
+    };
+    Evaluated {
+        outcome: Outcome {
+            objectives: finite.filter(|_| failure_reason.is_none()),
+            violation,
+            failure_reason,
+            flight: Some(FlightOutcome {
+                objectives,
+                diagnostics,
+            }),
+            pruned: None,
+        },
+        timings: Some(timings),
     }
 }
 
-/// Diagnostics stored with a flight evaluation: `{failure_reason, objectives, flight}`.
-fn diagnostics_json(failure_reason: Option<String>, objectives: Value, flight: Value) -> Value {
-    let mut map = serde_json::Map::new();
-    map.insert(
-        "failure_reason".into(),
-        failure_reason.map_or(Value::Null, Value::String),
-    );
-    map.insert("objectives".into(), objectives);
-    map.insert("flight".into(), flight);
-    Value::Object(map)
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-fn to_json<T: Serialize>(value: &T) -> Value {
-    // Serialising plain structs of numbers and strings cannot fail; NaN becomes null.
-    serde_json::to_value(value).unwrap_or(Value::Null)
+    /// A failed flight's diagnostics as a database written before the outcomes were typed
+    /// stores them (`study run --preset paper-50 --k 5 --population 8 --generations 2 --track
+    /// short --seed 4`).
+    const STORED: &str = r#"{"failure_reason":"CoM error 2.51 m above 2.5 m at t = 9.70 s","flight":{"failure_reason":"CoM error 2.51 m above 2.5 m at t = 9.70 s","feasible":false,"flown_s":9.700000000000001,"joint_limit_hits":1310,"linearisation_s":0.3669675850000001,"max_com_error_m":2.5112835550185344,"max_solve_s":0.139822527,"mean_solve_s":0.006379262907731964,"mean_thrust_n":182.20460090347274,"peak_thrust_n":219.73022533708757,"physics_s":1.2978452899999986,"qp_failures":0,"qp_s":13.266789243999993,"qp_solves":1940,"realtime_factor":0.6495607254990137,"throttle_limit_s":1.7999999999999836,"violation":0.3533333333333333,"wall_s":14.933168862},"objectives":{"energy_j":2438.7980618324286,"mse_m2":[0.08788630184125758,0.000051028031330930594,0.15135339390764985],"mse_total_m2":0.17501958319730063,"samples":97}}"#;
+
+    #[test]
+    fn stored_diagnostics_of_existing_databases_read_typed_and_write_back_unchanged() {
+        let e = Evaluated::from_stored(None, 0.3533333333333333, None, STORED).unwrap();
+        let flight = e.outcome.flight.as_ref().unwrap();
+        assert!(!flight.diagnostics.feasible);
+        assert_eq!(flight.diagnostics.qp_solves, 1940);
+        assert_eq!(flight.diagnostics.joint_limit_hits, 1310);
+        assert_eq!(flight.objectives.unwrap().samples, 97);
+        assert_eq!(
+            e.outcome.failure_reason.as_deref(),
+            Some("CoM error 2.51 m above 2.5 m at t = 9.70 s")
+        );
+        assert_eq!(e.timings.unwrap().wall_s, 14.933168862);
+        // The same bytes back: every float round-trips and the keys keep their order.
+        assert_eq!(e.diagnostics_json(), STORED);
+        // And it is what the flight's own values give.
+        let again = flight_outcome(
+            flight.objectives,
+            flight.diagnostics.clone(),
+            e.timings.unwrap(),
+        );
+        assert_eq!(again, e);
+    }
+
+    #[test]
+    fn a_flight_that_did_not_start_is_stored_with_null_flight_and_objectives() {
+        let e = not_started("design: no trim");
+        assert_eq!(e.outcome.violation, NOT_STARTED_VIOLATION);
+        let json = e.diagnostics_json();
+        assert_eq!(
+            json,
+            r#"{"failure_reason":"flight did not start: design: no trim","flight":null,"objectives":null}"#
+        );
+        let back = Evaluated::from_stored(None, NOT_STARTED_VIOLATION, None, &json).unwrap();
+        assert_eq!(back, e);
+        // Synthetic evaluators of older test databases stored only a reason.
+        let old =
+            Evaluated::from_stored(None, 0.5, None, r#"{"failure_reason": "synthetic"}"#).unwrap();
+        assert_eq!(old.outcome, Outcome::infeasible(0.5, "synthetic"));
+    }
+
+    #[test]
+    fn a_pruned_flight_keeps_its_bounds_and_diagnostics_through_the_store() {
+        let flown = Evaluated::from_stored(None, 0.3533333333333333, None, STORED).unwrap();
+        let flight = flown.outcome.flight.unwrap();
+        let bound = ObjectiveBound {
+            time_s: 6.0,
+            mse_total_m2: 0.0125,
+            energy_j: 1500.0,
+        };
+        let e = pruned_outcome(
+            &bound,
+            15.0,
+            flight.diagnostics.clone(),
+            flown.timings.unwrap(),
+        );
+        let p = e.outcome.pruned.unwrap();
+        assert_eq!(
+            (p.mse_total_m2, p.energy_j, p.flown_s),
+            (0.0125, 1500.0, 6.0)
+        );
+        // The unflown 9 s of 15 s, within rounding of 1 − 6/15.
+        assert!(
+            (e.outcome.violation - 0.6).abs() < 1e-15,
+            "{}",
+            e.outcome.violation
+        );
+        assert_eq!(e.outcome.objectives, None);
+        let reason = e.outcome.failure_reason.clone().unwrap();
+        assert!(reason.starts_with("pruned at t = 6.0 s"), "{reason}");
+        // Stored: the reason, the flown part's diagnostics, no objectives; read back with the
+        // row's bounds, the same outcome.
+        let json = e.diagnostics_json();
+        let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+        assert!(v["objectives"].is_null());
+        assert_eq!(v["flight"]["qp_solves"], 1940);
+        let back = Evaluated::from_stored(None, e.outcome.violation, Some(p), &json).unwrap();
+        assert_eq!(back, e);
+    }
 }

@@ -7,6 +7,8 @@
 //! - [`designs`]: the DoE and clustering a study searches, with content hashes.
 //! - [`evaluator`]: what one evaluation is (a flight, or any [`Evaluator`]).
 //! - [`executor`]: where evaluations run (the local thread pool or Slurm job arrays).
+//! - [`protocol`]: the batch-worker protocol (`jetcodesign evaluate --batch`), which Slurm
+//!   array tasks run.
 //! - [`runner`]: create, run and resume studies.
 //! - [`pruning`]: exact early stops of offspring flights that cannot survive selection.
 //! - [`report`]: fronts, the export of every evaluation, flight logs.
@@ -20,6 +22,7 @@ mod error;
 pub mod evaluator;
 pub mod executor;
 pub mod persist;
+pub mod protocol;
 pub mod pruning;
 pub mod records;
 pub mod report;
@@ -29,7 +32,7 @@ pub mod summary;
 pub use config::{Overrides, Preset, StudyConfig};
 pub use designs::{DesignBasis, Representative};
 pub use error::StudyError;
-pub use evaluator::{Candidate, Evaluator, FlightEvaluator, Outcome};
+pub use evaluator::{Candidate, Evaluated, Evaluator, FlightEvaluator, FlightOutcome, Outcome};
 pub use executor::{ExecutorSettings, SlurmSettings};
 pub use pruning::{PruneRule, PrunedBound};
 pub use runner::{

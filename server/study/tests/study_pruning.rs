@@ -12,7 +12,7 @@ use jc_store::{EvaluationRow, RunnerLock, Store};
 use jc_study::report::{PruningSummary, front};
 use jc_study::runner::study_config;
 use jc_study::{
-    Candidate, Evaluator, Event, FlightEvaluator, Outcome, Overrides, Preset, PruneRule,
+    Candidate, Evaluated, Evaluator, Event, FlightEvaluator, Outcome, Overrides, Preset, PruneRule,
     PrunedBound, RunOutcome, StudyConfig, create_study, run_study,
 };
 
@@ -28,7 +28,7 @@ impl Growing {
     fn outcome(c: &Candidate) -> Outcome {
         let x: Vec<f64> = c.weights.0.iter().map(|w| w.log10()).collect();
         if x[1] > 0.7 {
-            return Outcome::infeasible(x[1] - 0.7, serde_json::json!({"failure_reason": "w_l"}));
+            return Outcome::infeasible(x[1] - 0.7, "w_l");
         }
         // A steep bowl: a mutation of a converged parent is often worse in both objectives
         // than the whole population, which is what pruning against the parents catches.
@@ -36,19 +36,19 @@ impl Growing {
         let offset = 0.05 * (c.cluster % 3) as f64;
         let f1 = ((x[0] + 1.0) / 2.0).powi(2) + bowl + offset;
         let f2 = ((x[0] - 1.0) / 2.0).powi(2) + bowl + offset;
-        Outcome::feasible(f1, 1000.0 * f2, serde_json::json!({"failure_reason": null}))
+        Outcome::feasible(f1, 1000.0 * f2)
     }
 }
 
 impl Evaluator for Growing {
-    fn evaluate(&self, c: &Candidate) -> Outcome {
-        Self::outcome(c)
+    fn evaluate(&self, c: &Candidate) -> Evaluated {
+        Self::outcome(c).into()
     }
 
-    fn evaluate_pruned(&self, c: &Candidate, rule: &PruneRule) -> Outcome {
+    fn evaluate_pruned(&self, c: &Candidate, rule: &PruneRule) -> Evaluated {
         let full = Self::outcome(c);
         let Some(f) = full.objectives else {
-            return full;
+            return full.into();
         };
         for k in 1..=10 {
             let s = k as f64 / 10.0;
@@ -61,11 +61,12 @@ impl Evaluator for Growing {
                         flown_s: k as f64,
                     },
                     1.0 - s,
-                    serde_json::json!({"failure_reason": "pruned"}),
-                );
+                    "pruned",
+                )
+                .into();
             }
         }
-        full
+        full.into()
     }
 }
 

@@ -9,7 +9,7 @@ pub mod settings;
 pub mod slurm;
 
 use crate::error::StudyError;
-use crate::evaluator::{Candidate, Outcome};
+use crate::evaluator::{Candidate, Evaluated};
 use crate::persist::StudyStore;
 use crate::pruning::PruneRule;
 
@@ -36,7 +36,7 @@ pub struct Work<'a> {
 pub trait Sink: Send {
     /// Checks and stores the outcome of evaluation `index` at once; an index that is not
     /// missing (stored earlier, or delivered twice) is ignored, so nothing is stored twice.
-    fn deliver(&mut self, index: usize, outcome: Outcome, wall_s: f64) -> Result<(), StudyError>;
+    fn deliver(&mut self, index: usize, outcome: Evaluated, wall_s: f64) -> Result<(), StudyError>;
     /// Whether evaluation `index` still has to be delivered.
     fn is_missing(&self, index: usize) -> bool;
     /// Whether the study should stop (Ctrl-C or its database stop flag); once true, stays true.
