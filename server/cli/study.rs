@@ -4,20 +4,24 @@
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
 
 use anyhow::Context;
 use clap::{Args, Subcommand, ValueEnum};
-use jc_flight::mpc::weights::WEIGHT_NAMES;
 use jc_flight::qp::QpBackend;
 use jc_store::{LockHolder, RunnerLock, Store, StoreOptions, StudyState};
 use jc_study::executor::{ExecutorRequest, ExecutorSettings, Origin};
-use jc_study::report::{EvaluationView, evaluation_views, write_csv};
+use jc_study::report::{evaluation_views, write_csv};
 use jc_study::runner::study_config;
-use jc_study::summary::{ExecutorView, StudyDetail, study_detail, study_items};
+use jc_study::summary::{study_detail, study_items};
 use jc_study::{Event, Overrides, Preset, RunOutcome, StudyConfig, create_study, run_stored_study};
 
 use crate::robot::RobotArgs;
+
+mod print;
+mod progress;
+
+use print::{print_executor, print_front, print_summary};
+use progress::Progress;
 
 /// Co-design studies: NSGA-II over (representative design, 8 MPC weights), persisted.
 #[derive(Args)]
@@ -400,141 +404,6 @@ fn execute(
     Ok(())
 }
 
-/// The progress display: one redrawn line on a terminal, plain lines otherwise.
-struct Progress {
-    tty: bool,
-    started: Instant,
-    session_done: usize,
-    hypervolume: Option<f64>,
-    generations: usize,
-    drawn: bool,
-    stopping: bool,
-    /// What happens to running evaluations on a stop.
-    stop_note: &'static str,
-}
-
-impl Progress {
-    fn new(tty: bool, executor: &ExecutorSettings) -> Self {
-        Self {
-            stop_note: match executor {
-                ExecutorSettings::Local => "stop requested: the running evaluations finish first",
-                // The executor says what becomes of its tasks (cancelled, or left running).
-                ExecutorSettings::Slurm(_) => "stop requested",
-            },
-            tty,
-            started: Instant::now(),
-            session_done: 0,
-            hypervolume: None,
-            generations: 0,
-            drawn: false,
-            stopping: false,
-        }
-    }
-
-    fn line(&mut self, text: &str, transient: bool) {
-        let mut out = std::io::stdout().lock();
-        if self.tty {
-            let _ = write!(out, "\r\x1b[2K{text}");
-            if !transient {
-                let _ = writeln!(out);
-            }
-            self.drawn = transient;
-        } else {
-            let _ = writeln!(out, "{text}");
-        }
-        let _ = out.flush();
-    }
-
-    fn event(&mut self, e: &Event) {
-        match *e {
-            Event::Started {
-                evaluations_done,
-                evaluations_total,
-                generations,
-                ..
-            } => {
-                self.generations = generations;
-                self.line(
-                    &format!("{evaluations_done} of {evaluations_total} evaluations stored"),
-                    false,
-                );
-            }
-            Event::Evaluated {
-                generation,
-                index,
-                feasible,
-                pruned,
-                wall_s,
-                evaluations_done,
-                evaluations_total,
-                ..
-            } => {
-                self.session_done += 1;
-                let remaining = evaluations_total.saturating_sub(evaluations_done);
-                let per_eval = self.started.elapsed().as_secs_f64() / self.session_done as f64;
-                let eta = duration(per_eval * remaining as f64);
-                let hv = self
-                    .hypervolume
-                    .map(|h| format!("{h:.4e}"))
-                    .unwrap_or("-".into());
-                let text = if self.tty {
-                    format!(
-                        "generation {generation}/{} | evaluations {evaluations_done}/{evaluations_total} | ETA {eta} | hypervolume {hv}",
-                        self.generations
-                    )
-                } else {
-                    format!(
-                        "generation {generation}/{} evaluation {evaluations_done}/{evaluations_total} (index {index}, {}, {wall_s:.1} s) ETA {eta} hypervolume {hv}",
-                        self.generations,
-                        match (feasible, pruned) {
-                            (true, _) => "feasible",
-                            (false, true) => "pruned",
-                            (false, false) => "infeasible",
-                        }
-                    )
-                };
-                self.line(&text, true);
-            }
-            Event::GenerationClosed {
-                generation,
-                generations,
-                hypervolume,
-                front_size,
-            } => {
-                self.hypervolume = Some(hypervolume);
-                self.line(
-                    &format!(
-                        "generation {generation}/{generations} closed: hypervolume {hypervolume:.6e}, {front_size} on the front"
-                    ),
-                    false,
-                );
-            }
-            Event::Stopping => {
-                if !self.stopping {
-                    self.stopping = true;
-                    self.line(self.stop_note, false);
-                }
-            }
-        }
-    }
-
-    fn finish(&mut self) {
-        if self.tty && self.drawn {
-            println!();
-            self.drawn = false;
-        }
-    }
-}
-
-/// `h:mm:ss`.
-fn duration(seconds: f64) -> String {
-    if !seconds.is_finite() {
-        return "-".into();
-    }
-    let s = seconds.round() as u64;
-    format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
-}
-
 fn list(a: ListArgs) -> anyhow::Result<()> {
     let path = a.db.path();
     if !path.exists() {
@@ -589,171 +458,6 @@ fn show(a: ShowArgs) -> anyhow::Result<()> {
     println!("robot        {}", detail.item.robot);
     print_executor(&detail.executor);
     Ok(())
-}
-
-fn print_executor(executor: &ExecutorView) {
-    println!();
-    let Some(s) = &executor.slurm else {
-        println!("executor     local thread pool");
-        return;
-    };
-    println!(
-        "executor     slurm (partition {}, {} evaluations per task, {} CPUs per task, {} retries{}{})",
-        s.partition.as_deref().unwrap_or("default"),
-        s.chunk,
-        s.cpus_per_task,
-        s.retries,
-        s.workdir
-            .as_ref()
-            .map(|d| format!(", work directory {}", d.display()))
-            .unwrap_or_default(),
-        if s.extra_args.is_empty() {
-            String::new()
-        } else {
-            format!(", sbatch {}", s.extra_args.join(" "))
-        }
-    );
-    let Some(last) = executor.slurm_generation else {
-        println!("slurm        no job submitted yet");
-        return;
-    };
-    let jobs = &executor.slurm_jobs;
-    println!(
-        "slurm        generation {last}: job{} {}",
-        if jobs.len() == 1 { "" } else { "s" },
-        if jobs.is_empty() {
-            "-".to_string()
-        } else {
-            jobs.join(", ")
-        }
-    );
-    for t in &executor.slurm_tasks {
-        println!(
-            "             task {:>3} (job {}): {}{}, evaluations {:?}, {} submission{}, {} failure{}",
-            t.chunk,
-            t.job_id.as_deref().unwrap_or("-"),
-            t.state,
-            t.slurm_state
-                .as_deref()
-                .map(|s| format!(" (last Slurm state {s})"))
-                .unwrap_or_default(),
-            t.indices,
-            t.submissions,
-            if t.submissions == 1 { "" } else { "s" },
-            t.failures,
-            if t.failures == 1 { "" } else { "s" },
-        );
-    }
-}
-
-fn print_summary(s: &StudyDetail) {
-    let c = &s.config;
-    let st = &s.item;
-    println!("study {} '{}'", st.id, st.name);
-    println!(
-        "state        {}{}",
-        st.state,
-        st.error
-            .as_deref()
-            .map(|e| format!(" ({e})"))
-            .unwrap_or_default()
-    );
-    println!(
-        "preset       {} (K {}, population {}, generations {}, designs {}, seed {})",
-        c.preset, c.clustering.k, c.nsga2.population_size, c.nsga2.generations, c.doe.count, c.seed
-    );
-    println!(
-        "track        {} ({}; {:.1} s), MPC period {} ms, QP {:?}",
-        c.track.name(),
-        c.track_source,
-        c.track.duration_s(),
-        c.mpc_period_s * 1e3,
-        c.qp_backend
-    );
-    println!(
-        "search       gene 0 {} over {} representatives, genes 1-8 log10 weight multipliers in [{}, {}]",
-        c.search.representative_gene,
-        c.clustering.k,
-        c.search.log10_weight_bounds[0],
-        c.search.log10_weight_bounds[1]
-    );
-    println!(
-        "progress     {}/{} evaluations, {}/{} generations closed",
-        st.evaluations_done,
-        st.evaluations_total,
-        st.generations_closed,
-        c.nsga2.generations + 1
-    );
-    let p = &s.pruning;
-    if p.enabled {
-        println!(
-            "pruning      on: {} of {} evaluations pruned, {:.1} s of {:.1} s of flight time saved ({:.1} %)",
-            p.pruned,
-            s.item.evaluations_done,
-            p.flight_time_saved_s,
-            p.flight_time_s,
-            100.0 * p.flight_time_saved_s / p.flight_time_s.max(f64::MIN_POSITIVE)
-        );
-    } else {
-        println!("pruning      off (every evaluation flown in full)");
-    }
-    match s.reference_point {
-        Some(r) => println!(
-            "reference    MSE_total {:.6e} m², E {:.6e} J ({} × worst feasible of the first population with any)",
-            r.mse_total_m2, r.energy_j, c.reference_scale
-        ),
-        None => {
-            println!("reference    not fixed yet (no feasible evaluation in a closed generation)")
-        }
-    }
-    println!("designs      sha256 {}", s.design_set_hash);
-    println!("clustering   sha256 {}", s.clustering_hash);
-    println!("created      {} (updated {})", st.created_at, st.updated_at);
-    if !s.generations.is_empty() {
-        println!();
-        println!(
-            "{:>10}  {:>14}  {:>5}",
-            "generation", "hypervolume", "front"
-        );
-        for g in &s.generations {
-            println!(
-                "{:>10}  {:>14.6e}  {:>5}",
-                g.generation, g.hypervolume, g.front_size
-            );
-        }
-    }
-    println!();
-    print_front(&s.front);
-}
-
-fn print_front(front: &[EvaluationView]) {
-    if front.is_empty() {
-        println!("front: no feasible evaluation yet");
-        return;
-    }
-    println!("front ({} points, by MSE_total):", front.len());
-    print!(
-        "{:>6} {:>4} {:>4} {:>6} {:>7}",
-        "eval", "gen", "idx", "design", "cluster"
-    );
-    for n in WEIGHT_NAMES {
-        print!(" {n:>7}");
-    }
-    println!(" {:>13} {:>11}", "MSE_total_m2", "E_J");
-    for v in front {
-        print!(
-            "{:>6} {:>4} {:>4} {:>6} {:>7}",
-            v.evaluation_id, v.generation, v.index, v.design_id, v.cluster
-        );
-        for n in WEIGHT_NAMES {
-            print!(" {:>7.3}", v.weights[n]);
-        }
-        println!(
-            " {:>13.6e} {:>11.4}",
-            v.mse_total_m2.unwrap_or(f64::NAN),
-            v.energy_j.unwrap_or(f64::NAN)
-        );
-    }
 }
 
 fn stop(a: IdArgs) -> anyhow::Result<()> {
