@@ -127,8 +127,15 @@ impl PruningSummary {
     pub fn of(config: &StudyConfig, rows: &[EvaluationRow]) -> Self {
         let track_s = config.track.end_time_s();
         let pruned: Vec<&PrunedBound> = rows.iter().filter_map(|r| r.pruned.as_ref()).collect();
-        let saved: f64 = pruned.iter().map(|p| (track_s - p.flown_s).max(0.0)).sum();
-        let flown: f64 = rows.iter().map(|r| flown_s(r).unwrap_or(0.0)).sum::<f64>();
+        // Folded from +0.0: `Sum` of no f64 is −0.0, which would print as "-0.0 s saved".
+        let saved = pruned
+            .iter()
+            .map(|p| (track_s - p.flown_s).max(0.0))
+            .fold(0.0, |a, b| a + b);
+        let flown = rows
+            .iter()
+            .map(|r| flown_s(r).unwrap_or(0.0))
+            .fold(0.0, |a, b| a + b);
         Self {
             enabled: config.pruning,
             pruned: pruned.len(),

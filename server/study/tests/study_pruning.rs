@@ -360,3 +360,19 @@ fn flown_studies_select_the_same_with_pruning() {
     }
     assert!(pruned > 0, "no flight was pruned: the test proves nothing");
 }
+
+#[test]
+fn a_study_that_pruned_nothing_saved_plus_zero_seconds() {
+    // Summed from an empty list, f64's `Sum` gives −0.0, which `study show` printed as
+    // "-0.0 s of flight time saved".
+    let s = PruningSummary::of(&synthetic_config(1, true), &[]);
+    assert_eq!(s.pruned, 0);
+    assert!(
+        s.flight_time_saved_s == 0.0 && s.flight_time_saved_s.is_sign_positive(),
+        "{s:?}"
+    );
+    assert!(
+        s.flight_time_s == 0.0 && s.flight_time_s.is_sign_positive(),
+        "{s:?}"
+    );
+}
