@@ -136,7 +136,43 @@ pub(super) fn print_summary(s: &StudyDetail) {
         }
     }
     println!();
+    print_sensitivity(s);
+    println!();
     print_front(&s.front);
+}
+
+/// The study's sensitivity reading: which parameters still vary most within clusters.
+fn print_sensitivity(s: &StudyDetail) {
+    let Some(rows) = &s.sensitivity else {
+        println!(
+            "sensitivity: not available (this study's clusters were stored without their spread)"
+        );
+        return;
+    };
+    println!(
+        "sensitivity (std within clusters, size-weighted, vs over all {} designs; / range over the designs):",
+        s.representatives
+            .iter()
+            .map(|r| r.cluster_size)
+            .sum::<usize>()
+    );
+    println!(
+        "{:>4}  {:<14} {:>10} {:>12} {:>10} {:>13} {:>12}",
+        "rank", "parameter", "range", "within_std", "total_std", "within/range", "total/range"
+    );
+    let ratio = |v: Option<f64>| v.map(|v| format!("{v:.4}")).unwrap_or("-".into());
+    for r in rows {
+        println!(
+            "{:>4}  {:<14} {:>10.3} {:>12.4} {:>10.4} {:>13} {:>12}",
+            r.rank,
+            r.parameter,
+            r.range,
+            r.within_cluster_std,
+            r.total_std,
+            ratio(r.within_cluster_std_over_range),
+            ratio(r.total_std_over_range)
+        );
+    }
 }
 
 pub(super) fn print_front(front: &[EvaluationView]) {

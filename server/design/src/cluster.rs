@@ -154,6 +154,108 @@ impl fmt::Display for Clustering {
     }
 }
 
+/// How much one parameter still varies inside the clusters (the paper's sensitivity reading,
+/// §III-B), against how much it varies over the whole design set; both normalised by the
+/// parameter's range over the design set.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ParamSensitivity {
+    pub parameter: String,
+    /// 1 = the parameter that varies most within clusters (ties: Table III order).
+    pub rank: usize,
+    /// Max − min of the parameter over the design set, in its unit (deg or mm).
+    pub range: f64,
+    /// Size-weighted mean over the clusters of the within-cluster (population) std, in the
+    /// parameter's unit: Σ_c n_c·std_c / N.
+    pub within_cluster_std: f64,
+    /// Population std over the whole design set, in the parameter's unit.
+    pub total_std: f64,
+    /// `within_cluster_std / range`; `None` when the range is 0.
+    pub within_cluster_std_over_range: Option<f64>,
+    /// `total_std / range`; `None` when the range is 0.
+    pub total_std_over_range: Option<f64>,
+}
+
+/// The per-parameter sensitivity of a clustering from its clusters' sizes and spreads (one
+/// `ParamSpread` per parameter, in the same order in every cluster), ranked by
+/// `within_cluster_std_over_range`, largest first. The whole set's std follows exactly from
+/// the clusters' (size, mean, std) by the law of total variance, its range from their min and
+/// max. `None` when there is no cluster, a cluster is empty, or the spreads disagree on the
+/// parameters.
+pub fn sensitivity(clusters: &[(usize, &[ParamSpread])]) -> Option<Vec<ParamSensitivity>> {
+    let (_, first) = clusters.first()?;
+    let names: Vec<&str> = first.iter().map(|s| s.name.as_str()).collect();
+    if clusters.iter().any(|(n, spread)| {
+        *n == 0
+            || spread.len() != names.len()
+            || spread.iter().zip(&names).any(|(s, name)| s.name != *name)
+    }) {
+        return None;
+    }
+    let total: usize = clusters.iter().map(|(n, _)| n).sum();
+    let n_total = total as f64;
+    let mut out: Vec<ParamSensitivity> = names
+        .iter()
+        .enumerate()
+        .map(|(p, name)| {
+            let mean = clusters
+                .iter()
+                .map(|(n, s)| *n as f64 * s[p].mean)
+                .sum::<f64>()
+                / n_total;
+            let var = clusters
+                .iter()
+                .map(|(n, s)| *n as f64 * (s[p].std.powi(2) + (s[p].mean - mean).powi(2)))
+                .sum::<f64>()
+                / n_total;
+            let within = clusters
+                .iter()
+                .map(|(n, s)| *n as f64 * s[p].std)
+                .sum::<f64>()
+                / n_total;
+            let min = clusters
+                .iter()
+                .map(|(_, s)| s[p].min)
+                .fold(f64::INFINITY, f64::min);
+            let max = clusters
+                .iter()
+                .map(|(_, s)| s[p].max)
+                .fold(f64::NEG_INFINITY, f64::max);
+            let range = max - min;
+            let over = |v: f64| (range > 0.0).then(|| v / range);
+            ParamSensitivity {
+                parameter: name.to_string(),
+                rank: 0,
+                range,
+                within_cluster_std: within,
+                total_std: var.sqrt(),
+                within_cluster_std_over_range: over(within),
+                total_std_over_range: over(var.sqrt()),
+            }
+        })
+        .collect();
+    // Stable: equal values keep Table III order; a zero range (None) ranks last.
+    out.sort_by(|a, b| {
+        let key = |s: &ParamSensitivity| s.within_cluster_std_over_range.unwrap_or(-1.0);
+        key(b).total_cmp(&key(a))
+    });
+    for (i, s) in out.iter_mut().enumerate() {
+        s.rank = i + 1;
+    }
+    Some(out)
+}
+
+impl Clustering {
+    /// The per-parameter sensitivity of this clustering (see [`sensitivity`]).
+    pub fn sensitivity(&self) -> Option<Vec<ParamSensitivity>> {
+        let clusters: Vec<(usize, &[ParamSpread])> = self
+            .clusters
+            .iter()
+            .map(|c| (c.size, c.spread.as_slice()))
+            .collect();
+        sensitivity(&clusters)
+    }
+}
+
 type Point = [f64; 8];
 
 #[inline]
@@ -559,6 +661,89 @@ mod tests {
                 assert!((s.mean / PARAMETERS[p].max - cl.centroid[p]).abs() < 1e-12);
             }
         }
+    }
+
+    #[test]
+    fn sensitivity_matches_a_direct_computation_over_the_set() {
+        let set = designs(600, 5);
+        let c = cluster(&set, &ClusterSettings::new(7, 2)).unwrap();
+        let sens = c.sensitivity().unwrap();
+        assert_eq!(sens.len(), 8);
+        assert_eq!(
+            sens.iter().map(|s| s.rank).collect::<Vec<_>>(),
+            (1..=8).collect::<Vec<_>>()
+        );
+        for s in &sens {
+            let p = PARAMETERS
+                .iter()
+                .position(|spec| spec.name == s.parameter)
+                .unwrap();
+            let values: Vec<f64> = set.iter().map(|d| d.params.values()[p]).collect();
+            let n = values.len() as f64;
+            let mean = values.iter().sum::<f64>() / n;
+            let std = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
+            let range = values.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+                - values.iter().copied().fold(f64::INFINITY, f64::min);
+            // Within-cluster std straight from the members.
+            let within = c
+                .clusters
+                .iter()
+                .map(|cl| {
+                    let v: Vec<f64> = cl
+                        .members
+                        .iter()
+                        .map(|&id| set[id as usize].params.values()[p])
+                        .collect();
+                    let m = v.iter().sum::<f64>() / v.len() as f64;
+                    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+                        * v.len() as f64
+                })
+                .sum::<f64>()
+                / n;
+            assert_eq!(s.range, range);
+            assert!(
+                (s.total_std - std).abs() < 1e-12 * std,
+                "{} vs {std}",
+                s.total_std
+            );
+            assert!((s.within_cluster_std - within).abs() < 1e-12 * within);
+            assert!((s.within_cluster_std_over_range.unwrap() - within / range).abs() < 1e-12);
+            assert!((s.total_std_over_range.unwrap() - std / range).abs() < 1e-12);
+            // Clustering can only reduce the spread.
+            assert!(s.within_cluster_std < s.total_std);
+        }
+        assert!(
+            sens.windows(2)
+                .all(|w| w[0].within_cluster_std_over_range >= w[1].within_cluster_std_over_range)
+        );
+        // Inconsistent input gives no reading instead of a wrong one.
+        assert_eq!(sensitivity(&[]), None);
+        let spread = &c.clusters[0].spread;
+        assert_eq!(sensitivity(&[(0, spread.as_slice())]), None);
+        assert_eq!(
+            sensitivity(&[(3, spread.as_slice()), (2, &spread[..7])]),
+            None
+        );
+        // A parameter that never varies has no normalised value and ranks last.
+        let mut flat = spread.clone();
+        flat[0] = ParamSpread {
+            name: flat[0].name.clone(),
+            mean: 4.0,
+            std: 0.0,
+            min: 4.0,
+            max: 4.0,
+        };
+        let one = sensitivity(&[(5, flat.as_slice()), (2, flat.as_slice())]).unwrap();
+        let last = one.last().unwrap();
+        assert_eq!(
+            (last.parameter.as_str(), last.rank),
+            (PARAMETERS[0].name, 8)
+        );
+        assert_eq!(
+            (last.range, last.within_cluster_std_over_range),
+            (0.0, None)
+        );
+        assert_eq!(last.total_std_over_range, None);
     }
 
     #[test]

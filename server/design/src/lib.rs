@@ -8,7 +8,9 @@ pub mod io;
 pub mod screening;
 pub mod workbench;
 
-pub use cluster::{Cluster, ClusterSettings, Clustering, ParamSpread, cluster};
+pub use cluster::{
+    Cluster, ClusterSettings, Clustering, ParamSensitivity, ParamSpread, cluster, sensitivity,
+};
 pub use doe::{DoeReport, DoeSettings, LevelCounts, MassRange, generate};
 pub use error::DesignError;
 pub use io::{

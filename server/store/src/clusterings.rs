@@ -90,5 +90,15 @@ pub(crate) fn insert_basis(
         ],
         |r| r.get(0),
     )?;
+    // A row stored before representatives carried their cluster's spread has the same
+    // clustering (same content hash, so the same representatives and members) without it:
+    // give it the new representatives, which only add the spread. Rows that have it are
+    // never rewritten.
+    tx.execute(
+        "UPDATE clusterings SET representatives_json = ?1
+         WHERE id = ?2 AND instr(representatives_json, '\"spread\"') = 0
+           AND instr(?1, '\"spread\"') > 0",
+        params![clustering.representatives_json, clustering_id],
+    )?;
     Ok(clustering_id)
 }

@@ -534,3 +534,36 @@ fn runner_lock_is_exclusive_and_released_on_drop() {
     assert_eq!(RunnerLock::holder(&path).unwrap(), LockHolder::Free);
     RunnerLock::acquire(&path).unwrap();
 }
+
+#[test]
+fn a_clustering_stored_without_spreads_gains_them_when_reused_and_keeps_them() {
+    let (_dir, _path, mut store, first) = fresh();
+    let old = store
+        .clustering(store.study(first).unwrap().clustering_id)
+        .unwrap();
+    assert_eq!(old.representatives_json, "[]");
+    // The same clustering (same hashes) from a build that stores spreads: the old row is
+    // reused and now carries them.
+    let with_spread = NewClustering {
+        representatives_json: r#"[{"cluster":0,"spread":[]}]"#.into(),
+        ..clustering()
+    };
+    let second = store
+        .create_study(&design_set(), &with_spread, &new_study("b"))
+        .unwrap();
+    let id = store.study(second).unwrap().clustering_id;
+    assert_eq!(id, old.id);
+    assert_eq!(
+        store.clustering(id).unwrap().representatives_json,
+        with_spread.representatives_json
+    );
+    // A row that has spreads is never rewritten, not even by one that has none.
+    let third = store
+        .create_study(&design_set(), &clustering(), &new_study("c"))
+        .unwrap();
+    assert_eq!(store.study(third).unwrap().clustering_id, id);
+    assert_eq!(
+        store.clustering(id).unwrap().representatives_json,
+        with_spread.representatives_json
+    );
+}

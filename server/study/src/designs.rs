@@ -1,8 +1,9 @@
 //! The designs a study searches: the DoE sample and its K-means clustering, regenerated
 //! deterministically from (count, seed) and identified by SHA-256 content hashes; only the K
-//! representatives are stored with the study (that is all an evaluation needs).
+//! representatives, with their cluster's size and parameter spread, are stored with the study
+//! (that is all an evaluation and the sensitivity reading need).
 
-use jc_design::{Clustering, Design, Workbench, cluster, generate};
+use jc_design::{Clustering, Design, ParamSpread, Workbench, cluster, generate};
 use jc_model::DesignParams;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -12,7 +13,7 @@ use crate::error::StudyError;
 use crate::records::{NewClustering, NewDesignSet};
 
 /// One representative design: what gene 0 = `cluster` stands for.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Representative {
     /// Cluster index (clusters are ordered by representative id).
     pub cluster: usize,
@@ -21,6 +22,10 @@ pub struct Representative {
     pub params: DesignParams,
     /// Number of designs in the cluster.
     pub cluster_size: usize,
+    /// Its cluster's per-parameter spread, as `jetcodesign designs cluster --json` has it;
+    /// `None` for the representatives stored before the spread was (they have no such key).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spread: Option<Vec<ParamSpread>>,
 }
 
 /// The records a new study stores about its designs, and its representatives.
@@ -77,6 +82,7 @@ pub fn prepare(config: &StudyConfig, robot: &Workbench) -> Result<DesignBasis, S
             design_id: c.representative_id,
             params: c.representative,
             cluster_size: c.size,
+            spread: Some(c.spread.clone()),
         })
         .collect();
     let design_settings = serde_json::json!({

@@ -5,6 +5,7 @@
 
 use std::collections::BTreeMap;
 
+use jc_design::{ParamSensitivity, ParamSpread, sensitivity};
 use jc_model::DesignParams;
 use serde::Serialize;
 use serde_json::Value;
@@ -90,6 +91,10 @@ pub struct RepresentativeItem {
     pub cluster_size: usize,
     /// The 8 parameters (increments, deg and mm as in the paper's Table III).
     pub params: DesignParams,
+    /// The cluster's per-parameter `{name, mean, std, min, max}` (population std, the
+    /// parameter's unit), as `jetcodesign designs cluster --json` has it; `null` for a study
+    /// stored before spreads were.
+    pub spread: Option<Vec<ParamSpread>>,
 }
 
 /// Where a study's evaluations run.
@@ -129,6 +134,10 @@ pub struct StudyDetail {
     pub executor: ExecutorView,
     /// What exact pruning did.
     pub pruning: PruningSummary,
+    /// Per parameter, how much it still varies within clusters against over the whole design
+    /// set, normalised by its range over the set, ranked (see [`jc_design::sensitivity`]);
+    /// `None` when a representative has no stored spread.
+    pub sensitivity: Option<Vec<ParamSensitivity>>,
 }
 
 impl Serialize for StudyDetail {
@@ -161,6 +170,7 @@ impl Serialize for StudyDetail {
             ("front", serde_json::to_value(&self.front)),
             ("executor", serde_json::to_value(&self.executor)),
             ("pruning", serde_json::to_value(self.pruning)),
+            ("sensitivity", serde_json::to_value(&self.sensitivity)),
         ];
         for (key, v) in rest {
             map.insert(key.into(), value(v)?);
@@ -214,6 +224,7 @@ pub fn study_detail(store: &dyn StudyStore, id: i64) -> Result<StudyDetail, Stud
     let rows = store.evaluations(id)?;
     let views = evaluation_views(&rows);
     let pruning = PruningSummary::of(&config, &rows);
+    let reps = representatives(store, &study)?;
     Ok(StudyDetail {
         item: study_item(store, &study)?,
         config,
@@ -231,13 +242,15 @@ pub fn study_detail(store: &dyn StudyStore, id: i64) -> Result<StudyDetail, Stud
             mse_total_m2: m,
             energy_j: e,
         }),
-        representatives: representatives(store, &study)?
+        sensitivity: study_sensitivity(&reps),
+        representatives: reps
             .into_iter()
             .map(|r| RepresentativeItem {
                 cluster: r.cluster,
                 design_id: r.design_id,
                 cluster_size: r.cluster_size,
                 params: r.params,
+                spread: r.spread,
             })
             .collect(),
         design_set_hash: clustering.design_hash,
@@ -246,6 +259,15 @@ pub fn study_detail(store: &dyn StudyStore, id: i64) -> Result<StudyDetail, Stud
         executor: executor_view(store, id)?,
         pruning,
     })
+}
+
+/// The sensitivity reading of a study's clusters, when every representative has its spread.
+fn study_sensitivity(reps: &[crate::Representative]) -> Option<Vec<ParamSensitivity>> {
+    let clusters = reps
+        .iter()
+        .map(|r| Some((r.cluster_size, r.spread.as_deref()?)))
+        .collect::<Option<Vec<_>>>()?;
+    sensitivity(&clusters)
 }
 
 /// The executor view of study `id`: its settings and its latest Slurm generation's tasks.

@@ -30,6 +30,9 @@ pub struct DesignDetail {
     pub cluster: usize,
     /// Designs in its cluster.
     pub cluster_size: usize,
+    /// Its cluster's per-parameter spread (as in `GET /api/studies/{id}`'s representatives);
+    /// `null` for a study stored before spreads were.
+    pub spread: Option<Vec<jc_design::ParamSpread>>,
     /// The 8 parameters (increments per side; deg and mm as in the paper's Table III).
     pub params: DesignParams,
     /// At the home posture, root link at the world origin.
@@ -124,6 +127,7 @@ pub async fn detail(
             cluster: rep.cluster,
             cluster_size: rep.cluster_size,
             params: rep.params,
+            spread: rep.spread,
             mass_kg: wb.mass_kg,
             com_m: arr(&wb.com_m),
             centroidal_inertia_kgm2: [0, 1, 2].map(|r| [i[(r, 0)], i[(r, 1)], i[(r, 2)]]),
