@@ -203,6 +203,21 @@ async function run() {
       check('the front table lists the front', views.frontRows >= 1, `${views.frontRows} rows`);
     }
     check('the overlay shows this study\'s front', views.overlay === 1, `${views.overlay} series`);
+    // The sensitivity reading: two bars (within clusters, over all designs) per Table III parameter,
+    // their lengths the API's numbers.
+    const studyApi = await (await fetch(`${url}/api/studies/${studyId}`)).json();
+    const pageParams = await page.evaluate(() => JSON.parse(document.getElementById('app').dataset.page).params);
+    const sens = await page.evaluate(() => {
+      const data = document.getElementById('sensitivity-plot').data ?? [];
+      return data.map((t) => ({ name: t.name, y: [...t.y], x: [...t.x] }));
+    });
+    const within = sens.find((t) => t.name === 'within clusters');
+    const apiWithin = new Map((studyApi.sensitivity ?? []).map((r) => [r.parameter, r.within_cluster_std_over_range]));
+    const labels = new Map(pageParams.map((p) => [p.label, p.name]));
+    const barsMatch = within && within.y.every((label, i) => Math.abs(within.x[i] - apiWithin.get(labels.get(label))) < 1e-12);
+    check('the sensitivity view has both bars for the 8 parameters',
+      sens.length === 2 && sens.every((t) => t.y.length === 8 && new Set(t.y).size === 8 && t.y.includes('Angle [°]')) && barsMatch,
+      JSON.stringify(sens.map((t) => [t.name, t.y.length])));
     // Generation playback: at generation 0 only the initial population (4 flights) is shown.
     await page.$eval('#gen-slider', (el) => { el.value = '0'; el.dispatchEvent(new Event('input')); });
     const gen0 = await paretoCounts(page);
@@ -218,6 +233,15 @@ async function run() {
     await page.waitForFunction(() => document.querySelectorAll('#detail-params tr').length >= 8);
     const paramsText = await page.textContent('#detail-params');
     check('the detail lists the Table III parameters', paramsText.includes('Angle [°]') && paramsText.includes('Foot [mm]'));
+    // The picked point's cluster spread: a row per parameter, its std that of the API's representative.
+    const spreadRows = await page.evaluate(() => [...document.querySelectorAll('#detail-spread tr')].map((tr) => tr.textContent));
+    const cluster = Number((await page.textContent('#detail-cluster')).match(/cluster (\d+)/)?.[1]);
+    const repSpread = (studyApi.representatives ?? []).find((r) => r.cluster === cluster)?.spread ?? [];
+    const stdsMatch = spreadRows.length === 8 && repSpread.length === 8 && spreadRows.every((row, i) => {
+      const std = Number(row.split('±')[1]?.trim().split(' ')[0]);
+      return Math.abs(std - repSpread[i].std) <= 5e-3 * Math.max(repSpread[i].std, 1e-9);
+    });
+    check('the detail shows the spread of the point\'s cluster', stdsMatch, JSON.stringify(spreadRows.slice(0, 2)));
     await page.waitForFunction(() => /^evaluation \d+/.test(document.getElementById('replay-status').textContent),
       null, { timeout: 120000 });
     const tsTraces = await page.evaluate(() => document.getElementById('ts-com').data?.length ?? 0);

@@ -318,3 +318,37 @@ export function jetsFigure(run, key, title, unit) {
 export function timeCursor(t) {
   return [{ type: 'line', xref: 'x', yref: 'paper', x0: t, x1: t, y0: 0, y1: 1, line: { color: '#f59e0b', width: 1.5 } }];
 }
+
+/**
+ * The study's sensitivity reading (paper §III-B): per parameter, the size-weighted mean
+ * within-cluster std and the whole design set's std, both over the parameter's range over the
+ * set; horizontal bars, the parameter that varies most within clusters on top.
+ */
+export function sensitivityFigure(rows, params) {
+  const label = (name) => params.find((p) => p.name === name)?.label ?? name;
+  // Plotly draws the first category at the bottom: reverse so rank 1 is on top.
+  const ordered = [...rows].sort((a, b) => b.rank - a.rank);
+  const y = ordered.map((r) => label(r.parameter));
+  const bar = (key, name, color) => ({
+    type: 'bar', orientation: 'h', name, y,
+    x: ordered.map((r) => r[key] ?? 0),
+    text: ordered.map((r) => `${label(r.parameter)} (rank ${r.rank})<br>${name}: ${fmtNum(r[key], 3)} of the range ${fmtNum(r.range)}`),
+    hovertemplate: '%{text}<extra></extra>',
+    marker: { color },
+  });
+  return {
+    data: [
+      bar('total_std_over_range', 'over all designs', '#cbd5e1'),
+      bar('within_cluster_std_over_range', 'within clusters', '#2563eb'),
+    ],
+    layout: baseLayout({
+      barmode: 'group',
+      showlegend: true,
+      xaxis: { title: { text: 'std / range over the designs' }, rangemode: 'tozero', automargin: true },
+      yaxis: { automargin: true },
+      legend: { orientation: 'h', y: 1.12 },
+      margin: { l: 8, r: 16, t: 32, b: 40 },
+      uirevision: 'sensitivity',
+    }),
+  };
+}

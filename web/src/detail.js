@@ -70,6 +70,14 @@ export function createDetail({ studyId, page, onPinChange }) {
     $('detail-cluster').textContent = `Representative of cluster ${e.cluster}`
       + (size !== undefined ? ` (${size} designs sampled in it)` : '')
       + `; generation ${e.generation}, individual ${e.index}.`;
+    const spread = design?.spread ?? rep?.spread;
+    $('detail-spread').innerHTML = spread
+      ? kvRows(page.params.map((p) => {
+        const s = spread.find((x) => x.name === p.name);
+        return [p.label, s ? `${fmtNum(s.mean, 3)} ± ${fmtNum(s.std, 3)} (${fmtNum(s.min)}–${fmtNum(s.max)})` : '–',
+          `${p.description}: within cluster ${e.cluster}`];
+      }))
+      : '<tr><td class="muted">not stored for this study</td><td></td></tr>';
     $('detail-design').innerHTML = design ? kvRows([
       ['mass [kg]', fmtNum(design.mass_kg)],
       ['CoM at home [m]', design.com_m.map((x) => fmtNum(x, 3)).join(', ')],

@@ -6,6 +6,7 @@
 import { api, esc, fmtDuration, fmtNum, pageData, studyEvents } from './api.js';
 import {
   PLOT_CONFIG, designFrontsFigure, hypervolumeFigure, overlayFigure, paretoFigure, parcoordsFigure,
+  sensitivityFigure,
 } from './charts.js';
 import { createDetail } from './detail.js';
 import { designFronts, nonDominated, upToGeneration } from './pareto.js';
@@ -167,6 +168,7 @@ async function loadAll() {
   for (const g of study.generations ?? []) addGeneration(g);
   for (const r of study.representatives ?? []) state.paramsByCluster.set(r.cluster, r.params);
   updateHeader();
+  drawSensitivity(study.sensitivity);
   const evals = await api('GET', `/api/studies/${studyId}/evaluations`);
   for (const e of evals) addEvaluation(e);
   scheduleDraw();
@@ -221,6 +223,16 @@ function draw() {
   drawParcoords(shown, k);
   drawFrontTable(front);
   drawOverlay(front);
+}
+
+/** The study-level sensitivity reading; fixed once the study exists, drawn once. */
+function drawSensitivity(rows) {
+  const has = Array.isArray(rows) && rows.length > 0;
+  $('sensitivity-empty').hidden = has;
+  $('sensitivity-plot').hidden = !has;
+  if (!has) return;
+  const fig = sensitivityFigure(rows, page.params);
+  Plotly.react('sensitivity-plot', fig.data, fig.layout, PLOT_CONFIG);
 }
 
 let parcoordsCount = -1;

@@ -138,12 +138,17 @@ impl fmt::Display for Clustering {
                 sizes[sizes.len() / 2]
             )?;
         }
-        // The paper's sensitivity view: how much each parameter still varies inside a cluster.
-        write!(f, "mean within-cluster std (fraction of range):")?;
-        for (p, spec) in PARAMETERS.iter().enumerate() {
-            let mean_std = self.clusters.iter().map(|c| c.spread[p].std).sum::<f64>()
-                / self.clusters.len() as f64;
-            write!(f, " {} {:.3}", spec.name, mean_std / spec.max)?;
+        // The paper's sensitivity view: how much each parameter still varies inside a cluster
+        // (the same reading a study shows).
+        write!(
+            f,
+            "within-cluster spread ratio (size-weighted std / range over the designs):"
+        )?;
+        for s in self.sensitivity().unwrap_or_default() {
+            match s.within_cluster_std_over_range {
+                Some(r) => write!(f, " {} {r:.3}", s.parameter)?,
+                None => write!(f, " {} -", s.parameter)?,
+            }
         }
         let reps: Vec<String> = self
             .clusters

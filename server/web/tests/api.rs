@@ -573,6 +573,44 @@ async fn a_study_runs_stops_resumes_and_is_deleted() {
         .map(|r| r["cluster_size"].as_u64().unwrap())
         .sum();
     assert!(sizes <= 50 && sizes > 0, "{sizes}");
+    // Each representative carries its cluster's spread, the study its sensitivity reading:
+    // the size-weighted mean of the spreads' std, recomputed here from the reply itself.
+    for r in &reps {
+        let spread = r["spread"].as_array().expect("a spread per representative");
+        let names: Vec<&str> = spread.iter().map(|s| s["name"].as_str().unwrap()).collect();
+        assert_eq!(names, jc_model::PARAMETERS.map(|p| p.name), "{r}");
+        for s in spread {
+            let [mean, std, min, max] =
+                ["mean", "std", "min", "max"].map(|k| s[k].as_f64().unwrap());
+            assert!(
+                min <= mean && mean <= max && std >= 0.0 && std <= (max - min),
+                "{s}"
+            );
+        }
+    }
+    let sensitivity = s1["sensitivity"].as_array().expect("a sensitivity list");
+    assert_eq!(sensitivity.len(), 8);
+    for (i, row) in sensitivity.iter().enumerate() {
+        assert_eq!(row["rank"], i + 1);
+        let p = jc_model::PARAMETERS
+            .iter()
+            .position(|p| p.name == row["parameter"])
+            .unwrap();
+        let within = reps
+            .iter()
+            .map(|r| r["cluster_size"].as_f64().unwrap() * r["spread"][p]["std"].as_f64().unwrap())
+            .sum::<f64>()
+            / sizes as f64;
+        let got = row["within_cluster_std"].as_f64().unwrap();
+        assert!((got - within).abs() <= 1e-12 * within, "{row} vs {within}");
+        let range = row["range"].as_f64().unwrap();
+        let ratio = row["within_cluster_std_over_range"].as_f64().unwrap();
+        assert!((ratio - within / range).abs() <= 1e-12 * ratio, "{row}");
+        assert!(
+            row["total_std_over_range"].as_f64().unwrap() > ratio,
+            "{row}"
+        );
+    }
 
     let stop = post(app, &format!("/api/studies/{id}/stop")).await;
     assert_eq!(stop.status, StatusCode::ACCEPTED);
@@ -738,6 +776,7 @@ async fn a_study_runs_stops_resumes_and_is_deleted() {
     assert_eq!(d.status, StatusCode::OK);
     let d = d.json();
     assert_eq!(d["params"], rep["params"]);
+    assert_eq!(d["spread"], rep["spread"]);
     assert_eq!(d["cluster"], rep["cluster"]);
     let params: jc_model::DesignParams = serde_json::from_value(rep["params"].clone()).unwrap();
     let mass = jc_design::Workbench::builtin()
