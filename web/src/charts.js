@@ -333,6 +333,7 @@ export function sensitivityFigure(rows, params) {
     type: 'bar', orientation: 'h', name, y,
     x: ordered.map((r) => r[key] ?? 0),
     text: ordered.map((r) => `${label(r.parameter)} (rank ${r.rank})<br>${name}: ${fmtNum(r[key], 3)} of the range ${fmtNum(r.range)}`),
+    textposition: 'none',
     hovertemplate: '%{text}<extra></extra>',
     marker: { color },
   });
