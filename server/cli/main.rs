@@ -10,6 +10,7 @@ mod robot;
 mod serve;
 mod sim;
 mod study;
+mod survey;
 
 use clap::{Parser, Subcommand};
 
@@ -37,6 +38,8 @@ enum Command {
     Sim(sim::SimArgs),
     /// Co-design studies: run, list, show, resume, stop, export.
     Study(study::StudyArgs),
+    /// Design surveys: every design of a DoE flown once with one weight setting.
+    Survey(survey::SurveyArgs),
     /// The dashboard: studies, live Pareto fronts and flight replays in the browser.
     Serve(serve::ServeArgs),
 }
@@ -57,6 +60,7 @@ fn main() -> anyhow::Result<()> {
         Command::Bench(args) => bench::run(args),
         Command::Sim(args) => sim::run(args),
         Command::Study(args) => study::run(args),
+        Command::Survey(args) => survey::run(args),
         Command::Serve(args) => serve::run(args),
     }
 }

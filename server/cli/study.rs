@@ -49,7 +49,7 @@ enum StudyCommand {
 }
 
 #[derive(Args)]
-struct Db {
+pub(crate) struct Db {
     /// Study database [default: $XDG_DATA_HOME/jetcodesign/jetcodesign.db, else
     /// ~/.local/share/jetcodesign/jetcodesign.db].
     #[arg(long, value_name = "FILE")]
@@ -57,7 +57,7 @@ struct Db {
 }
 
 impl Db {
-    fn path(&self) -> PathBuf {
+    pub(crate) fn path(&self) -> PathBuf {
         self.db
             .clone()
             .unwrap_or_else(jc_store::default_database_path)
@@ -129,7 +129,7 @@ enum ExecutorKind {
 
 /// Where the evaluations run; stored with the study, so `study resume` uses it again.
 #[derive(Args)]
-struct ExecutorArgs {
+pub(crate) struct ExecutorArgs {
     /// Where evaluations run. The results are the same either way.
     #[arg(long, value_enum, default_value = "local")]
     executor: ExecutorKind,
@@ -158,7 +158,7 @@ struct ExecutorArgs {
 
 impl ExecutorArgs {
     /// The executor settings, checked as the API checks its keys ([`ExecutorRequest`]).
-    fn settings(&self) -> anyhow::Result<ExecutorSettings> {
+    pub(crate) fn settings(&self) -> anyhow::Result<ExecutorSettings> {
         // Relative paths are the user's, from this directory; the study stores them absolute.
         let absolute = |flag: &str, p: &Option<PathBuf>| -> anyhow::Result<Option<PathBuf>> {
             p.as_ref()
@@ -346,7 +346,7 @@ fn resume(a: IdArgs) -> anyhow::Result<()> {
 /// Set by the first Ctrl-C; the runner stops at the next evaluation boundary.
 static INTERRUPT: AtomicBool = AtomicBool::new(false);
 
-fn execute(
+pub(crate) fn execute(
     store: &mut Store,
     lock: &RunnerLock,
     id: i64,
@@ -378,6 +378,13 @@ fn execute(
     progress.finish();
     let db = store.path().display().to_string();
     match outcome? {
+        RunOutcome::Finished if config.is_survey() => {
+            let p = store.progress(id)?;
+            println!(
+                "survey {id} finished: {} flights (statistics: jetcodesign survey show {id} --db {db})",
+                p.evaluations
+            );
+        }
         RunOutcome::Finished => {
             let s = study_detail(store, id)?;
             println!(

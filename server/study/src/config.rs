@@ -23,6 +23,8 @@ pub const DEFAULT_DESIGN_COUNT: usize = jc_design::doe::DEFAULT_COUNT;
 pub const DEFAULT_SEED: u64 = 1;
 /// Track when not overridden: the lab's gate loop, the paper's evaluation track.
 pub const DEFAULT_TRACK: &str = "gates";
+/// Clusters of a survey when not overridden (the representatives of paper-100).
+pub const DEFAULT_SURVEY_K: usize = 100;
 /// MPC period when not overridden (the lab's 200 Hz).
 pub const DEFAULT_MPC_PERIOD_S: f64 = 0.005;
 /// `base_model` of a study of the built-in iRonCub-Mk3 with its own spec.
@@ -195,6 +197,63 @@ pub struct StudyConfig {
     /// without it, to the rows they already have.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub pruning: bool,
+    /// Set for a design survey ([`crate::survey`]): every design of the DoE flown once with
+    /// these weights, no NSGA-II. Absent from (and never written for) co-design studies, so
+    /// their stored configurations read back identical.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub survey: Option<SurveySettings>,
+}
+
+/// What makes a study a design survey: one generation holding every design of the DoE in id
+/// order, each flown once with `weights` (preset, NSGA-II and search settings unused).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurveySettings {
+    /// The 8 MPC weight-group multipliers every flight uses (all 1: the lab's weights).
+    pub weights: [f64; 8],
+}
+
+/// Parses `--weights`: 8 comma-separated multipliers, each finite and > 0.
+pub fn parse_survey_weights(text: &str) -> Result<[f64; 8], StudyError> {
+    let items: Vec<&str> = text.split(',').map(str::trim).collect();
+    if items.len() != 8 {
+        return Err(setting(
+            "weights",
+            text,
+            format!(
+                "expected 8 comma-separated multipliers, got {}",
+                items.len()
+            ),
+        ));
+    }
+    let mut weights = [0.0; 8];
+    for (k, item) in items.iter().enumerate() {
+        let value: f64 = item.parse().map_err(|_| {
+            setting(
+                "weights",
+                text,
+                format!("multiplier {} `{item}` is not a number", k + 1),
+            )
+        })?;
+        weights[k] = value;
+    }
+    check_survey_weights(&weights)?;
+    Ok(weights)
+}
+
+fn check_survey_weights(weights: &[f64; 8]) -> Result<(), StudyError> {
+    if let Some(k) = weights.iter().position(|w| !(w.is_finite() && *w > 0.0)) {
+        return Err(setting(
+            "weights",
+            format!("{weights:?}"),
+            format!(
+                "multiplier {} is {}; every multiplier must be finite and > 0",
+                k + 1,
+                weights[k]
+            ),
+        ));
+    }
+    Ok(())
 }
 
 fn setting(field: &'static str, value: impl ToString, reason: impl Into<String>) -> StudyError {
@@ -269,19 +328,96 @@ impl StudyConfig {
             },
             reference_scale: REFERENCE_SCALE,
             pruning: overrides.pruning.unwrap_or(true),
+            survey: None,
         };
         config.validate()?;
         Ok(config)
     }
 
+    /// A design survey: every one of `design_count` DoE designs (seed `seed`, clustered into
+    /// `k`) flown once with `weights`. Uses `name`, `k` (default 100), `design_count`, `track`,
+    /// `seed` (the DoE's and the clustering's), `mpc_period_s`, `qp_backend` and
+    /// `flight_options` of `overrides`; never prunes.
+    pub fn survey(overrides: &Overrides, weights: [f64; 8]) -> Result<Self, StudyError> {
+        let seed = overrides.seed.unwrap_or(DEFAULT_SEED);
+        let k = overrides.k.unwrap_or(DEFAULT_SURVEY_K);
+        let design_count = overrides.design_count.unwrap_or(DEFAULT_DESIGN_COUNT);
+        let mpc_period_s = overrides.mpc_period_s.unwrap_or(DEFAULT_MPC_PERIOD_S);
+        check_design_counts(k, design_count)?;
+        check_mpc_period(mpc_period_s)?;
+        check_survey_weights(&weights)?;
+        let track_source = overrides
+            .track
+            .clone()
+            .unwrap_or_else(|| DEFAULT_TRACK.to_string());
+        let track = load_track(&track_source)?;
+        let name = overrides.name.clone().unwrap_or_else(|| {
+            format!(
+                "survey of {design_count} designs (seed {seed}, K {k}) on {}",
+                track.name()
+            )
+        });
+        let config = Self {
+            name,
+            // Unused by a survey; the clustering's K is what counts.
+            preset: Preset::Paper100,
+            seed,
+            base_model: BASE_MODEL.into(),
+            doe: DoeSettings::new(design_count, seed),
+            clustering: ClusterSettings::new(k, seed),
+            track_source,
+            track,
+            mpc_period_s,
+            qp_backend: overrides.qp_backend.unwrap_or_default(),
+            flight_options: overrides.flight_options.clone().unwrap_or_default(),
+            search: SearchSettings::default(),
+            // One "generation" of every design: the study's population is the design count.
+            nsga2: Nsga2Settings {
+                population_size: design_count,
+                generations: 0,
+                seed,
+                ..Nsga2Settings::default()
+            },
+            reference_scale: REFERENCE_SCALE,
+            pruning: false,
+            survey: Some(SurveySettings { weights }),
+        };
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Whether this is a design survey ([`Self::survey`]).
+    pub fn is_survey(&self) -> bool {
+        self.survey.is_some()
+    }
+
     /// Checks every setting (also run on configurations read back from a database).
     pub fn validate(&self) -> Result<(), StudyError> {
-        check_counts(
-            self.nsga2.population_size,
-            self.nsga2.generations,
-            self.clustering.k,
-            self.doe.count,
-        )?;
+        match &self.survey {
+            None => check_counts(
+                self.nsga2.population_size,
+                self.nsga2.generations,
+                self.clustering.k,
+                self.doe.count,
+            )?,
+            Some(survey) => {
+                check_design_counts(self.clustering.k, self.doe.count)?;
+                check_survey_weights(&survey.weights)?;
+                if self.nsga2.population_size != self.doe.count || self.nsga2.generations != 0 {
+                    return Err(setting(
+                        "nsga2",
+                        format!(
+                            "population {}, generations {}",
+                            self.nsga2.population_size, self.nsga2.generations
+                        ),
+                        "a survey is one generation of every design (population = design count, 0 generations)",
+                    ));
+                }
+                if self.pruning {
+                    return Err(setting("pruning", true, "a survey never prunes"));
+                }
+            }
+        }
         check_mpc_period(self.mpc_period_s)?;
         self.flight_options
             .validate()
@@ -315,7 +451,9 @@ impl StudyConfig {
                 "must be finite and > 1",
             ));
         }
-        self.nsga2.validate()?;
+        if self.survey.is_none() {
+            self.nsga2.validate()?;
+        }
         self.space().validate()?;
         Ok(())
     }
@@ -352,6 +490,10 @@ fn check_counts(
     if generations < 1 {
         return Err(setting("generations", generations, "must be >= 1"));
     }
+    check_design_counts(k, design_count)
+}
+
+fn check_design_counts(k: usize, design_count: usize) -> Result<(), StudyError> {
     if design_count < 1 {
         return Err(setting("design_count", design_count, "must be >= 1"));
     }

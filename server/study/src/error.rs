@@ -45,6 +45,9 @@ pub enum StudyError {
     /// A stored study does not match what this build regenerates from its configuration.
     #[error("study {study}: {reason}")]
     Inconsistent { study: i64, reason: String },
+    /// A survey was asked for, but the study is a co-design study.
+    #[error("study {0} is not a design survey (see `jetcodesign study show {0}`)")]
+    NotASurvey(i64),
     /// An evaluator returned something that is neither a clean success nor a clean failure.
     #[error("study {study}: generation {generation}, index {index}: unusable evaluation: {reason}")]
     Outcome {

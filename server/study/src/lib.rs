@@ -12,6 +12,7 @@
 //! - [`runner`]: create, run and resume studies.
 //! - [`pruning`]: exact early stops of offspring flights that cannot survive selection.
 //! - [`report`]: fronts, the export of every evaluation, flight logs.
+//! - [`survey`]: design surveys (every design flown once) and their statistics.
 //! - [`summary`]: the list item and detail of a study, as the CLI and the API print them.
 //! - [`persist`]: what the study needs from its database, over the plain [`records`]
 //!   (implemented by `jc-store`, which comes after this crate).
@@ -28,6 +29,7 @@ pub mod records;
 pub mod report;
 pub mod runner;
 pub mod summary;
+pub mod survey;
 
 pub use config::{Overrides, Preset, StudyConfig};
 pub use designs::{DesignBasis, Representative};

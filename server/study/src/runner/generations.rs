@@ -22,7 +22,6 @@ pub(super) struct Run<'a> {
     pub(super) study: i64,
     pub(super) config: &'a StudyConfig,
     pub(super) reps: &'a [Representative],
-    pub(super) nsga2: Nsga2,
     pub(super) interrupt: &'a AtomicBool,
     pub(super) observer: &'a mut (dyn FnMut(&Event) + Send),
     pub(super) done: usize,
@@ -38,7 +37,7 @@ pub(super) struct Member {
 }
 
 impl Run<'_> {
-    pub(super) fn run(&mut self) -> Result<RunOutcome, StudyError> {
+    pub(super) fn run(&mut self, nsga2: &Nsga2) -> Result<RunOutcome, StudyError> {
         let total = self.config.total_evaluations();
         self.done = self.store.progress(self.study)?.evaluations;
         (self.observer)(&Event::Started {
@@ -47,11 +46,11 @@ impl Run<'_> {
             evaluations_total: total,
             generations: self.config.nsga2.generations,
         });
-        let initial = self.nsga2.initial_population();
+        let initial = nsga2.initial_population();
         let Some(evaluated) = self.evaluate_generation(0, &initial, None)? else {
             return Ok(RunOutcome::Stopped);
         };
-        let mut population = self.survive(Vec::new(), evaluated)?;
+        let mut population = self.survive(nsga2, Vec::new(), evaluated)?;
         let mut stop = self.close_generation(0, &population)?;
         for g in 0..self.config.nsga2.generations as u64 {
             if stop {
@@ -59,12 +58,12 @@ impl Run<'_> {
             }
             let parents: Vec<Individual> =
                 population.iter().map(|m| m.individual.clone()).collect();
-            let children = self.nsga2.offspring(&parents, g)?;
+            let children = nsga2.offspring(&parents, g)?;
             let rule = self.prune_rule(&population);
             let Some(evaluated) = self.evaluate_generation(g + 1, &children, rule.as_ref())? else {
                 return Ok(RunOutcome::Stopped);
             };
-            population = self.survive(population, evaluated)?;
+            population = self.survive(nsga2, population, evaluated)?;
             stop = self.close_generation(g + 1, &population)?;
         }
         Ok(RunOutcome::Finished)
@@ -93,6 +92,7 @@ impl Run<'_> {
     /// Elitist survival, keeping track of which row each survivor came from.
     fn survive(
         &self,
+        nsga2: &Nsga2,
         parents: Vec<Member>,
         offspring: Vec<Member>,
     ) -> Result<Vec<Member>, StudyError> {
@@ -100,9 +100,7 @@ impl Run<'_> {
         // change a survivor's rank or crowding, so selection runs without it.
         let offspring: Vec<Member> = offspring.into_iter().filter(|m| !m.pruned).collect();
         let individuals = |ms: &[Member]| ms.iter().map(|m| m.individual.clone()).collect();
-        let survivors = self
-            .nsga2
-            .survive(individuals(&parents), individuals(&offspring))?;
+        let survivors = nsga2.survive(individuals(&parents), individuals(&offspring))?;
         let mut pool = parents;
         pool.extend(offspring);
         // `survive` moves individuals out of the pool; find each one's first unused match.
@@ -124,7 +122,7 @@ impl Run<'_> {
 
     /// Records a closed generation (fixing the reference point first if needed); returns
     /// whether a stop was requested meanwhile.
-    fn close_generation(
+    pub(super) fn close_generation(
         &mut self,
         generation: u64,
         population: &[Member],

@@ -19,6 +19,7 @@ pub mod events;
 mod generations;
 mod resume;
 pub mod setup;
+mod survey;
 
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
@@ -35,6 +36,7 @@ pub use events::Event;
 pub use setup::{create_study, representatives, robot_label, study_config, study_robot};
 
 use generations::Run;
+use survey::SurveyPlan;
 
 /// How often a running generation looks at the database's stop flag.
 pub const STOP_POLL: Duration = Duration::from_millis(50);
@@ -143,6 +145,15 @@ pub fn run_study_with(
                 .into(),
         });
     }
+    // A survey flies the designs of its DoE; a co-design study searches with NSGA-II.
+    enum Plan {
+        Survey(SurveyPlan),
+        Search(Nsga2),
+    }
+    let plan = match config.survey {
+        Some(_) => Plan::Survey(SurveyPlan::prepare(&*store, &study, &config)?),
+        None => Plan::Search(Nsga2::new(config.space(), config.nsga2.clone())?),
+    };
     store.mark_running(study_id, std::process::id())?;
     let mut run = Run {
         store,
@@ -150,12 +161,14 @@ pub fn run_study_with(
         study: study_id,
         config: &config,
         reps: &reps,
-        nsga2: Nsga2::new(config.space(), config.nsga2.clone())?,
         interrupt,
         observer,
         done: 0,
     };
-    let result = run.run();
+    let result = match &plan {
+        Plan::Survey(plan) => run.run_survey(plan),
+        Plan::Search(nsga2) => run.run(nsga2),
+    };
     // Record how the run ended; a failure to do so must not hide the run's own error.
     let (state, error) = match &result {
         Ok(RunOutcome::Finished) => (StudyState::Finished, None),

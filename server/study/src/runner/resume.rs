@@ -18,6 +18,22 @@ use crate::executor::Work;
 use crate::pruning::PruneRule;
 use crate::records::EvaluationRow;
 
+/// The population member a stored row of `genome` is.
+pub(super) fn member_of(genome: Genome, row: &EvaluationRow) -> Member {
+    Member {
+        individual: Individual {
+            genome,
+            evaluation: match row.objectives {
+                Some(o) if row.feasible => Evaluation::feasible(o.to_vec()),
+                // Also a pruned row's (its unflown fraction): it never reaches selection.
+                _ => Evaluation::infeasible(row.violation),
+            },
+        },
+        evaluation_id: row.id,
+        pruned: row.pruned.is_some(),
+    }
+}
+
 impl Run<'_> {
     /// The evaluated members of one generation, in genome order: stored rows are reused,
     /// missing ones evaluated by the executor and stored as each finishes. `None` when stopped
@@ -41,6 +57,29 @@ impl Run<'_> {
                 }
             })?);
         }
+        let Some(rows) = self.evaluate_candidates(generation, &candidates, &genes_json, prune)?
+        else {
+            return Ok(None);
+        };
+        let members = genomes
+            .iter()
+            .zip(rows)
+            .map(|(genome, row)| member_of(genome.clone(), &row))
+            .collect();
+        Ok(Some(members))
+    }
+
+    /// The stored rows of one generation's `candidates` (with their genes as JSON), in order:
+    /// rows stored earlier are checked and reused, the missing ones evaluated by the executor
+    /// and stored as each finishes. `None` when stopped before every row was stored.
+    pub(super) fn evaluate_candidates(
+        &mut self,
+        generation: u64,
+        candidates: &[Candidate],
+        genes_json: &[String],
+        prune: Option<&PruneRule>,
+    ) -> Result<Option<Vec<EvaluationRow>>, StudyError> {
+        let study = self.study;
         let mut rows: BTreeMap<usize, EvaluationRow> = BTreeMap::new();
         for row in self.store.generation_evaluations(study, generation)? {
             let expected = genes_json.get(row.index);
@@ -66,7 +105,7 @@ impl Run<'_> {
             }
             rows.insert(row.index, row);
         }
-        let missing: Vec<usize> = (0..genomes.len())
+        let missing: Vec<usize> = (0..candidates.len())
             .filter(|i| !rows.contains_key(i))
             .collect();
         if !missing.is_empty() {
@@ -78,26 +117,10 @@ impl Run<'_> {
                 self.evaluate_missing(generation, &missing, &candidates, &genes_json, prune)?;
             rows.extend(fresh);
         }
-        if rows.len() < genomes.len() {
+        if rows.len() < candidates.len() {
             return Ok(None);
         }
-        let members = genomes
-            .iter()
-            .zip(rows.into_values())
-            .map(|(genome, row)| Member {
-                individual: Individual {
-                    genome: genome.clone(),
-                    evaluation: match row.objectives {
-                        Some(o) if row.feasible => Evaluation::feasible(o.to_vec()),
-                        // Also a pruned row's (its unflown fraction): it never reaches selection.
-                        _ => Evaluation::infeasible(row.violation),
-                    },
-                },
-                evaluation_id: row.id,
-                pruned: row.pruned.is_some(),
-            })
-            .collect();
-        Ok(Some(members))
+        Ok(Some(rows.into_values().collect()))
     }
 
     /// Hands `missing` to the executor, which delivers each outcome to a [`Collector`] that

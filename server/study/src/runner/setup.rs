@@ -9,6 +9,9 @@ use crate::error::StudyError;
 use crate::persist::StudyRecords;
 use crate::records::{NewStudy, StudyRow};
 
+/// The `preset` column of a design survey's study row.
+pub const SURVEY_PRESET: &str = "survey";
+
 /// Samples and clusters the designs of `config` on `robot` and records a `queued` study with
 /// the robot's record; returns its id.
 pub fn create_study(
@@ -26,7 +29,12 @@ pub fn create_study(
     let config_json = serde_json::to_string(config).map_err(StudyError::json("study config"))?;
     let study = NewStudy {
         name: config.name.clone(),
-        preset: config.preset.name().into(),
+        // A survey has no preset; its list entry says what it is.
+        preset: if config.is_survey() {
+            SURVEY_PRESET.into()
+        } else {
+            config.preset.name().into()
+        },
         config_json,
         seed: config.seed,
         population_size: config.nsga2.population_size,

@@ -7,6 +7,7 @@ pub mod executors;
 pub mod flight_options;
 pub mod replay;
 pub mod studies;
+pub mod surveys;
 
 use std::sync::Arc;
 
@@ -31,6 +32,7 @@ pub fn router() -> axum::Router<Arc<AppState>> {
             "/api/studies/{id}",
             get(studies::detail).delete(studies::delete),
         )
+        .route("/api/surveys/{id}", get(surveys::show))
         .route("/api/studies/{id}/stop", post(studies::stop))
         .route("/api/studies/{id}/resume", post(studies::resume))
         .route("/api/studies/{id}/events", get(crate::events::events))
