@@ -2,6 +2,7 @@
 
 mod bench;
 mod bench_study;
+mod campaign;
 mod designs;
 mod evaluate;
 mod fly;
@@ -37,6 +38,8 @@ enum Command {
     Sim(sim::SimArgs),
     /// Co-design studies: run, list, show, resume, stop, export.
     Study(study::StudyArgs),
+    /// Campaigns: the studies of a comparison (presets x seeds), run and compared.
+    Campaign(campaign::CampaignArgs),
     /// The dashboard: studies, live Pareto fronts and flight replays in the browser.
     Serve(serve::ServeArgs),
 }
@@ -57,6 +60,7 @@ fn main() -> anyhow::Result<()> {
         Command::Bench(args) => bench::run(args),
         Command::Sim(args) => sim::run(args),
         Command::Study(args) => study::run(args),
+        Command::Campaign(args) => campaign::run(args),
         Command::Serve(args) => serve::run(args),
     }
 }

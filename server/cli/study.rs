@@ -17,6 +17,7 @@ use jc_study::{Event, Overrides, Preset, RunOutcome, StudyConfig, create_study, 
 
 use crate::robot::RobotArgs;
 
+pub(crate) mod compare;
 mod print;
 mod progress;
 
@@ -46,10 +47,25 @@ enum StudyCommand {
     Export(ExportArgs),
     /// Write the replay log of one evaluation (flown again and stored on first request).
     Log(LogArgs),
+    /// Compare studies: hypervolumes against one common reference point, per configuration
+    /// (median, range) and Mann-Whitney rank tests between configurations.
+    Compare(CompareArgs),
 }
 
 #[derive(Args)]
-struct Db {
+struct CompareArgs {
+    /// Study ids (at least one, each once).
+    #[arg(required = true, num_args = 1..)]
+    ids: Vec<i64>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    db: Db,
+}
+
+#[derive(Args)]
+pub(crate) struct Db {
     /// Study database [default: $XDG_DATA_HOME/jetcodesign/jetcodesign.db, else
     /// ~/.local/share/jetcodesign/jetcodesign.db].
     #[arg(long, value_name = "FILE")]
@@ -57,7 +73,7 @@ struct Db {
 }
 
 impl Db {
-    fn path(&self) -> PathBuf {
+    pub(crate) fn path(&self) -> PathBuf {
         self.db
             .clone()
             .unwrap_or_else(jc_store::default_database_path)
@@ -85,9 +101,14 @@ struct RunArgs {
     /// `gates`, `short` or a track file (TOML or JSON) [default: gates].
     #[arg(long)]
     track: Option<String>,
-    /// Seed of the DoE, the clustering and NSGA-II [default: 1].
+    /// Seed of NSGA-II, and of the DoE and the clustering unless --design-seed is given
+    /// [default: 1].
     #[arg(long)]
     seed: Option<u64>,
+    /// Seed of the DoE and the clustering, so searches with different --seed share one design
+    /// set and clustering [default: the --seed].
+    #[arg(long)]
+    design_seed: Option<u64>,
     /// MPC period in milliseconds (must divide 100 ms) [default: 5].
     #[arg(long)]
     mpc_period_ms: Option<f64>,
@@ -259,6 +280,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         StudyCommand::Stop(a) => stop(a),
         StudyCommand::Export(a) => export(a),
         StudyCommand::Log(a) => log(a),
+        StudyCommand::Compare(a) => compare(a),
     }
 }
 
@@ -275,6 +297,7 @@ fn run_new(a: RunArgs) -> anyhow::Result<()> {
         design_count: a.design_count,
         track: a.track,
         seed: a.seed,
+        design_seed: a.design_seed,
         mpc_period_s: a.mpc_period_ms.map(|ms| ms / 1000.0),
         qp_backend: a.qp,
         flight_options: if a.jet_plant.is_some() || a.jet_nn.is_some() || a.mpc_model.is_some() {
@@ -302,8 +325,10 @@ fn run_new(a: RunArgs) -> anyhow::Result<()> {
     let mut store = Store::open(&path)?;
     let lock = RunnerLock::acquire(&path)?;
     println!(
-        "sampling {} designs and clustering them into {} (seed {})",
-        config.doe.count, config.clustering.k, config.seed
+        "sampling {} designs and clustering them into {} (design seed {})",
+        config.doe.count,
+        config.clustering.k,
+        config.design_seed()
     );
     let id = create_study(&mut store, &config, &robot)?;
     executor.save(&store, id)?;
@@ -457,6 +482,21 @@ fn show(a: ShowArgs) -> anyhow::Result<()> {
     print_summary(&detail);
     println!("robot        {}", detail.item.robot);
     print_executor(&detail.executor);
+    Ok(())
+}
+
+fn compare(a: CompareArgs) -> anyhow::Result<()> {
+    let path = a.db.path();
+    if !path.exists() {
+        anyhow::bail!("no study database at {}", path.display());
+    }
+    let store = Store::open_read_only(&path)?;
+    let comparison = jc_study::compare::compare(&store, &a.ids)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&comparison)?);
+    } else {
+        compare::print_comparison(&comparison);
+    }
     Ok(())
 }
 

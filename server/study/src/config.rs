@@ -137,6 +137,8 @@ pub struct Overrides {
     /// `gates`, `short`, or a track file.
     pub track: Option<String>,
     pub seed: Option<u64>,
+    /// Seed of the DoE and the clustering; `None` = the same as `seed`.
+    pub design_seed: Option<u64>,
     pub mpc_period_s: Option<f64>,
     pub qp_backend: Option<QpBackend>,
     /// Plant jet and MPC prediction model.
@@ -172,7 +174,9 @@ impl Default for SearchSettings {
 pub struct StudyConfig {
     pub name: String,
     pub preset: Preset,
-    /// Seeds the DoE, the clustering and NSGA-II.
+    /// Seeds NSGA-II (`nsga2.seed`). The design seed, which seeds the DoE and the clustering,
+    /// is `doe.seed` (= `clustering.seed`, see [`StudyConfig::design_seed`]); it equals `seed`
+    /// unless the study was created with a design seed of its own.
     pub seed: u64,
     pub base_model: String,
     pub doe: DoeSettings,
@@ -227,6 +231,7 @@ impl StudyConfig {
     /// A preset with overrides applied, validated (the track file is read here).
     pub fn from_preset(preset: Preset, overrides: &Overrides) -> Result<Self, StudyError> {
         let seed = overrides.seed.unwrap_or(DEFAULT_SEED);
+        let design_seed = overrides.design_seed.unwrap_or(seed);
         let track_source = overrides
             .track
             .clone()
@@ -242,17 +247,23 @@ impl StudyConfig {
         check_counts(population, generations, k, design_count)?;
         check_mpc_period(mpc_period_s)?;
         let track = load_track(&track_source)?;
-        let name = overrides
-            .name
-            .clone()
-            .unwrap_or_else(|| format!("{preset} seed {seed} on {}", track.name()));
+        let name = overrides.name.clone().unwrap_or_else(|| {
+            if design_seed == seed {
+                format!("{preset} seed {seed} on {}", track.name())
+            } else {
+                format!(
+                    "{preset} seed {seed} design seed {design_seed} on {}",
+                    track.name()
+                )
+            }
+        });
         let config = Self {
             name,
             preset,
             seed,
             base_model: BASE_MODEL.into(),
-            doe: DoeSettings::new(design_count, seed),
-            clustering: ClusterSettings::new(k, seed),
+            doe: DoeSettings::new(design_count, design_seed),
+            clustering: ClusterSettings::new(k, design_seed),
             track_source,
             track,
             mpc_period_s,
@@ -328,6 +339,11 @@ impl StudyConfig {
         }];
         genes.extend(std::iter::repeat_n(Gene::Real { low, high }, 8));
         SearchSpace::new(genes)
+    }
+
+    /// The design seed: seeds the DoE and the clustering (`doe.seed`, = `clustering.seed`).
+    pub fn design_seed(&self) -> u64 {
+        self.doe.seed
     }
 
     /// Evaluations of the complete study.

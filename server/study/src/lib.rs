@@ -12,10 +12,13 @@
 //! - [`runner`]: create, run and resume studies.
 //! - [`pruning`]: exact early stops of offspring flights that cannot survive selection.
 //! - [`report`]: fronts, the export of every evaluation, flight logs.
+//! - [`compare`]: hypervolumes of several studies against one reference point, per
+//!   configuration, with rank tests ([`stats`]).
 //! - [`summary`]: the list item and detail of a study, as the CLI and the API print them.
 //! - [`persist`]: what the study needs from its database, over the plain [`records`]
 //!   (implemented by `jc-store`, which comes after this crate).
 
+pub mod compare;
 pub mod config;
 pub mod designs;
 mod error;
@@ -27,6 +30,7 @@ pub mod pruning;
 pub mod records;
 pub mod report;
 pub mod runner;
+pub mod stats;
 pub mod summary;
 
 pub use config::{Overrides, Preset, StudyConfig};

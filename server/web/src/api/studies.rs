@@ -31,7 +31,7 @@ pub const MAX_GENERATIONS: usize = 1_000;
 pub const MAX_NAME_CHARS: usize = 200;
 
 /// The keys `POST /api/studies` accepts.
-pub const CREATE_KEYS: [&str; 15] = [
+pub const CREATE_KEYS: [&str; 16] = [
     "preset",
     "robot",
     "k",
@@ -40,6 +40,7 @@ pub const CREATE_KEYS: [&str; 15] = [
     "design_count",
     "track",
     "seed",
+    "design_seed",
     "mpc_period_ms",
     "name",
     "qp",
@@ -246,15 +247,19 @@ pub fn parse_create(body: &Map<String, Value>) -> Result<(Preset, Overrides), Ap
             ));
         }
     }
-    let seed = match get("seed") {
-        None => None,
-        Some(v) => Some(v.as_u64().ok_or_else(|| {
-            ApiError::invalid(
-                "seed",
-                format!("seed must be a non-negative integer, not {v}"),
-            )
-        })?),
+    let seed_of = |key: &'static str| -> Result<Option<u64>, ApiError> {
+        match get(key) {
+            None => Ok(None),
+            Some(v) => Ok(Some(v.as_u64().ok_or_else(|| {
+                ApiError::invalid(
+                    key,
+                    format!("{key} must be a non-negative integer, not {v}"),
+                )
+            })?)),
+        }
     };
+    let seed = seed_of("seed")?;
+    let design_seed = seed_of("design_seed")?;
     let mpc_period_s = match get("mpc_period_ms") {
         None => None,
         Some(v) => {
@@ -302,6 +307,7 @@ pub fn parse_create(body: &Map<String, Value>) -> Result<(Preset, Overrides), Ap
         design_count: count("design_count", MAX_DESIGN_COUNT)?,
         track,
         seed,
+        design_seed,
         mpc_period_s,
         qp_backend,
         // Read with the server's networks by `create` (`parse_flight_options`).

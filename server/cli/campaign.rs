@@ -1,0 +1,217 @@
+//! `jetcodesign campaign run`: the studies of a comparison (presets × search seeds on one
+//! design seed), created first, run one after another, then compared as `study compare` does.
+//! Running the same command again finds its studies by their stored configuration and resumes
+//! the unfinished ones.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::Context;
+use clap::{Args, Subcommand};
+use jc_design::Workbench;
+use jc_flight::qp::QpBackend;
+use jc_store::{RunnerLock, Store, StudyState};
+use jc_study::runner::study_config;
+use jc_study::{Event, Overrides, Preset, RunOutcome, StudyConfig, create_study, run_stored_study};
+
+use crate::study::Db;
+use crate::study::compare::print_comparison;
+
+/// Campaigns of studies compared against one reference point.
+#[derive(Args)]
+pub struct CampaignArgs {
+    #[command(subcommand)]
+    command: CampaignCommand,
+}
+
+#[derive(Subcommand)]
+enum CampaignCommand {
+    /// Create (or find) the studies presets × seeds, run the unfinished ones one after
+    /// another, then print their comparison.
+    Run(RunArgs),
+}
+
+#[derive(Args)]
+struct RunArgs {
+    /// Presets, comma-separated (paper-50, paper-100, paper-250).
+    #[arg(long, value_delimiter = ',', required = true)]
+    presets: Vec<String>,
+    /// NSGA-II seeds, comma-separated: one study per preset and seed.
+    #[arg(long, value_delimiter = ',', required = true)]
+    seeds: Vec<u64>,
+    /// Seed of the DoE and clustering every study shares [default: 1].
+    #[arg(long)]
+    design_seed: Option<u64>,
+    /// Number of clusters (representative designs) [default: the preset's].
+    #[arg(long)]
+    k: Option<usize>,
+    /// Population size (even, >= 4) [default: the preset's].
+    #[arg(long)]
+    population: Option<usize>,
+    /// Generations after the initial population [default: the preset's].
+    #[arg(long)]
+    generations: Option<usize>,
+    /// Number of DoE designs clustered [default: 5000].
+    #[arg(long)]
+    design_count: Option<usize>,
+    /// `gates`, `short` or a track file (TOML or JSON) [default: gates].
+    #[arg(long)]
+    track: Option<String>,
+    /// MPC period in milliseconds (must divide 100 ms) [default: 5].
+    #[arg(long)]
+    mpc_period_ms: Option<f64>,
+    /// QP backend of the MPC [default: the library's default].
+    #[arg(long)]
+    qp: Option<QpBackend>,
+    /// Fly every offspring in full (no exact pruning).
+    #[arg(long)]
+    no_pruning: bool,
+    /// Print the comparison as JSON (the progress goes to stderr either way).
+    #[arg(long)]
+    json: bool,
+    #[command(flatten)]
+    db: Db,
+}
+
+/// Set by the first Ctrl-C; the running study stops at its next evaluation boundary.
+static INTERRUPT: AtomicBool = AtomicBool::new(false);
+
+/// Runs a `campaign` subcommand.
+pub fn run(args: CampaignArgs) -> anyhow::Result<()> {
+    match args.command {
+        CampaignCommand::Run(a) => run_campaign(a),
+    }
+}
+
+fn run_campaign(a: RunArgs) -> anyhow::Result<()> {
+    // Every configuration is built (and checked) before the database is touched.
+    let presets: Vec<Preset> = a
+        .presets
+        .iter()
+        .map(|p| p.parse())
+        .collect::<Result<_, _>>()?;
+    let seeds = a.seeds.clone();
+    let distinct = |n: usize, mut keys: Vec<String>| {
+        keys.sort();
+        keys.dedup();
+        keys.len() == n
+    };
+    if !distinct(seeds.len(), seeds.iter().map(|s| s.to_string()).collect()) {
+        anyhow::bail!("--seeds names a seed twice");
+    }
+    if !distinct(
+        presets.len(),
+        presets.iter().map(|p| p.to_string()).collect(),
+    ) {
+        anyhow::bail!("--presets names a preset twice");
+    }
+    let design_seed = a.design_seed.unwrap_or(jc_study::config::DEFAULT_SEED);
+    let mut configs = Vec::new();
+    for &preset in &presets {
+        for &seed in &seeds {
+            let overrides = Overrides {
+                k: a.k,
+                population: a.population,
+                generations: a.generations,
+                design_count: a.design_count,
+                track: a.track.clone(),
+                seed: Some(seed),
+                design_seed: Some(design_seed),
+                mpc_period_s: a.mpc_period_ms.map(|ms| ms / 1000.0),
+                qp_backend: a.qp,
+                pruning: Some(!a.no_pruning),
+                ..Overrides::default()
+            };
+            configs.push(StudyConfig::from_preset(preset, &overrides)?);
+        }
+    }
+    let robot = Workbench::builtin();
+    let path = a.db.path();
+    let mut store = Store::open(&path)?;
+    let lock = RunnerLock::acquire(&path)?;
+    // Find or create every study first, so the whole campaign is stored (queued) at once.
+    let existing = store.studies()?;
+    let mut ids = Vec::with_capacity(configs.len());
+    for config in &configs {
+        let found = existing.iter().find(|row| {
+            !ids.contains(&row.id) && study_config(row).is_ok_and(|stored| stored == *config)
+        });
+        let id = match found {
+            Some(row) => {
+                eprintln!("found study {} '{}' ({})", row.id, config.name, row.state);
+                row.id
+            }
+            None => {
+                let id = create_study(&mut store, config, &robot)?;
+                eprintln!(
+                    "created study {id} '{}': {} evaluations",
+                    config.name,
+                    config.total_evaluations()
+                );
+                id
+            }
+        };
+        ids.push(id);
+    }
+    ctrlc::set_handler(|| {
+        if INTERRUPT.swap(true, Ordering::SeqCst) {
+            eprintln!(
+                "\ninterrupted again: quitting now (running evaluations are re-run on resume)"
+            );
+            std::process::exit(130);
+        }
+        eprintln!(
+            "\nstopping after the running evaluations finish; run the same command again to resume"
+        );
+    })
+    .context("cannot install the Ctrl-C handler")?;
+    let started = std::time::Instant::now();
+    for (k, &id) in ids.iter().enumerate() {
+        if store.study(id)?.state == StudyState::Finished {
+            continue;
+        }
+        eprintln!("[{}/{}] running study {id}", k + 1, ids.len());
+        let mut observer = |e: &Event| {
+            if let Event::GenerationClosed {
+                generation,
+                generations,
+                hypervolume,
+                front_size,
+            } = e
+            {
+                eprintln!(
+                    "  study {id}: generation {generation}/{generations} closed, front {front_size}, hypervolume {hypervolume:.6e} ({:.0} s into the campaign)",
+                    started.elapsed().as_secs_f64()
+                );
+            }
+        };
+        let log = Box::new(|text: &str| eprintln!("  {text}"));
+        match run_stored_study(&mut store, &lock, id, &INTERRUPT, &mut observer, log)? {
+            RunOutcome::Finished => eprintln!("  study {id} finished"),
+            RunOutcome::Stopped => {
+                let db = path.display();
+                anyhow::bail!(
+                    "campaign stopped at study {id}; run the same command again to resume (studies {}, --db {db})",
+                    ids.iter()
+                        .map(|i| i.to_string())
+                        .collect::<Vec<_>>()
+                        .join(",")
+                );
+            }
+        }
+    }
+    let comparison = jc_study::compare::compare(&store, &ids)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&comparison)?);
+    } else {
+        print_comparison(&comparison);
+        println!(
+            "\n(again: jetcodesign study compare {} --db {})",
+            ids.iter()
+                .map(|i| i.to_string())
+                .collect::<Vec<_>>()
+                .join(" "),
+            path.display()
+        );
+    }
+    Ok(())
+}
