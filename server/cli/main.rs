@@ -2,6 +2,7 @@
 
 mod bench;
 mod bench_study;
+mod campaign;
 mod designs;
 mod evaluate;
 mod fly;
@@ -40,6 +41,8 @@ enum Command {
     Study(study::StudyArgs),
     /// Design surveys: every design of a DoE flown once with one weight setting.
     Survey(survey::SurveyArgs),
+    /// Campaigns: the studies of a comparison (presets x seeds), run and compared.
+    Campaign(campaign::CampaignArgs),
     /// The dashboard: studies, live Pareto fronts and flight replays in the browser.
     Serve(serve::ServeArgs),
 }
@@ -61,6 +64,7 @@ fn main() -> anyhow::Result<()> {
         Command::Sim(args) => sim::run(args),
         Command::Study(args) => study::run(args),
         Command::Survey(args) => survey::run(args),
+        Command::Campaign(args) => campaign::run(args),
         Command::Serve(args) => serve::run(args),
     }
 }
