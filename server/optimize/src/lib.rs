@@ -11,6 +11,7 @@ mod operators;
 pub mod pareto;
 pub mod problems;
 pub mod space;
+pub mod steady;
 
 pub use error::OptimizeError;
 pub use hypervolume::{hypervolume_2d, igd};

@@ -162,7 +162,7 @@ pub fn rank(evaluations: &[Evaluation]) -> Ranking {
 
 /// Rejected offspring allowed per population member before duplicates are accepted, so
 /// tiny categorical spaces cannot loop forever.
-const MAX_REJECTIONS_PER_MEMBER: usize = 100;
+pub(crate) const MAX_REJECTIONS_PER_MEMBER: usize = 100;
 
 /// A configured NSGA-II optimiser; holds no mutable state.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -197,7 +197,7 @@ impl Nsga2 {
     }
 
     /// The random stream of a stage: 0 for the initial population, g + 1 for generation g's offspring.
-    fn stream(&self, stream: u64) -> ChaCha8Rng {
+    pub(crate) fn stream(&self, stream: u64) -> ChaCha8Rng {
         let mut rng = ChaCha8Rng::seed_from_u64(self.settings.seed);
         rng.set_stream(stream);
         rng
@@ -317,7 +317,7 @@ impl Nsga2 {
         Ok(chosen.into_iter().filter_map(|i| slots[i].take()).collect())
     }
 
-    fn variation(&self) -> Variation {
+    pub(crate) fn variation(&self) -> Variation {
         Variation {
             crossover_probability: self.settings.crossover_probability,
             sbx_eta: self.settings.sbx_eta,
@@ -330,7 +330,7 @@ impl Nsga2 {
     }
 
     /// Checks genomes fit the space and evaluations are usable and consistent.
-    fn check_individuals(
+    pub(crate) fn check_individuals(
         &self,
         individuals: &[Individual],
         what: &'static str,
@@ -377,7 +377,7 @@ impl Nsga2 {
 }
 
 /// Binary tournament: the constrained-dominating one wins, else the less crowded, else a coin.
-fn tournament(
+pub(crate) fn tournament(
     a: usize,
     b: usize,
     evaluations: &[Evaluation],
