@@ -13,7 +13,9 @@ use jc_study::executor::{ExecutorRequest, ExecutorSettings, Origin};
 use jc_study::report::{evaluation_views, write_csv};
 use jc_study::runner::study_config;
 use jc_study::summary::{study_detail, study_items};
-use jc_study::{Event, Overrides, Preset, RunOutcome, StudyConfig, create_study, run_stored_study};
+use jc_study::{
+    Event, Overrides, Preset, RunOutcome, StudyConfig, StudyMode, create_study, run_stored_study,
+};
 
 use crate::robot::RobotArgs;
 
@@ -111,6 +113,10 @@ struct RunArgs {
     /// (always so with `--executor slurm`).
     #[arg(long)]
     no_pruning: bool,
+    /// `generational` (the paper's NSGA-II) or `steady-state` (asynchronous μ + 1: a child is
+    /// bred whenever an evaluation slot frees; flies every child in full) [default: generational].
+    #[arg(long)]
+    mode: Option<String>,
     #[command(flatten)]
     robot: RobotArgs,
     #[command(flatten)]
@@ -266,8 +272,11 @@ fn run_new(a: RunArgs) -> anyhow::Result<()> {
     // Everything is validated before the database is touched: bad input writes nothing.
     let preset: Preset = a.preset.parse()?;
     let executor = a.executor.settings()?;
+    let mode: Option<StudyMode> = a.mode.as_deref().map(str::parse).transpose()?;
+    let steady = mode == Some(StudyMode::SteadyState);
     let overrides = Overrides {
-        pruning: Some(executor.pruning(a.no_pruning.then_some(false))?),
+        mode,
+        pruning: Some(executor.pruning((a.no_pruning || steady).then_some(false))?),
         name: a.name,
         k: a.k,
         population: a.population,

@@ -89,4 +89,58 @@ impl Store {
             )
             .collect()
     }
+
+    /// Records child `child` of a steady-state study with its genome, when it is submitted;
+    /// a child already recorded must have the same genome (else an error).
+    pub fn record_submission(
+        &self,
+        study: i64,
+        child: u64,
+        genes_json: &str,
+    ) -> Result<(), StoreError> {
+        self.db
+            .conn
+            .execute(
+                &format!(
+                    "INSERT OR IGNORE INTO steady_submissions (study_id, child, genes_json, submitted_at)
+                     VALUES (?1, ?2, ?3, {NOW})"
+                ),
+                params![study, child as i64, genes_json],
+            )
+            .map_err(|e| self.db.err(e))?;
+        let stored: String = self
+            .db
+            .conn
+            .query_row(
+                "SELECT genes_json FROM steady_submissions WHERE study_id = ?1 AND child = ?2",
+                params![study, child as i64],
+                |r| r.get(0),
+            )
+            .map_err(|e| self.db.err(e))?;
+        if stored != genes_json {
+            return Err(StoreError::Invalid {
+                path: self.db.path.clone(),
+                what: format!("steady-state child {child} of study {study}"),
+                reason: format!("stored with genes {stored}, submitted again with {genes_json}"),
+            });
+        }
+        Ok(())
+    }
+
+    /// The submitted children of a steady-state study as (child, genes JSON), in child order.
+    pub fn submissions(&self, study: i64) -> Result<Vec<(u64, String)>, StoreError> {
+        let mut stmt = self
+            .db
+            .conn
+            .prepare(
+                "SELECT child, genes_json FROM steady_submissions WHERE study_id = ?1 ORDER BY child",
+            )
+            .map_err(|e| self.db.err(e))?;
+        stmt.query_map([study], |r| {
+            Ok((r.get::<_, i64>(0)? as u64, r.get::<_, String>(1)?))
+        })
+        .map_err(|e| self.db.err(e))?
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| self.db.err(e))
+    }
 }

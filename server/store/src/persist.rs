@@ -93,6 +93,12 @@ impl EvaluationRecords for Store {
     fn flight_log(&self, evaluation: i64) -> PersistResult<Option<(String, Vec<u8>)>> {
         Ok(Store::flight_log(self, evaluation)?)
     }
+    fn record_submission(&self, study: i64, child: u64, genes_json: &str) -> PersistResult<()> {
+        Ok(Store::record_submission(self, study, child, genes_json)?)
+    }
+    fn submissions(&self, study: i64) -> PersistResult<Vec<(u64, String)>> {
+        Ok(Store::submissions(self, study)?)
+    }
 }
 
 impl ExecutorRecords for Store {

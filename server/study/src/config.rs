@@ -56,6 +56,60 @@ pub fn base_model_of(robot: &Workbench) -> String {
 /// first closed population that has feasible members.
 pub const REFERENCE_SCALE: f64 = 1.1;
 
+/// How a study's NSGA-II proceeds.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum StudyMode {
+    /// Generation after generation (μ + λ), each one's evaluations finishing before the next
+    /// is bred: the paper's NSGA-II.
+    #[default]
+    #[serde(rename = "generational")]
+    Generational,
+    /// Asynchronous (μ + 1): after the initial population, a child is bred and submitted
+    /// whenever an evaluation slot frees, and each finished child is integrated at once
+    /// ([`crate::runner`]'s steady-state loop).
+    #[serde(rename = "steady-state")]
+    SteadyState,
+}
+
+impl StudyMode {
+    /// Every mode.
+    pub const ALL: [StudyMode; 2] = [StudyMode::Generational, StudyMode::SteadyState];
+
+    /// Its name (`generational`, `steady-state`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Generational => "generational",
+            Self::SteadyState => "steady-state",
+        }
+    }
+
+    fn is_default(&self) -> bool {
+        *self == Self::Generational
+    }
+}
+
+impl fmt::Display for StudyMode {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for StudyMode {
+    type Err = StudyError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| {
+                setting(
+                    "mode",
+                    s,
+                    "unknown mode (expected generational or steady-state)",
+                )
+            })
+    }
+}
+
 /// A preset of the paper's Table II.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Preset {
@@ -143,6 +197,9 @@ pub struct Overrides {
     pub flight_options: Option<FlightOptions>,
     /// Exact pruning of offspring that cannot survive ([`crate::pruning`]); on by default.
     pub pruning: Option<bool>,
+    /// Generational (default) or steady-state; steady-state turns pruning off unless it was
+    /// asked for (then the configuration is refused).
+    pub mode: Option<StudyMode>,
 }
 
 /// How the 9 genes map onto a candidate.
@@ -195,6 +252,10 @@ pub struct StudyConfig {
     /// without it, to the rows they already have.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub pruning: bool,
+    /// Generational or steady-state; absent (generational) from every study created before
+    /// the mode existed, and written only when steady-state, so those read back identical.
+    #[serde(default, skip_serializing_if = "StudyMode::is_default")]
+    pub mode: StudyMode,
 }
 
 fn setting(field: &'static str, value: impl ToString, reason: impl Into<String>) -> StudyError {
@@ -268,7 +329,10 @@ impl StudyConfig {
                 ..Nsga2Settings::default()
             },
             reference_scale: REFERENCE_SCALE,
-            pruning: overrides.pruning.unwrap_or(true),
+            mode: overrides.mode.unwrap_or_default(),
+            pruning: overrides
+                .pruning
+                .unwrap_or(overrides.mode != Some(StudyMode::SteadyState)),
         };
         config.validate()?;
         Ok(config)
@@ -313,6 +377,15 @@ impl StudyConfig {
                 "reference_scale",
                 self.reference_scale,
                 "must be finite and > 1",
+            ));
+        }
+        if self.mode == StudyMode::SteadyState && self.pruning {
+            // The pruning rule is fixed by the parents of a generation; in steady state the
+            // population changes while a child flies, so the exactness argument does not hold.
+            return Err(setting(
+                "pruning",
+                "true",
+                "a steady-state study flies every child in full (turn pruning off)",
             ));
         }
         self.nsga2.validate()?;

@@ -29,7 +29,7 @@ pub mod report;
 pub mod runner;
 pub mod summary;
 
-pub use config::{Overrides, Preset, StudyConfig};
+pub use config::{Overrides, Preset, StudyConfig, StudyMode};
 pub use designs::{DesignBasis, Representative};
 pub use error::StudyError;
 pub use evaluator::{Candidate, Evaluated, Evaluator, FlightEvaluator, FlightOutcome, Outcome};

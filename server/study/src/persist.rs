@@ -103,6 +103,19 @@ pub trait EvaluationRecords {
     fn put_flight_log(&self, evaluation: i64, format: &str, data: &[u8]) -> PersistResult<()>;
     /// The stored flight log of an evaluation as (format, data), if one was recorded.
     fn flight_log(&self, evaluation: i64) -> PersistResult<Option<(String, Vec<u8>)>>;
+    /// Records child `child` of a steady-state study with its genome when it is submitted
+    /// (the same child again with the same genome is accepted and changes nothing).
+    fn record_submission(&self, study: i64, child: u64, genes_json: &str) -> PersistResult<()> {
+        let _ = (study, child, genes_json);
+        Err(PersistError::new(std::io::Error::other(
+            "this study database cannot hold steady-state studies",
+        )))
+    }
+    /// The submitted children of a steady-state study as (child, genes JSON), in child order.
+    fn submissions(&self, study: i64) -> PersistResult<Vec<(u64, String)>> {
+        let _ = study;
+        Ok(Vec::new())
+    }
 }
 
 /// Where a study's evaluations run, and the Slurm array tasks of its generations.

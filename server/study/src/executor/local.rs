@@ -7,7 +7,7 @@ use std::sync::mpsc;
 
 use rayon::prelude::*;
 
-use super::{Executor, Sink, Work};
+use super::{Executor, Job, Sink, StreamSink, Work};
 use crate::error::StudyError;
 use crate::evaluator::{Evaluated, Evaluator};
 use crate::runner::STOP_POLL;
@@ -27,6 +27,97 @@ impl<'a, E: Evaluator> LocalExecutor<'a, E> {
 impl<E: Evaluator> Executor for LocalExecutor<'_, E> {
     fn prunes(&self) -> bool {
         true
+    }
+
+    /// The current rayon pool's threads.
+    fn slots(&self) -> usize {
+        rayon::current_num_threads().max(1)
+    }
+
+    /// `slots` worker threads take children from a queue; this thread hands them out,
+    /// delivers each result as it arrives and watches for a stop (then the running children
+    /// finish and are delivered).
+    fn evaluate_stream(
+        &mut self,
+        study: i64,
+        _population: usize,
+        sink: &mut dyn StreamSink,
+    ) -> Result<(), StudyError> {
+        let slots = self.slots();
+        let evaluator = self.evaluator;
+        let (job_tx, job_rx) = mpsc::channel::<Job>();
+        let job_rx = std::sync::Mutex::new(job_rx);
+        let (done_tx, done_rx) = mpsc::channel::<(u64, Result<(Evaluated, f64), String>)>();
+        std::thread::scope(|s| {
+            for _ in 0..slots {
+                let done_tx = done_tx.clone();
+                let job_rx = &job_rx;
+                s.spawn(move || {
+                    loop {
+                        let next = match job_rx.lock() {
+                            Ok(rx) => rx.recv(),
+                            Err(_) => return,
+                        };
+                        let Ok(job) = next else { return };
+                        let started = std::time::Instant::now();
+                        let outcome =
+                            catch_unwind(AssertUnwindSafe(|| evaluator.evaluate(&job.candidate)))
+                                .map(|o| (o, started.elapsed().as_secs_f64()))
+                                .map_err(|panic| {
+                                    panic
+                                        .downcast_ref::<String>()
+                                        .cloned()
+                                        .or_else(|| {
+                                            panic.downcast_ref::<&str>().map(|s| s.to_string())
+                                        })
+                                        .unwrap_or_else(|| "unknown panic".into())
+                                });
+                        if done_tx.send((job.key, outcome)).is_err() {
+                            return;
+                        }
+                    }
+                });
+            }
+            drop(done_tx);
+            let result = (|| -> Result<(), StudyError> {
+                let mut running = 0usize;
+                let mut stopping = false;
+                loop {
+                    if !stopping && sink.stop_requested()? {
+                        stopping = true;
+                    }
+                    if !stopping && running < slots {
+                        for job in sink.next_jobs(slots - running)? {
+                            running += 1;
+                            // The workers outlive this loop, so the queue is open.
+                            let _ = job_tx.send(job);
+                        }
+                    }
+                    if running == 0 {
+                        return Ok(());
+                    }
+                    match done_rx.recv_timeout(STOP_POLL) {
+                        Ok((key, Ok((outcome, wall_s)))) => {
+                            running -= 1;
+                            sink.deliver(key, outcome, wall_s)?;
+                        }
+                        Ok((_, Err(message))) => {
+                            return Err(StudyError::Panicked { study, message });
+                        }
+                        Err(mpsc::RecvTimeoutError::Timeout) => {}
+                        Err(mpsc::RecvTimeoutError::Disconnected) => {
+                            return Err(StudyError::Panicked {
+                                study,
+                                message: "every evaluation worker is gone".into(),
+                            });
+                        }
+                    }
+                }
+            })();
+            // Closing the queue ends the workers once their current child is done.
+            drop(job_tx);
+            result
+        })
     }
 
     fn evaluate(&mut self, work: &Work<'_>, sink: &mut dyn Sink) -> Result<(), StudyError> {

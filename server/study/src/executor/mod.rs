@@ -50,8 +50,107 @@ pub trait Sink: Send {
     fn store(&mut self) -> &mut dyn StudyStore;
 }
 
+/// One evaluation of a steady-state run: child `key` of the study, stored as (generation,
+/// index).
+#[derive(Debug, Clone)]
+pub struct Job {
+    pub key: u64,
+    pub generation: u64,
+    pub index: usize,
+    pub candidate: Candidate,
+}
+
+/// The runner's side of a steady-state run: hands out the next children, integrates each
+/// finished one at once.
+pub trait StreamSink: Send {
+    /// Up to `free` children to start now (fewer, or none, when the budget is spent).
+    fn next_jobs(&mut self, free: usize) -> Result<Vec<Job>, StudyError>;
+    /// Checks, stores and integrates the outcome of child `key` at once.
+    fn deliver(&mut self, key: u64, outcome: Evaluated, wall_s: f64) -> Result<(), StudyError>;
+    /// As [`Sink::stop_requested`].
+    fn stop_requested(&mut self) -> Result<bool, StudyError>;
+    /// As [`Sink::interrupted`].
+    fn interrupted(&self) -> bool;
+    /// The study database.
+    fn store(&mut self) -> &mut dyn StudyStore;
+}
+
+/// A [`Sink`] over one job of a [`StreamSink`], for executors without their own streaming.
+struct OneJob<'a> {
+    inner: &'a mut dyn StreamSink,
+    job: &'a Job,
+    delivered: bool,
+}
+
+impl Sink for OneJob<'_> {
+    fn deliver(&mut self, index: usize, outcome: Evaluated, wall_s: f64) -> Result<(), StudyError> {
+        if self.delivered || index != self.job.index {
+            return Ok(());
+        }
+        self.delivered = true;
+        self.inner.deliver(self.job.key, outcome, wall_s)
+    }
+    fn is_missing(&self, index: usize) -> bool {
+        !self.delivered && index == self.job.index
+    }
+    fn stop_requested(&mut self) -> Result<bool, StudyError> {
+        self.inner.stop_requested()
+    }
+    fn interrupted(&self) -> bool {
+        self.inner.interrupted()
+    }
+    fn store(&mut self) -> &mut dyn StudyStore {
+        self.inner.store()
+    }
+}
+
 /// Runs evaluations somewhere.
 pub trait Executor {
+    /// How many evaluations run at once in a steady-state run.
+    fn slots(&self) -> usize {
+        1
+    }
+
+    /// Runs a steady-state study: keeps up to [`Executor::slots`] children of `sink` in
+    /// flight and delivers each as it finishes, until the sink has no more or asks to stop
+    /// (the running ones are then delivered, or left to a resumed run).
+    ///
+    /// The default runs one child at a time through [`Executor::evaluate`] (one slot).
+    fn evaluate_stream(
+        &mut self,
+        study: i64,
+        population: usize,
+        sink: &mut dyn StreamSink,
+    ) -> Result<(), StudyError> {
+        loop {
+            if sink.stop_requested()? {
+                return Ok(());
+            }
+            let Some(job) = sink.next_jobs(1)?.into_iter().next() else {
+                return Ok(());
+            };
+            // A generation-sized slice with the child at its index (the others are never read).
+            let candidates = vec![job.candidate.clone(); population];
+            let missing = [job.index];
+            let work = Work {
+                study,
+                generation: job.generation,
+                missing: &missing,
+                candidates: &candidates,
+                prune: None,
+            };
+            let mut one = OneJob {
+                inner: &mut *sink,
+                job: &job,
+                delivered: false,
+            };
+            self.evaluate(&work, &mut one)?;
+            if !one.delivered {
+                return Ok(());
+            }
+        }
+    }
+
     /// Evaluates `work.missing`, delivering each outcome to `sink` as soon as it is known.
     /// Returns when all are delivered, or earlier (some undelivered) when the sink asks to stop.
     fn evaluate(&mut self, work: &Work<'_>, sink: &mut dyn Sink) -> Result<(), StudyError>;

@@ -94,7 +94,7 @@ impl Sink for Collector<'_> {
 
 /// Checks an outcome and stores it as the evaluation (generation, index) of a study.
 #[allow(clippy::too_many_arguments)]
-fn store_outcome(
+pub(super) fn store_outcome(
     store: &mut dyn StudyStore,
     study: i64,
     generation: u64,

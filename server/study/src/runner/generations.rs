@@ -8,7 +8,7 @@ use jc_optimize::nsga2::{Individual, Nsga2};
 use jc_optimize::pareto::non_dominated;
 
 use super::{Event, RunOutcome};
-use crate::config::StudyConfig;
+use crate::config::{StudyConfig, StudyMode};
 use crate::designs::Representative;
 use crate::error::StudyError;
 use crate::executor::Executor;
@@ -39,6 +39,9 @@ pub(super) struct Member {
 
 impl Run<'_> {
     pub(super) fn run(&mut self) -> Result<RunOutcome, StudyError> {
+        if self.config.mode == StudyMode::SteadyState {
+            return self.run_steady();
+        }
         let total = self.config.total_evaluations();
         self.done = self.store.progress(self.study)?.evaluations;
         (self.observer)(&Event::Started {
@@ -91,7 +94,7 @@ impl Run<'_> {
     }
 
     /// Elitist survival, keeping track of which row each survivor came from.
-    fn survive(
+    pub(super) fn survive(
         &self,
         parents: Vec<Member>,
         offspring: Vec<Member>,
@@ -124,17 +127,42 @@ impl Run<'_> {
 
     /// Records a closed generation (fixing the reference point first if needed); returns
     /// whether a stop was requested meanwhile.
-    fn close_generation(
+    pub(super) fn close_generation(
         &mut self,
         generation: u64,
         population: &[Member],
     ) -> Result<bool, StudyError> {
+        close_population(
+            &mut *self.store,
+            &mut *self.observer,
+            self.interrupt,
+            self.study,
+            self.config,
+            generation,
+            population,
+        )
+    }
+}
+
+/// Records closed generation (or steady-state generation-equivalent) `generation` of `study`
+/// with `population`, fixing the reference point first if needed; returns whether a stop was
+/// requested meanwhile.
+pub(super) fn close_population(
+    store: &mut dyn StudyStore,
+    observer: &mut (dyn FnMut(&Event) + Send),
+    interrupt: &AtomicBool,
+    study: i64,
+    config: &StudyConfig,
+    generation: u64,
+    population: &[Member],
+) -> Result<bool, StudyError> {
+    {
         let feasible: Vec<Vec<f64>> = population
             .iter()
             .filter(|m| m.individual.evaluation.is_feasible())
             .map(|m| m.individual.evaluation.objectives.clone())
             .collect();
-        let mut reference = self.store.study(self.study)?.reference_point;
+        let mut reference = store.study(study)?.reference_point;
         if reference.is_none() && !feasible.is_empty() {
             let worst = |k: usize| {
                 feasible
@@ -143,10 +171,10 @@ impl Run<'_> {
                     .fold(f64::NEG_INFINITY, f64::max)
             };
             let proposal = [
-                worst(0) * self.config.reference_scale,
-                worst(1) * self.config.reference_scale,
+                worst(0) * config.reference_scale,
+                worst(1) * config.reference_scale,
             ];
-            reference = Some(self.store.fix_reference_point(self.study, proposal)?);
+            reference = Some(store.fix_reference_point(study, proposal)?);
         }
         let front = non_dominated(&feasible);
         let hypervolume = match reference {
@@ -167,22 +195,32 @@ impl Run<'_> {
             })
             .collect::<Result<_, StudyError>>()?;
         let record = NewGeneration {
-            study_id: self.study,
+            study_id: study,
             generation,
             population: members,
-            rng: serde_json::json!({
-                "generator": "ChaCha8",
-                "seed": self.config.nsga2.seed,
-                "next_offspring_stream": generation + 1,
-            }),
+            rng: match config.mode {
+                StudyMode::Generational => serde_json::json!({
+                    "generator": "ChaCha8",
+                    "seed": config.nsga2.seed,
+                    "next_offspring_stream": generation + 1,
+                }),
+                // Child k draws from stream base + k; the population after generation-equivalent
+                // g is the one of g·μ integrations.
+                StudyMode::SteadyState => serde_json::json!({
+                    "generator": "ChaCha8",
+                    "seed": config.nsga2.seed,
+                    "mode": "steady-state",
+                    "child_stream_base": jc_optimize::steady::STEADY_STREAM_BASE,
+                    "integrated": generation * config.nsga2.population_size as u64,
+                }),
+            },
             hypervolume,
             front_size: front.len(),
         };
-        if !self.store.close_generation(&record)? {
+        if !store.close_generation(&record)? {
             // Already closed by an earlier run: it must be what this run recomputed.
-            let stored = self
-                .store
-                .generations(self.study)?
+            let stored = store
+                .generations(study)?
                 .into_iter()
                 .find(|g| g.generation == generation);
             let ids =
@@ -192,19 +230,19 @@ impl Run<'_> {
                     || stored.hypervolume.to_bits() != hypervolume.to_bits())
             {
                 return Err(StudyError::Inconsistent {
-                    study: self.study,
+                    study,
                     reason: format!(
                         "generation {generation} as stored differs from its recomputation (was the study created by another version?)"
                     ),
                 });
             }
         }
-        (self.observer)(&Event::GenerationClosed {
+        observer(&Event::GenerationClosed {
             generation,
-            generations: self.config.nsga2.generations,
+            generations: config.nsga2.generations,
             hypervolume,
             front_size: front.len(),
         });
-        self.stop_requested()
+        Ok(interrupt.load(Ordering::SeqCst) || store.stop_requested(study)?)
     }
 }

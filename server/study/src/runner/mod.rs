@@ -19,6 +19,7 @@ pub mod events;
 mod generations;
 mod resume;
 pub mod setup;
+mod steady;
 
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;

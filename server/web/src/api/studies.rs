@@ -9,7 +9,7 @@ use axum::response::{IntoResponse, Response};
 use jc_flight::qp::QpBackend;
 use jc_flight::trajectory::BUILTIN_TRACKS;
 use jc_store::{Store, StoreOptions, StudyRow, StudyState};
-use jc_study::{Overrides, Preset, StudyConfig, create_study, summary};
+use jc_study::{Overrides, Preset, StudyConfig, StudyMode, create_study, summary};
 use serde::Serialize;
 use serde_json::{Map, Value};
 
@@ -31,8 +31,9 @@ pub const MAX_GENERATIONS: usize = 1_000;
 pub const MAX_NAME_CHARS: usize = 200;
 
 /// The keys `POST /api/studies` accepts.
-pub const CREATE_KEYS: [&str; 15] = [
+pub const CREATE_KEYS: [&str; 16] = [
     "preset",
+    "mode",
     "robot",
     "k",
     "population",
@@ -293,7 +294,28 @@ pub fn parse_create(body: &Map<String, Value>) -> Result<(Preset, Overrides), Ap
             ));
         }
     };
+    let mode = match get("mode") {
+        None => None,
+        Some(Value::String(m)) => Some(m.parse::<StudyMode>().map_err(|_| {
+            ApiError::invalid(
+                "mode",
+                format!("mode = '{m}': unknown mode (expected generational or steady-state)"),
+            )
+        })?),
+        Some(v) => {
+            return Err(ApiError::invalid(
+                "mode",
+                format!("mode must be a string, not {v}"),
+            ));
+        }
+    };
+    // A steady-state study flies every child in full unless pruning was asked for (refused).
+    let pruning = match (pruning, mode) {
+        (None, Some(StudyMode::SteadyState)) => Some(false),
+        (p, _) => p,
+    };
     let overrides = Overrides {
+        mode,
         pruning,
         name,
         k: count("k", MAX_DESIGN_COUNT)?,
