@@ -23,23 +23,23 @@ pub(super) struct Chunk {
 }
 
 /// The batch file of a chunk (`chunk` a number, or the shell's [`ARRAY_TASK_ID`]).
-fn batch_path(dir: &str, chunk: impl std::fmt::Display) -> String {
+pub(super) fn batch_path(dir: &str, chunk: impl std::fmt::Display) -> String {
     format!("{dir}/chunk-{chunk}.json")
 }
 
 /// The results file the worker writes for a chunk.
-fn results_path(dir: &str, chunk: impl std::fmt::Display) -> String {
+pub(super) fn results_path(dir: &str, chunk: impl std::fmt::Display) -> String {
     format!("{dir}/chunk-{chunk}.out.json")
 }
 
 /// [`results_path`] of a numbered chunk in `dir`.
-fn results_file(dir: &Path, chunk: u32) -> PathBuf {
+pub(super) fn results_file(dir: &Path, chunk: u32) -> PathBuf {
     PathBuf::from(results_path(&dir.display().to_string(), chunk))
 }
 
 /// The name of the job arrays of a generation; checked when following a job, since a
 /// controller started afresh numbers its jobs from 1 again.
-fn job_name(study: i64, generation: u64) -> String {
+pub(super) fn job_name(study: i64, generation: u64) -> String {
     format!("jc-study{study}-gen{generation}")
 }
 

@@ -18,6 +18,7 @@ mod chunks;
 pub mod sbatch;
 pub mod scheduler;
 mod settings;
+mod stream;
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -72,6 +73,8 @@ pub struct SlurmExecutor {
     scheduler: Box<dyn Scheduler>,
     polling: Polling,
     log: Box<dyn FnMut(&str) + Send>,
+    /// Steady-state tasks in flight.
+    slots: usize,
 }
 
 impl SlurmExecutor {
@@ -141,7 +144,12 @@ impl SlurmExecutor {
             }
             _ => None,
         };
+        let mut scheduler = scheduler;
+        let slots = scheduler
+            .cpus(settings.partition.as_deref())
+            .map_or(1, |cpus| (cpus / settings.cpus_per_task).max(1));
         Ok(Self {
+            slots,
             settings,
             batch,
             worker,
@@ -174,6 +182,20 @@ impl SlurmExecutor {
 }
 
 impl Executor for SlurmExecutor {
+    /// The partition's CPUs over the CPUs per task (1 when Slurm cannot say).
+    fn slots(&self) -> usize {
+        self.slots
+    }
+
+    fn evaluate_stream(
+        &mut self,
+        study: i64,
+        _population: usize,
+        sink: &mut dyn super::StreamSink,
+    ) -> Result<(), StudyError> {
+        self.stream(study, sink)
+    }
+
     fn evaluate(&mut self, work: &Work<'_>, sink: &mut dyn Sink) -> Result<(), StudyError> {
         let study = work.study;
         let generation = work.generation;

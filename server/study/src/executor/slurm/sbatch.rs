@@ -140,6 +140,24 @@ impl Scheduler for Sbatch {
         let args: Vec<String> = tasks.iter().map(TaskId::to_string).collect();
         run("scancel", &args).map(|_| ())
     }
+
+    /// `sinfo -h -o %C` gives allocated/idle/other/total CPUs per partition line; the totals
+    /// are summed.
+    fn cpus(&mut self, partition: Option<&str>) -> Option<usize> {
+        let mut args = vec!["-h".to_string(), "-o".into(), "%C".into()];
+        if let Some(p) = partition {
+            args.push(format!("--partition={p}"));
+        }
+        let out = Command::new("sinfo").args(&args).output().ok()?;
+        if !out.status.success() {
+            return None;
+        }
+        let total: usize = String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .filter_map(|l| l.trim().rsplit('/').next()?.parse::<usize>().ok())
+            .sum();
+        (total > 0).then_some(total)
+    }
 }
 
 #[cfg(test)]

@@ -153,6 +153,12 @@ pub trait Scheduler: Send {
     fn query(&mut self, jobs: &BTreeSet<String>) -> Result<Option<QueueStates>, String>;
     /// Cancels these tasks.
     fn cancel(&mut self, tasks: &[TaskId]) -> Result<(), String>;
+    /// CPUs of `partition` (the default one when `None`), the steady-state runner's budget of
+    /// tasks in flight; `None` when the scheduler cannot say.
+    fn cpus(&mut self, partition: Option<&str>) -> Option<usize> {
+        let _ = partition;
+        None
+    }
 }
 
 #[cfg(test)]
