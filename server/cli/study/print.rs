@@ -90,6 +90,12 @@ pub(super) fn print_summary(s: &StudyDetail) {
         c.search.log10_weight_bounds[0],
         c.search.log10_weight_bounds[1]
     );
+    if c.mode == jc_study::StudyMode::SteadyState {
+        println!(
+            "mode         steady-state (μ + 1; generations are generation-equivalents of {} integrations)",
+            c.nsga2.population_size
+        );
+    }
     println!(
         "progress     {}/{} evaluations, {}/{} generations closed",
         st.evaluations_done,

@@ -59,6 +59,10 @@ struct ClusterState {
     submissions: Vec<(String, Vec<u32>)>,
     cancelled: Vec<String>,
     queries: usize,
+    /// What `cpus` answers (the steady-state slots).
+    cpus: Option<usize>,
+    /// Most tasks pending or running at once.
+    max_active: usize,
 }
 
 /// The fake cluster; clones share it, so the test keeps a handle while the executor owns one.
@@ -143,6 +147,14 @@ impl Scheduler for FakeCluster {
                     .unwrap_or(Act::Complete),
             })
             .collect();
+        let active = c
+            .jobs
+            .values()
+            .flat_map(|(_, _, ts)| ts.iter())
+            .filter(|t| matches!(t.state, JobState::Pending | JobState::Running))
+            .count()
+            + job.tasks.len();
+        c.max_active = c.max_active.max(active);
         c.jobs.insert(
             id.clone(),
             (job.name.to_string(), job.dir.to_path_buf(), tasks),
@@ -185,6 +197,10 @@ impl Scheduler for FakeCluster {
             }
         }
         Ok(Some(out))
+    }
+
+    fn cpus(&mut self, _partition: Option<&str>) -> Option<usize> {
+        self.0.lock().unwrap().cpus
     }
 
     fn cancel(&mut self, tasks: &[TaskId]) -> Result<(), String> {
@@ -525,4 +541,86 @@ fn an_interrupted_run_leaves_its_tasks_running_and_the_next_run_re_attaches() {
             (2, SlurmTaskState::Ingested, 1, 0),
         ]
     );
+}
+
+#[test]
+fn a_steady_state_study_keeps_its_slots_busy_and_submits_a_failed_child_again() {
+    use jc_store::RunnerLock;
+    use jc_study::StudyMode;
+    use jc_study::runner::{RunOutcome, run_study_with};
+    use std::sync::atomic::AtomicBool;
+
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("steady.db");
+    let (mu, generations) = (6usize, 2usize);
+    let config = StudyConfig::from_preset(
+        Preset::Paper50,
+        &Overrides {
+            k: Some(3),
+            design_count: Some(50),
+            population: Some(mu),
+            generations: Some(generations),
+            track: Some("short".into()),
+            mode: Some(StudyMode::SteadyState),
+            ..Overrides::default()
+        },
+    )
+    .unwrap();
+    let mut store = Store::open(&db).unwrap();
+    let study = create_study(&mut store, &config, &jc_design::Workbench::builtin()).unwrap();
+    let cluster = FakeCluster::default();
+    cluster.0.lock().unwrap().cpus = Some(3);
+    // Generation 0 runs as chunks 0-2 (chunk 2); array index 5 is only ever a child's: its
+    // first submission fails.
+    cluster.script(5, &[Act::Fail]);
+    let settings = SlurmSettings {
+        chunk: 2,
+        retries: 2,
+        workdir: Some(dir.path().join("work")),
+        worker: Some(PathBuf::from("/bin/sh")),
+        ..SlurmSettings::default()
+    };
+    let mut ex = SlurmExecutor::with_scheduler(
+        &store.study(study).unwrap(),
+        &config,
+        settings,
+        &db,
+        Box::new(cluster.clone()),
+    )
+    .unwrap();
+    ex.set_polling(Polling {
+        file: Duration::from_millis(1),
+        queue: Duration::ZERO,
+        file_grace: Duration::ZERO,
+        patience: Duration::from_secs(5),
+    });
+    assert_eq!(ex.slots(), 3);
+    let lock = RunnerLock::acquire(&db).unwrap();
+    let interrupt = AtomicBool::new(false);
+    let outcome =
+        run_study_with(&mut store, &lock, study, &mut ex, &interrupt, &mut |_| {}).unwrap();
+    assert_eq!(outcome, RunOutcome::Finished);
+    let rows = store.evaluations(study).unwrap();
+    assert_eq!(rows.len(), mu * (generations + 1));
+    let mut slots: Vec<(u64, usize)> = rows.iter().map(|r| (r.generation, r.index)).collect();
+    slots.sort();
+    let expected: Vec<(u64, usize)> = (0..mu * (generations + 1))
+        .map(|b| ((b / mu) as u64, b % mu))
+        .collect();
+    assert_eq!(slots, expected);
+    assert!(rows.iter().all(|r| r.feasible));
+    assert_eq!(store.generations(study).unwrap().len(), generations + 1);
+    let c = cluster.0.lock().unwrap();
+    // Generation 0: one array of 3 tasks; then one single-task array per child, plus the
+    // failed child's second submission.
+    assert_eq!(c.submissions[0].1, vec![0, 1, 2]);
+    let children = &c.submissions[1..];
+    assert_eq!(children.len(), mu * generations + 1);
+    assert!(children.iter().all(|(_, tasks)| tasks.len() == 1));
+    assert_eq!(
+        children.iter().filter(|(_, t)| t[0] == 5).count(),
+        generations + 1
+    );
+    // Three children in flight at once, never more.
+    assert_eq!(c.max_active, 3);
 }

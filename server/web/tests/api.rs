@@ -261,6 +261,22 @@ async fn creating_a_study_checks_every_key() {
             Some("pruning"),
         ),
         (
+            json!({"preset": "paper-50", "mode": "steady"}),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            Some("mode"),
+        ),
+        (
+            json!({"preset": "paper-50", "mode": 1}),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            Some("mode"),
+        ),
+        (
+            json!({"preset": "paper-50", "k": 3, "design_count": 50, "track": "short",
+                   "mode": "steady-state", "pruning": true}),
+            StatusCode::UNPROCESSABLE_ENTITY,
+            Some("pruning"),
+        ),
+        (
             json!({"preset": "paper-50", "populaton": 4}),
             StatusCode::BAD_REQUEST,
             Some("populaton"),
@@ -1027,4 +1043,26 @@ async fn max_running_bounds_the_studies_running_at_once() {
     );
     assert!(queued.is_empty());
     s.state.manager.shutdown();
+}
+
+#[tokio::test(flavor = "multi_thread")]
+async fn a_steady_state_study_runs_and_shows_its_generation_equivalents() {
+    let s = server();
+    let app = &s.app;
+    let mut body = small_study(1);
+    body["mode"] = json!("steady-state");
+    let id = create(app, &body).await;
+    let done = wait_for(app, id, Duration::from_secs(300), |s| {
+        state_is(s, "finished")
+    })
+    .await;
+    assert_eq!(done["config"]["mode"], "steady-state");
+    assert_eq!(done["evaluations_done"], 8);
+    // The initial population and one generation-equivalent (4 integrations), each with its
+    // population of 4 and a hypervolume.
+    let generations = done["generations"].as_array().unwrap();
+    assert_eq!(generations.len(), 2, "{done}");
+    for g in generations {
+        assert!(g["hypervolume"].as_f64().unwrap() >= 0.0, "{g}");
+    }
 }
