@@ -123,7 +123,7 @@ fn a_version_1_database_is_migrated_and_deleting_a_study_removes_its_records() {
     }
     let mut store = Store::open(&path).unwrap();
     assert_eq!(store.schema_version().unwrap(), SCHEMA_VERSION);
-    assert_eq!(SCHEMA_VERSION, 4);
+    assert_eq!(SCHEMA_VERSION, 5);
     let id = study(&mut store, "b");
     store
         .set_executor(
@@ -135,6 +135,20 @@ fn a_version_1_database_is_migrated_and_deleting_a_study_removes_its_records() {
         )
         .unwrap();
     store.define_slurm_tasks(id, 0, &[(0, vec![0])]).unwrap();
+    // Steady-state submissions (version 5): recorded once, read back in child order; the same
+    // child again is accepted only with the same genes.
+    store.record_submission(id, 1, "[1]").unwrap();
+    store.record_submission(id, 0, "[0]").unwrap();
+    store.record_submission(id, 1, "[1]").unwrap();
+    let err = store
+        .record_submission(id, 1, "[2]")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("child 1"), "{err}");
+    assert_eq!(
+        store.submissions(id).unwrap(),
+        vec![(0, "[0]".to_string()), (1, "[1]".to_string())]
+    );
     drop(store);
     let conn = Connection::open(&path).unwrap();
     conn.pragma_update(None, "foreign_keys", "ON").unwrap();
@@ -142,7 +156,8 @@ fn a_version_1_database_is_migrated_and_deleting_a_study_removes_its_records() {
         .unwrap();
     let left: i64 = conn
         .query_row(
-            "SELECT (SELECT count(*) FROM slurm_tasks) + (SELECT count(*) FROM study_executors)",
+            "SELECT (SELECT count(*) FROM slurm_tasks) + (SELECT count(*) FROM study_executors)
+                  + (SELECT count(*) FROM steady_submissions)",
             [],
             |r| r.get(0),
         )
