@@ -35,7 +35,7 @@ pub mod stats;
 pub mod summary;
 pub mod survey;
 
-pub use config::{Overrides, Preset, StudyConfig};
+pub use config::{Overrides, Preset, StudyConfig, StudyMode};
 pub use designs::{DesignBasis, Representative};
 pub use error::StudyError;
 pub use evaluator::{Candidate, Evaluated, Evaluator, FlightEvaluator, FlightOutcome, Outcome};

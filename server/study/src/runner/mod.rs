@@ -20,6 +20,7 @@ mod generations;
 mod resume;
 pub mod setup;
 mod survey;
+mod steady;
 
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
