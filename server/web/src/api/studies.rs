@@ -31,7 +31,7 @@ pub const MAX_GENERATIONS: usize = 1_000;
 pub const MAX_NAME_CHARS: usize = 200;
 
 /// The keys `POST /api/studies` accepts.
-pub const CREATE_KEYS: [&str; 16] = [
+pub const CREATE_KEYS: [&str; 17] = [
     "preset",
     "mode",
     "robot",
