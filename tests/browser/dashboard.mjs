@@ -336,6 +336,23 @@ async function run() {
     const urdfStats = await pixelStats(page, withMeshes, withoutMeshes);
     check('the CAD meshes cover part of the canvas', meshesHidden && urdfStats.changed > 0.005 * urdfStats.pixels,
       `${urdfStats.changed} of ${urdfStats.pixels} pixels change when the meshes are hidden (study ${urdfId})`);
+    // 8. A steady-state study (created over the API as the page's own script would; the form
+    //    has no mode field): its page shows the hypervolume of each generation-equivalent.
+    const steadyId = await page.evaluate(async () => {
+      const r = await fetch('/api/studies', {
+        method: 'POST', credentials: 'same-origin', headers: { 'Content-Type': 'application/json' },
+        body: JSON.stringify({ preset: 'paper-50', k: 3, population: 4, generations: 1, design_count: 50,
+          track: 'short', mode: 'steady-state' }),
+      });
+      return (await r.json()).id;
+    });
+    await page.goto(`${url}/studies/${steadyId}`);
+    await page.waitForFunction(() => document.getElementById('state-badge').textContent === 'finished', null, { timeout: 240000 });
+    await page.waitForTimeout(800);
+    const hvX = await page.evaluate(() => document.getElementById('hv-plot')?.data?.[0]?.x ?? []);
+    check('a steady-state study page plots a hypervolume per generation-equivalent',
+      JSON.stringify(hvX) === JSON.stringify([4, 8]), `x = ${JSON.stringify(hvX)} (study ${steadyId})`);
+    await page.screenshot({ path: join(ARTIFACTS, '8-steady-state-study.png'), fullPage: true });
     check('no script errors on the pages', errors.length === 0, errors.join(' | '));
   } finally {
     await context?.close().catch(() => {});
