@@ -290,6 +290,19 @@ async function run() {
     await page.screenshot({ path: join(ARTIFACTS, '6-list.png'), fullPage: true });
     const listed = await page.textContent(`#studies tr[data-id="${studyId}"] .badge`);
     check('the list shows the first study finished', listed === 'finished', listed);
+    // The compare view: tick both studies in the list, open it, one hypervolume curve each.
+    await page.check(`#studies tr[data-id="${studyId}"] input[data-compare]`);
+    await page.check(`#studies tr[data-id="${longId}"] input[data-compare]`);
+    await Promise.all([page.waitForURL(/\/compare\?ids=/), page.click('#compare-selected')]);
+    await page.waitForFunction(() => document.getElementById('compare-plot')?.data?.length > 0, null, { timeout: 30000 });
+    const curves = await page.evaluate(() => document.getElementById('compare-plot').data.map((t) => t.x.length));
+    check('the compare view draws one hypervolume curve per study', curves.length === 2 && curves[0] === 2,
+      `${page.url()} ${JSON.stringify(curves)}`);
+    const compareRows = await page.$$eval('#compare-studies tbody tr', (rows) => rows.length);
+    check('the compare view lists both studies', compareRows === 2, `${compareRows} rows`);
+    await page.screenshot({ path: join(ARTIFACTS, '6-compare.png'), fullPage: true });
+    await page.goto(`${url}/`);
+    await page.waitForSelector(`#studies tr[data-id="${longId}"]`);
     await page.click(`#studies tr[data-id="${longId}"] button[data-action="delete"]`);
     await page.waitForSelector(`#studies tr[data-id="${longId}"]`, { state: 'detached' });
     const gone = await fetch(`${url}/api/studies/${longId}`);

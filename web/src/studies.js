@@ -14,6 +14,16 @@ const formError = document.getElementById('form-error');
 let lastJson = '';
 /** Ids with an action in flight, so a refresh does not re-enable their buttons early. */
 const busy = new Set();
+/** Ids ticked for the compare view (kept across refreshes). */
+const picked = new Set();
+const compareLink = document.getElementById('compare-selected');
+
+function updateCompareLink() {
+  const ids = [...picked].sort((a, b) => a - b);
+  compareLink.href = `/compare?ids=${ids.join(',')}`;
+  compareLink.classList.toggle('disabled', ids.length === 0);
+  compareLink.textContent = ids.length === 0 ? 'Compare selected' : `Compare ${ids.length} selected`;
+}
 
 /** "generation g of G · n/N evaluations · ETA" of one study. */
 function progressCell(s) {
@@ -38,6 +48,7 @@ function actionsCell(s) {
     <a class="button small" href="/api/studies/${s.id}/export?format=csv" download>CSV</a>
     <a class="button small" href="/api/studies/${s.id}/export?format=json" download>JSON</a>
     <button class="small danger" data-action="delete" data-id="${s.id}"${dis}>Delete</button>
+    <label class="small compare-pick" title="compare against one reference point"><input type="checkbox" data-compare="${s.id}"${picked.has(s.id) ? ' checked' : ''}> compare</label>
   </div>`;
 }
 
@@ -104,6 +115,15 @@ async function act(action, id) {
     await refresh();
   }
 }
+
+tbody.addEventListener('change', (ev) => {
+  const box = ev.target.closest('input[data-compare]');
+  if (!box) return;
+  const id = Number(box.dataset.compare);
+  if (box.checked) picked.add(id); else picked.delete(id);
+  updateCompareLink();
+});
+updateCompareLink();
 
 tbody.addEventListener('click', (ev) => {
   const button = ev.target.closest('button[data-action]');

@@ -43,6 +43,7 @@ pub fn router() -> axum::Router<Arc<AppState>> {
     axum::Router::new()
         .route("/", get(studies_page))
         .route("/studies/{id}", get(study_page))
+        .route("/compare", get(compare_page))
         .route("/static/{*path}", get(static_file))
 }
 
@@ -65,6 +66,19 @@ struct StudyPage {
     robot: String,
     /// JSON read by `study.js`.
     page_json: String,
+}
+
+/// Several studies against one reference point (`compare.js` reads `?ids=` and the API).
+#[derive(Template, WebTemplate)]
+#[template(path = "compare.html")]
+struct ComparePage {
+    page_json: String,
+}
+
+async fn compare_page() -> ComparePage {
+    ComparePage {
+        page_json: "{}".into(),
+    }
 }
 
 /// A page for a missing study or a server-side failure.

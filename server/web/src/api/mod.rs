@@ -1,6 +1,7 @@
 //! The JSON routes under `/api`, one file per resource, and the request parsing they share
 //! (every rejection is an [`ApiError`], never axum's plain-text ones).
 
+pub mod compare;
 pub mod designs;
 pub mod evaluations;
 pub mod executors;
@@ -25,6 +26,7 @@ pub fn router() -> axum::Router<Arc<AppState>> {
     axum::Router::new()
         .route("/api/studies", get(studies::list).post(studies::create))
         .route("/api/executors", get(executors::list))
+        .route("/api/compare", get(compare::compare))
         .route("/api/robots", get(robots))
         .route("/api/flight-options", get(flight_options::list))
         .route(
