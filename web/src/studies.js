@@ -132,7 +132,7 @@ tbody.addEventListener('click', (ev) => {
 
 // ---- new-study form -------------------------------------------------------------------------
 
-const NUMBER_FIELDS = ['k', 'population', 'generations', 'design_count', 'seed', 'mpc_period_ms'];
+const NUMBER_FIELDS = ['k', 'population', 'generations', 'design_count', 'seed', 'design_seed', 'mpc_period_ms'];
 const presetSelect = form.elements.preset;
 const trackSelect = form.elements.track;
 
@@ -147,6 +147,7 @@ function showPresetDefaults() {
   form.elements.generations.placeholder = p.generations;
   form.elements.design_count.placeholder = page.defaults.design_count;
   form.elements.seed.placeholder = page.defaults.seed;
+  form.elements.design_seed.placeholder = 'the seed';
   form.elements.mpc_period_ms.placeholder = page.defaults.mpc_period_ms;
   form.elements.name.placeholder = `${p.name} seed … on ${trackSelect.value}`;
 }
