@@ -132,6 +132,11 @@ fn the_design_seed_seeds_doe_and_clustering_only() {
 
 /// (status, body) of one GET to the server at `url`.
 fn http_get(url: &str, path: &str) -> (u16, String) {
+    http(url, "GET", path, None)
+}
+
+/// (status, body) of one request (a JSON body if given) to the server at `url`.
+fn http(url: &str, method: &str, path: &str, body: Option<&Value>) -> (u16, String) {
     let authority = url
         .strip_prefix("http://")
         .unwrap()
@@ -140,9 +145,11 @@ fn http_get(url: &str, path: &str) -> (u16, String) {
         .unwrap();
     let port: u16 = authority.rsplit(':').next().unwrap().parse().unwrap();
     let mut stream = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    let body = body.map(|b| b.to_string()).unwrap_or_default();
     write!(
         stream,
-        "GET {path} HTTP/1.1\r\nHost: {authority}\r\nConnection: close\r\n\r\n"
+        "{method} {path} HTTP/1.1\r\nHost: {authority}\r\nConnection: close\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+        body.len()
     )
     .unwrap();
     let mut reply = String::new();
@@ -361,6 +368,28 @@ fn a_campaign_runs_and_compares_against_one_reference_point() {
     let (got, body) = http_get(&url, &format!("/compare?ids={}", id_args.join(",")));
     assert_eq!(got, 200);
     assert!(body.contains("compare.js"), "{body}");
+    // The API's study creation takes the design seed too.
+    let mut new_study = json!({"preset": "paper-50", "k": 3, "population": 4, "generations": 1,
+        "design_count": 50, "track": "short", "seed": 9, "design_seed": -1});
+    let (got, body) = http(&url, "POST", "/api/studies", Some(&new_study));
+    assert_eq!(got, 422, "{body}");
+    assert_eq!(
+        serde_json::from_str::<Value>(&body).unwrap()["field"],
+        "design_seed"
+    );
+    new_study["design_seed"] = json!(7);
+    let (got, body) = http(&url, "POST", "/api/studies", Some(&new_study));
+    assert_eq!(got, 201, "{body}");
+    let id = serde_json::from_str::<Value>(&body).unwrap()["id"]
+        .as_i64()
+        .unwrap();
+    let (_, body) = http_get(&url, &format!("/api/studies/{id}"));
+    let created: Value = serde_json::from_str(&body).unwrap();
+    assert_eq!(created["design_set_hash"], details[0]["design_set_hash"]);
+    assert_eq!(created["clustering_hash"], details[0]["clustering_hash"]);
+    assert_eq!(created["seed"], 9);
+    assert_eq!(created["config"]["nsga2"]["seed"], 9);
+    assert_eq!(created["name"], "paper-50 seed 9 design seed 7 on short");
     let _ = child.kill();
     let _ = child.wait();
     drop(stdout);
