@@ -14,6 +14,16 @@ const formError = document.getElementById('form-error');
 let lastJson = '';
 /** Ids with an action in flight, so a refresh does not re-enable their buttons early. */
 const busy = new Set();
+/** Ids ticked for the compare view (kept across refreshes). */
+const picked = new Set();
+const compareLink = document.getElementById('compare-selected');
+
+function updateCompareLink() {
+  const ids = [...picked].sort((a, b) => a - b);
+  compareLink.href = `/compare?ids=${ids.join(',')}`;
+  compareLink.classList.toggle('disabled', ids.length === 0);
+  compareLink.textContent = ids.length === 0 ? 'Compare selected' : `Compare ${ids.length} selected`;
+}
 
 /** "generation g of G · n/N evaluations · ETA" of one study. */
 function progressCell(s) {
@@ -38,6 +48,7 @@ function actionsCell(s) {
     <a class="button small" href="/api/studies/${s.id}/export?format=csv" download>CSV</a>
     <a class="button small" href="/api/studies/${s.id}/export?format=json" download>JSON</a>
     <button class="small danger" data-action="delete" data-id="${s.id}"${dis}>Delete</button>
+    <label class="small compare-pick" title="compare against one reference point"><input type="checkbox" data-compare="${s.id}"${picked.has(s.id) ? ' checked' : ''}> compare</label>
   </div>`;
 }
 
@@ -105,6 +116,15 @@ async function act(action, id) {
   }
 }
 
+tbody.addEventListener('change', (ev) => {
+  const box = ev.target.closest('input[data-compare]');
+  if (!box) return;
+  const id = Number(box.dataset.compare);
+  if (box.checked) picked.add(id); else picked.delete(id);
+  updateCompareLink();
+});
+updateCompareLink();
+
 tbody.addEventListener('click', (ev) => {
   const button = ev.target.closest('button[data-action]');
   if (button) act(button.dataset.action, Number(button.dataset.id));
@@ -112,7 +132,7 @@ tbody.addEventListener('click', (ev) => {
 
 // ---- new-study form -------------------------------------------------------------------------
 
-const NUMBER_FIELDS = ['k', 'population', 'generations', 'design_count', 'seed', 'mpc_period_ms'];
+const NUMBER_FIELDS = ['k', 'population', 'generations', 'design_count', 'seed', 'design_seed', 'mpc_period_ms'];
 const presetSelect = form.elements.preset;
 const trackSelect = form.elements.track;
 
@@ -127,6 +147,7 @@ function showPresetDefaults() {
   form.elements.generations.placeholder = p.generations;
   form.elements.design_count.placeholder = page.defaults.design_count;
   form.elements.seed.placeholder = page.defaults.seed;
+  form.elements.design_seed.placeholder = 'the seed';
   form.elements.mpc_period_ms.placeholder = page.defaults.mpc_period_ms;
   form.elements.name.placeholder = `${p.name} seed … on ${trackSelect.value}`;
 }
