@@ -131,7 +131,7 @@ fn survey_statistics_match_numpy_and_an_interrupted_survey_resumes_to_the_same_r
         stats["feasible"].as_u64().unwrap() >= 12,
         "too few feasible flights to test the statistics: {stats}"
     );
-    assert_eq!(report["weights"], serde_json::json!([1.0; 8]));
+    assert_eq!(report["weights"], serde_json::to_value([1.0; 8]).unwrap());
     // Every design once, in id order, with the clustering's 3 representatives marked.
     let fl = report["flights"].as_array().unwrap();
     let ids: Vec<u64> = fl

@@ -31,7 +31,7 @@ const ARTIFACTS = join(repo, 'artifacts', 'browser');
 // passes its package root (the test kit's path, checked there); run by hand, it sits next to the repo.
 const PUBLIC_ROOT = process.env.JC_REFERENCE_ROOT ?? resolve(repo, '../shared/reference/ironcub-models');
 const PUBLIC_URDF = join(PUBLIC_ROOT, 'iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf');
-const TOTAL_TIMEOUT_MS = 6 * 60 * 1000;
+const TOTAL_TIMEOUT_MS = 9 * 60 * 1000;
 
 const binary = process.argv[2];
 if (!binary) {
@@ -75,6 +75,17 @@ function startServer(db) {
       clearTimeout(timer);
       reject(new Error(`server exited with ${code} before serving:\n${output}`));
     });
+  });
+}
+
+/** Runs the binary to its end; resolves with {code, output}. */
+function runBinary(args) {
+  return new Promise((resolveRun) => {
+    const child = spawn(binary, args, { cwd: repo, stdio: ['ignore', 'pipe', 'pipe'], env: { ...process.env, RAYON_NUM_THREADS: '2' } });
+    let output = '';
+    child.stdout.on('data', (c) => { output += c; });
+    child.stderr.on('data', (c) => { output += c; });
+    child.on('exit', (code) => resolveRun({ code, output }));
   });
 }
 
@@ -336,6 +347,48 @@ async function run() {
     const urdfStats = await pixelStats(page, withMeshes, withoutMeshes);
     check('the CAD meshes cover part of the canvas', meshesHidden && urdfStats.changed > 0.005 * urdfStats.pixels,
       `${urdfStats.changed} of ${urdfStats.pixels} pixels change when the meshes are hidden (study ${urdfId})`);
+    // 8. A design survey, flown from the command line on a database of its own, on its page:
+    // the scatter has a point per feasible flight (representatives marked), the main-effects
+    // table a row per parameter.
+    const surveyDb = join(work, 'survey.db');
+    const surveyRun = await runBinary(['survey', 'run', '--design-count', '12', '--k', '3', '--track', 'short',
+      '--db', surveyDb]);
+    check('survey run finishes', surveyRun.code === 0 && /survey 1 finished: 12 flights/.test(surveyRun.output),
+      surveyRun.output.slice(-500));
+    const second = await startServer(surveyDb);
+    try {
+      await page.goto(`${second.url}/surveys/1`);
+      await page.waitForFunction(() => document.querySelectorAll('#effects-table tbody tr').length === 8
+        && document.getElementById('survey-plot')?.data?.length === 2);
+      const survey = await page.evaluate(async () => {
+        const report = await (await fetch('/api/surveys/1')).json();
+        const traces = document.getElementById('survey-plot').data;
+        return {
+          feasible: report.statistics.feasible,
+          feasibleReps: report.flights.filter((f) => f.representative && f.objectives).length,
+          points: traces.reduce((n, t) => n + t.x.length, 0),
+          reps: traces[1].x.length,
+          parameters: [...document.querySelectorAll('#effects-table tbody tr')].map((r) => r.dataset.parameter),
+          clusters: document.querySelectorAll('#clusters-table tbody tr').length,
+          variance: document.querySelectorAll('#variance-table tbody tr').length,
+        };
+      });
+      check('the survey scatter has a point per feasible flight', survey.points === survey.feasible && survey.feasible > 0,
+        JSON.stringify(survey));
+      check('the survey marks the representatives', survey.reps === survey.feasibleReps && survey.reps > 0,
+        JSON.stringify(survey));
+      check('the main-effects table has the 8 parameters', survey.parameters.length === 8
+        && survey.parameters[0] === 'jet_angle_deg', JSON.stringify(survey.parameters));
+      check('the survey page lists 3 clusters and 4 variance fractions', survey.clusters === 3 && survey.variance === 4,
+        JSON.stringify(survey));
+      await page.screenshot({ path: join(ARTIFACTS, '8-survey.png'), fullPage: true });
+    } finally {
+      second.child.kill('SIGINT');
+      await new Promise((r) => {
+        const t = setTimeout(() => { second.child.kill('SIGKILL'); r(); }, 10000);
+        second.child.on('exit', () => { clearTimeout(t); r(); });
+      });
+    }
     check('no script errors on the pages', errors.length === 0, errors.join(' | '));
   } finally {
     await context?.close().catch(() => {});

@@ -318,3 +318,36 @@ export function jetsFigure(run, key, title, unit) {
 export function timeCursor(t) {
   return [{ type: 'line', xref: 'x', yref: 'paper', x0: t, x1: t, y0: 0, y1: 1, line: { color: '#f59e0b', width: 1.5 } }];
 }
+
+/**
+ * The survey view: every feasible flight of a design survey at its (MSE_total, E), coloured by
+ * cluster, the clusters' representatives as black-ringed diamonds on top. `flights` are
+ * {design_id, cluster, representative, objectives: [mse, e] | null}.
+ */
+export function surveyFigure({ flights, k, logAxes }) {
+  const feasible = flights.filter((f) => Array.isArray(f.objectives));
+  const cmax = Math.max(1, k - 1);
+  const trace = (list, name, extra) => ({
+    type: 'scattergl',
+    mode: 'markers',
+    name,
+    x: list.map((f) => f.objectives[0]),
+    y: list.map((f) => f.objectives[1]),
+    text: list.map((f) => `design ${f.design_id} · cluster ${f.cluster}${f.representative ? ' (representative)' : ''}`
+      + `<br>MSE ${fmtNum(f.objectives[0])} m² · E ${fmtNum(f.objectives[1])} J`),
+    hoverinfo: 'text',
+    marker: {
+      color: list.map((f) => f.cluster), cmin: 0, cmax, colorscale: clusterColorscale(), ...extra,
+    },
+  });
+  const members = feasible.filter((f) => !f.representative);
+  const reps = feasible.filter((f) => f.representative);
+  const axis = (title) => ({ title: { text: title }, type: logAxes ? 'log' : 'linear', zeroline: false });
+  return {
+    data: [
+      trace(members, 'members', { size: 5, opacity: 0.7 }),
+      trace(reps, 'representatives', { size: 11, symbol: 'diamond', line: { color: FRONT_COLOR, width: 2 } }),
+    ],
+    layout: baseLayout({ xaxis: axis('MSE_total [m²]'), yaxis: axis('E [J]') }),
+  };
+}

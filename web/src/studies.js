@@ -50,7 +50,7 @@ function render(studies) {
   const rows = [...studies].sort((a, b) => b.id - a.id).map((s) => `
     <tr data-id="${s.id}" data-state="${esc(s.state)}">
       <td class="num">${s.id}</td>
-      <td class="name"><a href="/studies/${s.id}" title="${esc(s.name)}">${esc(s.name)}</a>
+      <td class="name"><a href="${s.preset === 'survey' ? '/surveys/' : '/studies/'}${s.id}" title="${esc(s.name)}">${esc(s.name)}</a>
         ${s.error ? `<div class="field-error" title="${esc(s.error)}">${esc(s.error)}</div>` : ''}
         ${s.held ? `<div class="field-error held" title="${esc(s.held)}">${esc(s.held)}</div>` : ''}</td>
       <td class="preset"><div>${esc(s.preset)}</div><div class="muted small">${[s.k ? `K=${s.k}` : '', s.track ? esc(s.track) : ''].filter(Boolean).join(' · ')}</div>

@@ -71,10 +71,21 @@ pub(super) fn print_summary(s: &StudyDetail) {
             .map(|e| format!(" ({e})"))
             .unwrap_or_default()
     );
-    println!(
-        "preset       {} (K {}, population {}, generations {}, designs {}, seed {})",
-        c.preset, c.clustering.k, c.nsga2.population_size, c.nsga2.generations, c.doe.count, c.seed
-    );
+    match &c.survey {
+        Some(survey) => println!(
+            "survey       every one of {} designs (seed {}, K {}) flown with weights {:?} (statistics: jetcodesign survey show {})",
+            c.doe.count, c.seed, c.clustering.k, survey.weights, st.id
+        ),
+        None => println!(
+            "preset       {} (K {}, population {}, generations {}, designs {}, seed {})",
+            c.preset,
+            c.clustering.k,
+            c.nsga2.population_size,
+            c.nsga2.generations,
+            c.doe.count,
+            c.seed
+        ),
+    }
     println!(
         "track        {} ({}; {:.1} s), MPC period {} ms, QP {:?}",
         c.track.name(),
@@ -83,13 +94,15 @@ pub(super) fn print_summary(s: &StudyDetail) {
         c.mpc_period_s * 1e3,
         c.qp_backend
     );
-    println!(
-        "search       gene 0 {} over {} representatives, genes 1-8 log10 weight multipliers in [{}, {}]",
-        c.search.representative_gene,
-        c.clustering.k,
-        c.search.log10_weight_bounds[0],
-        c.search.log10_weight_bounds[1]
-    );
+    if !c.is_survey() {
+        println!(
+            "search       gene 0 {} over {} representatives, genes 1-8 log10 weight multipliers in [{}, {}]",
+            c.search.representative_gene,
+            c.clustering.k,
+            c.search.log10_weight_bounds[0],
+            c.search.log10_weight_bounds[1]
+        );
+    }
     println!(
         "progress     {}/{} evaluations, {}/{} generations closed",
         st.evaluations_done,

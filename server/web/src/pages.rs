@@ -43,6 +43,7 @@ pub fn router() -> axum::Router<Arc<AppState>> {
     axum::Router::new()
         .route("/", get(studies_page))
         .route("/studies/{id}", get(study_page))
+        .route("/surveys/{id}", get(survey_page))
         .route("/static/{*path}", get(static_file))
 }
 
@@ -64,6 +65,16 @@ struct StudyPage {
     /// Which robot it co-designs.
     robot: String,
     /// JSON read by `study.js`.
+    page_json: String,
+}
+
+/// One design survey: every design's objectives by cluster, per-cluster spread, main effects.
+#[derive(Template, WebTemplate)]
+#[template(path = "survey.html")]
+struct SurveyPage {
+    id: i64,
+    name: String,
+    /// JSON read by `survey.js`.
     page_json: String,
 }
 
@@ -163,6 +174,46 @@ async fn study_page(State(state): State<Arc<AppState>>, Path(id): Path<String>) 
         Err(e) => error_page(
             StatusCode::INTERNAL_SERVER_ERROR,
             "Could not read the study",
+            &e.to_string(),
+        ),
+    }
+}
+
+async fn survey_page(State(state): State<Arc<AppState>>, Path(id): Path<String>) -> Response {
+    let Ok(id) = id.parse::<i64>() else {
+        return error_page(
+            StatusCode::NOT_FOUND,
+            "No such survey",
+            &format!("'{id}' is not a survey id (a whole number)."),
+        );
+    };
+    let db = state.db_path.clone();
+    let row = tokio::task::spawn_blocking(move || Store::open_read_only(&db)?.study(id)).await;
+    match row {
+        Ok(Ok(study)) if study.preset == jc_study::runner::setup::SURVEY_PRESET => SurveyPage {
+            id,
+            name: study.name,
+            page_json: study_page_json(id),
+        }
+        .into_response(),
+        Ok(Ok(_)) => error_page(
+            StatusCode::NOT_FOUND,
+            "Not a survey",
+            &format!("Study {id} is a co-design study, not a design survey (see /studies/{id})."),
+        ),
+        Ok(Err(StoreError::UnknownStudy { .. })) => error_page(
+            StatusCode::NOT_FOUND,
+            "No such survey",
+            &format!("There is no study {id} in this database."),
+        ),
+        Ok(Err(e)) => error_page(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "Could not read the survey",
+            &e.to_string(),
+        ),
+        Err(e) => error_page(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "Could not read the survey",
             &e.to_string(),
         ),
     }
