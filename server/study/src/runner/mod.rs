@@ -19,8 +19,8 @@ pub mod events;
 mod generations;
 mod resume;
 pub mod setup;
-mod survey;
 mod steady;
+mod survey;
 
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
