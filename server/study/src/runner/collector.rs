@@ -16,7 +16,6 @@ use crate::records::{EvaluationRow, NewEvaluation};
 pub(super) struct Collector<'a> {
     pub(super) store: &'a mut dyn StudyStore,
     pub(super) observer: &'a mut (dyn FnMut(&Event) + Send),
-    pub(super) interrupt: &'a AtomicBool,
     pub(super) study: i64,
     pub(super) generation: u64,
     pub(super) total: usize,
@@ -26,10 +25,53 @@ pub(super) struct Collector<'a> {
     /// Indices not delivered yet.
     pub(super) missing: BTreeSet<usize>,
     pub(super) stored: Vec<(usize, EvaluationRow)>,
-    pub(super) last_poll: Instant,
+    pub(super) stop: StopPoll<'a>,
+}
+
+/// How a run notices a stop: the interrupt (Ctrl-C) at once, the database's stop flag
+/// (`jetcodesign study stop`) every [`STOP_POLL`]. The first stop seen is reported once
+/// ([`Event::Stopping`]) and then holds.
+pub(super) struct StopPoll<'a> {
+    interrupt: &'a AtomicBool,
+    last_poll: Instant,
+    /// A stop has been seen.
     pub(super) stopping: bool,
     /// The stop came from the interrupt, not the database flag.
     pub(super) interrupted: bool,
+}
+
+impl<'a> StopPoll<'a> {
+    pub(super) fn new(interrupt: &'a AtomicBool) -> Self {
+        Self {
+            interrupt,
+            last_poll: Instant::now(),
+            stopping: false,
+            interrupted: false,
+        }
+    }
+
+    /// Whether the run should stop (reporting it to `observer` the first time).
+    pub(super) fn requested(
+        &mut self,
+        store: &mut dyn StudyStore,
+        study: i64,
+        observer: &mut (dyn FnMut(&Event) + Send),
+    ) -> Result<bool, StudyError> {
+        if self.stopping {
+            return Ok(true);
+        }
+        let mut stop = self.interrupt.load(Ordering::SeqCst);
+        self.interrupted = stop;
+        if !stop && self.last_poll.elapsed() >= STOP_POLL {
+            self.last_poll = Instant::now();
+            stop = store.stop_requested(study)?;
+        }
+        if stop {
+            self.stopping = true;
+            observer(&Event::Stopping);
+        }
+        Ok(stop)
+    }
 }
 
 impl Sink for Collector<'_> {
@@ -67,24 +109,11 @@ impl Sink for Collector<'_> {
     }
 
     fn stop_requested(&mut self) -> Result<bool, StudyError> {
-        if self.stopping {
-            return Ok(true);
-        }
-        let mut stop = self.interrupt.load(Ordering::SeqCst);
-        self.interrupted = stop;
-        if !stop && self.last_poll.elapsed() >= STOP_POLL {
-            self.last_poll = Instant::now();
-            stop = self.store.stop_requested(self.study)?;
-        }
-        if stop {
-            self.stopping = true;
-            (self.observer)(&Event::Stopping);
-        }
-        Ok(stop)
+        self.stop.requested(self.store, self.study, self.observer)
     }
 
     fn interrupted(&self) -> bool {
-        self.interrupted
+        self.stop.interrupted
     }
 
     fn store(&mut self) -> &mut dyn StudyStore {

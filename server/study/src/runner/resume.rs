@@ -3,14 +3,13 @@
 //! and stored as each one finishes ([`super::collector`]).
 
 use std::collections::BTreeMap;
-use std::time::Instant;
 
 use jc_optimize::nsga2::Individual;
 use jc_optimize::pareto::Evaluation;
 use jc_optimize::space::Genome;
 
 use super::Event;
-use super::collector::Collector;
+use super::collector::{Collector, StopPoll};
 use super::generations::{Member, Run};
 use crate::error::StudyError;
 use crate::evaluator::Candidate;
@@ -136,7 +135,6 @@ impl Run<'_> {
         let mut collector = Collector {
             store: &mut *self.store,
             observer: &mut *self.observer,
-            interrupt: self.interrupt,
             study: self.study,
             generation,
             total: self.config.total_evaluations(),
@@ -145,9 +143,7 @@ impl Run<'_> {
             genes_json,
             missing: missing.iter().copied().collect(),
             stored: Vec::new(),
-            last_poll: Instant::now(),
-            stopping: false,
-            interrupted: false,
+            stop: StopPoll::new(self.interrupt),
         };
         let work = Work {
             study: self.study,

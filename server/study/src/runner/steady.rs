@@ -18,16 +18,15 @@
 //! reaches the state of an uninterrupted run; with one slot the order is fixed.
 
 use std::collections::{BTreeMap, VecDeque};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
+use std::sync::atomic::AtomicBool;
 
 use jc_optimize::nsga2::{Individual, Nsga2};
 use jc_optimize::pareto::Evaluation;
 use jc_optimize::space::Genome;
 
-use super::collector::store_outcome;
+use super::collector::{StopPoll, store_outcome};
 use super::generations::{Member, Run, close_population};
-use super::{Event, RunOutcome, STOP_POLL};
+use super::{Event, RunOutcome};
 use crate::config::StudyConfig;
 use crate::designs::Representative;
 use crate::error::StudyError;
@@ -70,12 +69,10 @@ impl Run<'_> {
             next_child: 0,
             integrated: 0,
             budget: mu * self.config.nsga2.generations as u64,
-            last_poll: Instant::now(),
-            stopping: false,
-            interrupted: false,
+            stop: StopPoll::new(self.interrupt),
         };
         steady.replay()?;
-        if steady.integrated < steady.budget && !steady.stopping {
+        if steady.integrated < steady.budget && !steady.stop.stopping {
             self.executor
                 .evaluate_stream(self.study, mu as usize, &mut steady)?;
         }
@@ -107,9 +104,7 @@ struct Steady<'s> {
     integrated: u64,
     /// Children of the whole study: μ × generations.
     budget: u64,
-    last_poll: Instant,
-    stopping: bool,
-    interrupted: bool,
+    stop: StopPoll<'s>,
 }
 
 impl Steady<'_> {
@@ -206,7 +201,7 @@ impl Steady<'_> {
                 &self.population,
             )?;
             if stop && self.integrated < self.budget {
-                self.stopping = true;
+                self.stop.stopping = true;
                 (self.observer)(&Event::Stopping);
             }
         }
@@ -232,7 +227,7 @@ fn member(genome: Genome, row: &EvaluationRow) -> Member {
 impl StreamSink for Steady<'_> {
     fn next_jobs(&mut self, free: usize) -> Result<Vec<Job>, StudyError> {
         let mut jobs = Vec::new();
-        while jobs.len() < free && !self.stopping {
+        while jobs.len() < free && !self.stop.stopping {
             let child = match self.resubmit.pop_front() {
                 Some(c) => c,
                 None if self.next_child < self.budget => {
@@ -305,24 +300,11 @@ impl StreamSink for Steady<'_> {
     }
 
     fn stop_requested(&mut self) -> Result<bool, StudyError> {
-        if self.stopping {
-            return Ok(true);
-        }
-        let mut stop = self.interrupt.load(Ordering::SeqCst);
-        self.interrupted = stop;
-        if !stop && self.last_poll.elapsed() >= STOP_POLL {
-            self.last_poll = Instant::now();
-            stop = self.store.stop_requested(self.study)?;
-        }
-        if stop {
-            self.stopping = true;
-            (self.observer)(&Event::Stopping);
-        }
-        Ok(stop)
+        self.stop.requested(self.store, self.study, self.observer)
     }
 
     fn interrupted(&self) -> bool {
-        self.interrupted
+        self.stop.interrupted
     }
 
     fn store(&mut self) -> &mut dyn StudyStore {
