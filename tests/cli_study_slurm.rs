@@ -7,6 +7,7 @@
 //! - Stopped (its tasks are cancelled), interrupted (its tasks are left running) and killed
 //!   (SIGKILL) mid-generation, it resumes by re-attaching to its job or submitting what is
 //!   missing, with no evaluation lost or run twice.
+//! - A design survey on Slurm flies every design to the local survey's objectives.
 //!
 //! The Slurm tests need `sbatch` and a controller that answers `scontrol ping`
 //! (`scripts/slurm.sh start`, which `scripts/test.sh` does as root). Without them they print
@@ -372,14 +373,15 @@ fn slurm_study_stores_the_local_evaluations_even_when_a_task_is_cancelled() {
     let db_path = dir.path().join("slurm.db");
     let db = db_path.display().to_string();
     let workdir = dir.path().join("work").display().to_string();
-    // A worker that waits 2 s before flying: a `short` flight takes well under a second, so
+    // A worker that waits 4 s before flying: a `short` flight takes well under a second, so
     // without the wait a task may write its results before the cancel reaches it (then the
-    // runner rightly ingests them and nothing is re-submitted). The flights are the same binary's.
+    // runner rightly ingests them and nothing is re-submitted). 2 s was seen too short once on a
+    // loaded machine (the check-then-cancel took long enough for the task to finish). The flights are the same binary's.
     let worker = dir.path().join("slow-worker.sh");
     std::fs::write(
         &worker,
         format!(
-            "#!/bin/sh\nsleep 2\nexec '{}' \"$@\"\n",
+            "#!/bin/sh\nsleep 4\nexec '{}' \"$@\"\n",
             env!("CARGO_BIN_EXE_jetcodesign")
         ),
     )
@@ -674,4 +676,56 @@ fn slurm_options_need_the_slurm_executor() {
         "{stderr}"
     );
     assert!(!db.exists(), "nothing written");
+}
+
+/// A design survey on the Slurm executor flies every design to the same objectives as the local
+/// pool (a survey is a study with one generation: the same executor path).
+#[test]
+fn a_survey_on_slurm_equals_the_local_survey() {
+    let cli = Cli::new(BIN).threads(2);
+    if !slurm_available() {
+        return;
+    }
+    let _cluster = cluster();
+    let dir = tempfile::tempdir().unwrap();
+    let survey = [
+        "survey",
+        "run",
+        "--design-count",
+        "12",
+        "--k",
+        "3",
+        "--track",
+        "short",
+    ];
+    let flights = |db: &Path, extra: &[&str]| -> Vec<(u64, Value)> {
+        let db = db.display().to_string();
+        let mut args: Vec<&str> = survey.to_vec();
+        args.extend(["--db", &db]);
+        args.extend(extra);
+        let out = cli.ok(&args);
+        assert!(out.contains("survey 1 finished: 12 flights"), "{out}");
+        let report: Value =
+            serde_json::from_str(&cli.ok(["survey", "show", "1", "--json", "--db", &db])).unwrap();
+        let mut flights: Vec<(u64, Value)> = report["flights"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| (f["design_id"].as_u64().unwrap(), f["objectives"].clone()))
+            .collect();
+        flights.sort_by_key(|(id, _)| *id);
+        flights
+    };
+    let local = flights(&dir.path().join("local.db"), &[]);
+    let workdir = dir.path().join("work").display().to_string();
+    let slurm = flights(
+        &dir.path().join("slurm.db"),
+        &["--executor", "slurm", "--workdir", &workdir],
+    );
+    assert_eq!(local.len(), 12);
+    assert!(local.iter().any(|(_, o)| o.is_array()), "some design flies");
+    assert_eq!(
+        slurm, local,
+        "the same objectives, bit for bit, design by design"
+    );
 }
