@@ -8,13 +8,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::Context;
 use clap::{Args, Subcommand};
 use jc_design::Workbench;
-use jc_flight::qp::QpBackend;
 use jc_store::{RunnerLock, Store, StudyState};
 use jc_study::runner::study_config;
 use jc_study::{Event, Overrides, Preset, RunOutcome, StudyConfig, create_study, run_stored_study};
 
-use crate::study::Db;
 use crate::study::compare::print_comparison;
+use crate::study::{Db, SearchArgs};
 
 /// Campaigns of studies compared against one reference point.
 #[derive(Args)]
@@ -41,30 +40,8 @@ struct RunArgs {
     /// Seed of the DoE and clustering every study shares [default: 1].
     #[arg(long)]
     design_seed: Option<u64>,
-    /// Number of clusters (representative designs) [default: the preset's].
-    #[arg(long)]
-    k: Option<usize>,
-    /// Population size (even, >= 4) [default: the preset's].
-    #[arg(long)]
-    population: Option<usize>,
-    /// Generations after the initial population [default: the preset's].
-    #[arg(long)]
-    generations: Option<usize>,
-    /// Number of DoE designs clustered [default: 5000].
-    #[arg(long)]
-    design_count: Option<usize>,
-    /// `gates`, `short` or a track file (TOML or JSON) [default: gates].
-    #[arg(long)]
-    track: Option<String>,
-    /// MPC period in milliseconds (must divide 100 ms) [default: 5].
-    #[arg(long)]
-    mpc_period_ms: Option<f64>,
-    /// QP backend of the MPC [default: the library's default].
-    #[arg(long)]
-    qp: Option<QpBackend>,
-    /// Fly every offspring in full (no exact pruning).
-    #[arg(long)]
-    no_pruning: bool,
+    #[command(flatten)]
+    search: SearchArgs,
     /// Print the comparison as JSON (the progress goes to stderr either way).
     #[arg(long)]
     json: bool,
@@ -109,17 +86,10 @@ fn run_campaign(a: RunArgs) -> anyhow::Result<()> {
     for &preset in &presets {
         for &seed in &seeds {
             let overrides = Overrides {
-                k: a.k,
-                population: a.population,
-                generations: a.generations,
-                design_count: a.design_count,
-                track: a.track.clone(),
                 seed: Some(seed),
                 design_seed: Some(design_seed),
-                mpc_period_s: a.mpc_period_ms.map(|ms| ms / 1000.0),
-                qp_backend: a.qp,
-                pruning: Some(!a.no_pruning),
-                ..Overrides::default()
+                pruning: Some(!a.search.no_pruning),
+                ..a.search.overrides()
             };
             configs.push(StudyConfig::from_preset(preset, &overrides)?);
         }

@@ -88,21 +88,8 @@ struct RunArgs {
     /// paper-250 (K 250, 100); 60 generations each.
     #[arg(long)]
     preset: String,
-    /// Number of clusters (representative designs).
-    #[arg(long)]
-    k: Option<usize>,
-    /// Population size (even, >= 4).
-    #[arg(long)]
-    population: Option<usize>,
-    /// Generations after the initial population.
-    #[arg(long)]
-    generations: Option<usize>,
-    /// Number of DoE designs clustered [default: 5000].
-    #[arg(long)]
-    design_count: Option<usize>,
-    /// `gates`, `short` or a track file (TOML or JSON) [default: gates].
-    #[arg(long)]
-    track: Option<String>,
+    #[command(flatten)]
+    search: SearchArgs,
     /// Seed of NSGA-II, and of the DoE and the clustering unless --design-seed is given
     /// [default: 1].
     #[arg(long)]
@@ -111,12 +98,6 @@ struct RunArgs {
     /// set and clustering [default: the --seed].
     #[arg(long)]
     design_seed: Option<u64>,
-    /// MPC period in milliseconds (must divide 100 ms) [default: 5].
-    #[arg(long)]
-    mpc_period_ms: Option<f64>,
-    /// QP backend of the MPC [default: the library's default].
-    #[arg(long)]
-    qp: Option<QpBackend>,
     /// Plant jet: `polynomial` or `lab-nn` (needs --jet-nn) [default: polynomial].
     #[arg(long)]
     jet_plant: Option<jc_flight::options::JetPlantKind>,
@@ -130,10 +111,6 @@ struct RunArgs {
     /// Study name [default: "<preset> seed <seed> on <track>"].
     #[arg(long)]
     name: Option<String>,
-    /// Fly every offspring in full: no exact pruning of flights that cannot survive selection
-    /// (always so with `--executor slurm`).
-    #[arg(long)]
-    no_pruning: bool,
     /// `generational` (the paper's NSGA-II) or `steady-state` (asynchronous μ + 1: a child is
     /// bred whenever an evaluation slot frees; flies every child in full) [default: generational].
     #[arg(long)]
@@ -144,6 +121,53 @@ struct RunArgs {
     executor: ExecutorArgs,
     #[command(flatten)]
     db: Db,
+}
+
+/// The preset's sizes, the track and the MPC a study overrides: the flags `study run` and
+/// `campaign run` share (seeds, name, mode and robot are each command's own).
+#[derive(Args)]
+pub(crate) struct SearchArgs {
+    /// Number of clusters (representative designs) [default: the preset's].
+    #[arg(long)]
+    k: Option<usize>,
+    /// Population size (even, >= 4) [default: the preset's].
+    #[arg(long)]
+    population: Option<usize>,
+    /// Generations after the initial population [default: the preset's].
+    #[arg(long)]
+    generations: Option<usize>,
+    /// Number of DoE designs clustered [default: 5000].
+    #[arg(long)]
+    design_count: Option<usize>,
+    /// `gates`, `short` or a track file (TOML or JSON) [default: gates].
+    #[arg(long)]
+    track: Option<String>,
+    /// MPC period in milliseconds (must divide 100 ms) [default: 5].
+    #[arg(long)]
+    mpc_period_ms: Option<f64>,
+    /// QP backend of the MPC [default: the library's default].
+    #[arg(long)]
+    qp: Option<QpBackend>,
+    /// Fly every offspring in full: no exact pruning of flights that cannot survive selection
+    /// (always so on Slurm and in steady-state mode).
+    #[arg(long)]
+    pub(crate) no_pruning: bool,
+}
+
+impl SearchArgs {
+    /// The overrides these flags set; pruning, seeds and the rest are left to the caller.
+    pub(crate) fn overrides(&self) -> Overrides {
+        Overrides {
+            k: self.k,
+            population: self.population,
+            generations: self.generations,
+            design_count: self.design_count,
+            track: self.track.clone(),
+            mpc_period_s: self.mpc_period_ms.map(|ms| ms / 1000.0),
+            qp_backend: self.qp,
+            ..Overrides::default()
+        }
+    }
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -298,17 +322,10 @@ fn run_new(a: RunArgs) -> anyhow::Result<()> {
     let steady = mode == Some(StudyMode::SteadyState);
     let overrides = Overrides {
         mode,
-        pruning: Some(executor.pruning((a.no_pruning || steady).then_some(false))?),
+        pruning: Some(executor.pruning((a.search.no_pruning || steady).then_some(false))?),
         name: a.name,
-        k: a.k,
-        population: a.population,
-        generations: a.generations,
-        design_count: a.design_count,
-        track: a.track,
         seed: a.seed,
         design_seed: a.design_seed,
-        mpc_period_s: a.mpc_period_ms.map(|ms| ms / 1000.0),
-        qp_backend: a.qp,
         flight_options: if a.jet_plant.is_some() || a.jet_nn.is_some() || a.mpc_model.is_some() {
             let jet_nn = match a.jet_nn {
                 Some(p) => Some(
@@ -327,6 +344,7 @@ fn run_new(a: RunArgs) -> anyhow::Result<()> {
         } else {
             None
         },
+        ..a.search.overrides()
     };
     let config = StudyConfig::from_preset(preset, &overrides)?;
     let robot = a.robot.workbench()?;

@@ -43,7 +43,34 @@ pub(super) fn job_name(study: i64, generation: u64) -> String {
     format!("jc-study{study}-gen{generation}")
 }
 
+/// Writes `text` to `path` atomically; the error names the file.
+pub(super) fn write_file(path: &Path, text: &str) -> Result<(), String> {
+    jc_design::io::write_atomic(path, text.as_bytes())
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
 impl SlurmExecutor {
+    /// Writes `dir/task.sh`, the script every array task of `dir` runs: it evaluates the batch
+    /// file numbered by the task's [`ARRAY_TASK_ID`]. `what` names the task in its comment.
+    pub(super) fn write_task_script(&self, dir: &Path, what: &str) -> Result<PathBuf, String> {
+        let script = dir.join("task.sh");
+        let dir_text = dir.display().to_string();
+        let text = format!(
+            "#!/bin/sh\n# {what}: evaluates chunk {ARRAY_TASK_ID} of this folder.\n{}\n",
+            worker_command_line(
+                &self.worker,
+                &WorkerFiles {
+                    batch: &batch_path(&dir_text, ARRAY_TASK_ID),
+                    out: &results_path(&dir_text, ARRAY_TASK_ID),
+                    robot_record: self.robot_record.as_deref(),
+                },
+                self.settings.cpus_per_task,
+            )
+        );
+        write_file(&script, &text)?;
+        Ok(script)
+    }
+
     /// The chunks of a generation: those stored by an earlier run (re-attached) that still
     /// hold a missing index, and new ones for the missing indices no chunk holds.
     pub(super) fn plan(
@@ -257,25 +284,11 @@ impl SlurmExecutor {
                 .collect();
             let text = self.batch.batch_text(&requests)?;
             let path = PathBuf::from(batch_path(&dir.display().to_string(), c.chunk));
-            jc_design::io::write_atomic(&path, text.as_bytes())
-                .map_err(|e| fail(format!("cannot write {}: {e}", path.display())))?;
+            write_file(&path, &text).map_err(fail)?;
         }
-        let script = dir.join("task.sh");
-        let dir_text = dir.display().to_string();
-        let text = format!(
-            "#!/bin/sh\n# One array task of a jetcodesign study: evaluates chunk {ARRAY_TASK_ID} of this folder.\n{}\n",
-            worker_command_line(
-                &self.worker,
-                &WorkerFiles {
-                    batch: &batch_path(&dir_text, ARRAY_TASK_ID),
-                    out: &results_path(&dir_text, ARRAY_TASK_ID),
-                    robot_record: self.robot_record.as_deref(),
-                },
-                self.settings.cpus_per_task,
-            )
-        );
-        jc_design::io::write_atomic(&script, text.as_bytes())
-            .map_err(|e| fail(format!("cannot write {}: {e}", script.display())))?;
+        let script = self
+            .write_task_script(dir, "One array task of a jetcodesign study")
+            .map_err(fail)?;
         let ids: Vec<u32> = due.iter().map(|&k| chunks[k].row.chunk).collect();
         let name = job_name(work.study, work.generation);
         let job = self

@@ -138,8 +138,7 @@ impl SlurmExecutor {
         let robot_record = match &study.robot_json {
             Some(json) if !crate::runner::study_robot(study)?.source().is_builtin() => {
                 let path = dir.join("robot.json");
-                jc_design::io::write_atomic(&path, json.as_bytes())
-                    .map_err(|e| fail(format!("cannot write {}: {e}", path.display())))?;
+                chunks::write_file(&path, json).map_err(fail)?;
                 Some(path)
             }
             _ => None,

@@ -10,12 +10,11 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use super::SlurmExecutor;
-use super::chunks::{batch_path, job_name, results_file, results_path};
+use super::chunks::{batch_path, job_name, results_file, write_file};
 use super::scheduler::{ArrayJob, JobState, TaskId};
 use crate::error::StudyError;
 use crate::executor::batch::{Expected, label, read_results};
 use crate::executor::{Job, StreamSink};
-use crate::protocol::{ARRAY_TASK_ID, WorkerFiles, worker_command_line};
 
 struct InFlight {
     job: Job,
@@ -172,23 +171,10 @@ impl SlurmExecutor {
         let text = self.batch.batch_text(&[request])?;
         let dir_text = dir.display().to_string();
         let path = PathBuf::from(batch_path(&dir_text, job.index));
-        jc_design::io::write_atomic(&path, text.as_bytes())
-            .map_err(|e| fail(format!("cannot write {}: {e}", path.display())))?;
-        let script = dir.join("task.sh");
-        let script_text = format!(
-            "#!/bin/sh\n# One steady-state child of a jetcodesign study: evaluates chunk {ARRAY_TASK_ID} of this folder.\n{}\n",
-            worker_command_line(
-                &self.worker,
-                &WorkerFiles {
-                    batch: &batch_path(&dir_text, ARRAY_TASK_ID),
-                    out: &results_path(&dir_text, ARRAY_TASK_ID),
-                    robot_record: self.robot_record.as_deref(),
-                },
-                self.settings.cpus_per_task,
-            )
-        );
-        jc_design::io::write_atomic(&script, script_text.as_bytes())
-            .map_err(|e| fail(format!("cannot write {}: {e}", script.display())))?;
+        write_file(&path, &text).map_err(fail)?;
+        let script = self
+            .write_task_script(&dir, "One steady-state child of a jetcodesign study")
+            .map_err(fail)?;
         let name = job_name(study, job.generation);
         let tasks = [job.index as u32];
         let id = self
