@@ -14,7 +14,7 @@ use crate::jets::{JetModel, JetState, NUM_JETS};
 use crate::lab_jet::LabJets;
 use crate::mpc::MpcError;
 use crate::mpc::controller::{Measurement, Mpc, MpcConfig, TickReport};
-use crate::mpc::model::{MpcModel, NS};
+use crate::mpc::model::MpcModel;
 use crate::mpc::weights::WeightMultipliers;
 use crate::objectives::{
     OBJECTIVE_DT_S, ObjectiveAccumulator, ObjectiveBound, ObjectiveSample, Objectives,
@@ -23,6 +23,7 @@ use crate::objectives::{
 use crate::options::{FlightOptions, OptionsError};
 use crate::plant::{ARM_JOINTS, JetDrive, JetPlant, PHYSICS_DT_S, Plant, PlantError};
 use crate::qp::{QpSolver, QpStatus};
+use crate::sizes::NS;
 use crate::trajectory::Track;
 use crate::trim::{TrimError, solve_trim};
 

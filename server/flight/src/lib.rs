@@ -9,5 +9,6 @@ pub mod plant;
 pub mod qp;
 pub mod qp_fast;
 pub mod sim;
+pub mod sizes;
 pub mod trajectory;
 pub mod trim;

@@ -5,7 +5,6 @@ use std::cell::RefCell;
 use std::rc::Rc;
 
 use jc_flight::flight::{FlightSettings, fly};
-use jc_flight::mpc::model::NV;
 use jc_flight::mpc::problem::{ds_offset, v_offset};
 use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::qp::{
@@ -13,6 +12,7 @@ use jc_flight::qp::{
 };
 use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::qp_fast::{FastQp, FastQpSettings};
+use jc_flight::sizes::NV;
 use jc_flight::trajectory::Track;
 use jc_testkit::TrackFile;
 

@@ -7,11 +7,12 @@ use crate::jets::{JetModel, JetState, NUM_JETS};
 use crate::mpc::MpcError;
 use crate::mpc::grid::{Grid, KNOTS};
 use crate::mpc::model::{
-    ContinuousModel, MpcModel, NS, NV, OperatingPoint, StateVector, idx, linearise_as,
+    ContinuousModel, MpcModel, OperatingPoint, StateVector, idx, linearise_as,
 };
 use crate::mpc::problem::{MpcQp, TickData, ds_offset, v_offset, x_offset};
 use crate::mpc::weights::{WeightMultipliers, Weights};
 use crate::qp::{QpSolver, QpStatus};
+use crate::sizes::{NS, NV};
 use crate::trajectory::Track;
 
 /// What the controller measures at a tick (chest = body frame B).

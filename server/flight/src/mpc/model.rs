@@ -3,6 +3,7 @@
 //! effect of the attitude on gravity and momentum directions that the lab's model omits.
 
 use crate::jets::JetLinearisation;
+use crate::sizes::{NS, NV, NX};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -47,14 +48,6 @@ impl std::str::FromStr for MpcModel {
         }
     }
 }
-
-/// State size: CoM (3), linear momentum (3), rpy (3), angular momentum (3), thrusts (4),
-/// thrust rates (4), CoM error integral (3), rpy error integral (3), gravity scale α_g (1).
-pub const NX: usize = 27;
-/// Joint-increment inputs (arm joints).
-pub const NS: usize = 8;
-/// Jet auxiliary inputs.
-pub const NV: usize = 4;
 
 /// Offsets of the state blocks.
 pub mod idx {

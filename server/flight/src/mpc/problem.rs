@@ -4,9 +4,10 @@
 use nalgebra::SVector;
 
 use crate::mpc::grid::{Grid, JOINT_INPUTS, KNOTS, THROTTLE_INPUTS};
-use crate::mpc::model::{ContinuousModel, NS, NV, NX, StateVector, idx};
+use crate::mpc::model::{ContinuousModel, StateVector, idx};
 use crate::mpc::weights::Weights;
 use crate::qp::{CscMatrix, QpProblem};
+use crate::sizes::{NS, NV, NX};
 
 /// Offset of state x_k in z.
 pub const fn x_offset(k: usize) -> usize {

@@ -17,8 +17,8 @@ use jc_model::Robot;
 
 use crate::jets::{JetModel, JetState, NUM_JETS};
 use crate::lab_jet::LabJets;
-use crate::mpc::model::NS;
 use crate::objectives::thrust_power_w;
+use crate::sizes::NS;
 
 pub use operating_point::{OperatingMeasurement, rpy_of};
 

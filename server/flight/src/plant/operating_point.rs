@@ -12,7 +12,8 @@ use jc_dynamics::{
 
 use super::{Plant, PlantError};
 use crate::jets::{JetLinearisation, NUM_JETS};
-use crate::mpc::model::{MpcModel, NS, NV, OperatingPoint};
+use crate::mpc::model::{MpcModel, OperatingPoint};
+use crate::sizes::{NS, NV};
 
 /// The MPC's operating point with the measured CoM, momentum (chest axes) and arm angles.
 #[derive(Debug, Clone, Copy)]

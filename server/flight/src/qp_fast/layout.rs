@@ -4,9 +4,9 @@
 //! between inputs; boxes only on inputs.
 
 use crate::mpc::grid::{Grid, JOINT_INPUTS, KNOTS, THROTTLE_INPUTS};
-use crate::mpc::model::{NS, NV, NX};
 use crate::mpc::problem::{ds_offset, v_offset};
 use crate::qp::{QpError, QpProblem};
+use crate::sizes::{NS, NV, NX};
 
 /// A block of input variables: its first column and size.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
