@@ -1,7 +1,7 @@
 //! Integration tests of `jetcodesign evaluate` (the real binary): batch in, results out in input
 //! order, the same whatever the thread count, clear errors for bad requests.
 
-use jc_flight::flight::Timings;
+use jc_flight::Timings;
 use jc_testkit::{Cli, TrackFile};
 use serde_json::Value;
 

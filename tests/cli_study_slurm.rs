@@ -18,8 +18,7 @@ use std::process::{Child, Command, Stdio};
 use std::sync::{Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
-use jc_flight::flight::Timings;
-use jc_flight::mpc::weights::WeightMultipliers;
+use jc_flight::{Timings, WeightMultipliers};
 use jc_study::designs::prepare;
 use jc_study::executor::batch::{BatchSpec, Expected, label, read_results};
 use jc_study::protocol::{WorkerFiles, worker_args};

@@ -10,10 +10,9 @@ use std::time::Instant;
 use anyhow::bail;
 use clap::{Args, Subcommand};
 use jc_design::{ClusterSettings, DoeSettings, cluster};
-use jc_flight::flight::{FlightResult, FlightSettings};
-use jc_flight::mpc::weights::WeightMultipliers;
-use jc_flight::qp::{QpBackend, fly_with};
-use jc_flight::trajectory::{BUILTIN_TRACKS, Track};
+use jc_flight::{
+    BUILTIN_TRACKS, FlightResult, FlightSettings, QpBackend, Track, WeightMultipliers, fly_with,
+};
 use jc_model::DesignParams;
 use jc_study::protocol::{EvaluationSettings, PreparedEvaluation, evaluate_batch};
 use serde::Serialize;
@@ -250,9 +249,7 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
         );
         let m = &median.0;
         let ticks = (m.flown_s / settings.mpc_period_s).round().max(1.0);
-        let steps = (m.flown_s / jc_flight::plant::PHYSICS_DT_S)
-            .round()
-            .max(1.0);
+        let steps = (m.flown_s / jc_flight::PHYSICS_DT_S).round().max(1.0);
         println!(
             "per tick of the median flight: MPC {:.1} µs (of which QP solve {:.1} µs), measurement {:.1} µs, physics {:.2} µs per 1 ms step",
             m.qp_s / ticks * 1e6,
@@ -275,7 +272,7 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
     }
 
     let side = mujoco.map(|side| {
-        let steps = (duration_s / jc_flight::plant::PHYSICS_DT_S).round() as u64;
+        let steps = (duration_s / jc_flight::PHYSICS_DT_S).round() as u64;
         let flight_median_s = side_by_side::median(&flight_walls);
         let flight_cpu_median_s = side_by_side::median(&flight_cpus);
         let physics_walls: Vec<f64> = physics_runs.iter().map(|t| t.wall_s).collect();

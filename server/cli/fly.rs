@@ -6,11 +6,10 @@ use std::path::PathBuf;
 
 use anyhow::{Context, bail};
 use clap::Args;
-use jc_flight::flight::FlightSettings;
-use jc_flight::mpc::weights::WeightMultipliers;
-use jc_flight::options::{FlightOptions, JetPlantKind, MpcModel};
-use jc_flight::qp::{QpBackend, fly_with};
-use jc_flight::trajectory::{BUILTIN_TRACKS, Track};
+use jc_flight::{
+    BUILTIN_TRACKS, FlightOptions, FlightSettings, JetPlantKind, MpcModel, QpBackend, Track,
+    WeightMultipliers, fly_with,
+};
 use serde::Serialize;
 
 use crate::model::{Source, pick};
@@ -70,7 +69,7 @@ struct FlyOut {
     qp_failures: u64,
     wall_s: f64,
     realtime_factor: f64,
-    diagnostics: jc_flight::flight::TimedDiagnostics,
+    diagnostics: jc_flight::TimedDiagnostics,
 }
 
 fn weights(args: &FlyArgs) -> anyhow::Result<WeightMultipliers> {

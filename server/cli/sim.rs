@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
-use jc_flight::sim::{SimSettings, parse_joint_targets, parse_thrusts, simulate};
+use jc_flight::{SimSettings, parse_joint_targets, parse_thrusts, simulate};
 
 use crate::model::{Source, pick};
 

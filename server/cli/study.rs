@@ -7,7 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
 use clap::{Args, Subcommand, ValueEnum};
-use jc_flight::qp::QpBackend;
+use jc_flight::QpBackend;
 use jc_store::{LockHolder, RunnerLock, Store, StoreOptions, StudyState};
 use jc_study::executor::{ExecutorRequest, ExecutorSettings, Origin};
 use jc_study::report::{evaluation_views, write_csv};
@@ -100,14 +100,14 @@ struct RunArgs {
     design_seed: Option<u64>,
     /// Plant jet: `polynomial` or `lab-nn` (needs --jet-nn) [default: polynomial].
     #[arg(long)]
-    jet_plant: Option<jc_flight::options::JetPlantKind>,
+    jet_plant: Option<jc_flight::JetPlantKind>,
     /// The lab's jet network checkpoint for `--jet-plant lab-nn` (stored with the study as an
     /// absolute path).
     #[arg(long)]
     jet_nn: Option<std::path::PathBuf>,
     /// MPC prediction model: `attitude` or `lab` [default: attitude].
     #[arg(long)]
-    mpc_model: Option<jc_flight::options::MpcModel>,
+    mpc_model: Option<jc_flight::MpcModel>,
     /// Study name [default: "<preset> seed <seed> on <track>"].
     #[arg(long)]
     name: Option<String>,
@@ -333,7 +333,7 @@ fn run_new(a: RunArgs) -> anyhow::Result<()> {
                 ),
                 None => None,
             };
-            let options = jc_flight::options::FlightOptions {
+            let options = jc_flight::FlightOptions {
                 jet_plant: a.jet_plant.unwrap_or_default(),
                 jet_nn,
                 mpc_model: a.mpc_model.unwrap_or_default(),

@@ -2,7 +2,7 @@
 //! for the flight's duration, next to our whole closed-loop flight.
 //!
 //! Our physics alone is the plant run open loop from the airborne trim with the trim thrusts and
-//! the home posture held (`jc_flight::sim::simulate`, as `jetcodesign sim`). MuJoCo steps the MJCF
+//! the home posture held (`jc_flight::simulate`, as `jetcodesign sim`). MuJoCo steps the MJCF
 //! that `model export` writes for the same design, from the same initial state with the same
 //! fixed controls, at 1 ms with contacts off, inside MuJoCo (scripts/mujoco-bench.py, embedded
 //! here so that the binary needs no source tree). Each repetition runs the three one after the
@@ -16,7 +16,7 @@ use std::process::Command;
 use std::time::Instant;
 
 use anyhow::{Context, bail};
-use jc_flight::sim::{SimResult, SimSettings, simulate};
+use jc_flight::{SimResult, SimSettings, simulate};
 use jc_model::Robot;
 use jc_model::export::mjcf::write_mjcf;
 use serde::Serialize;
@@ -122,7 +122,7 @@ impl Mujoco {
         }
         let run = json!({
             "duration_s": ours.final_state.time_s - ours.initial.time_s,
-            "timestep": jc_flight::plant::PHYSICS_DT_S,
+            "timestep": jc_flight::PHYSICS_DT_S,
             "reps": 1,
             "base_position_m": ours.initial.base_position_m,
             "base_quat_wxyz": ours.initial.base_quat_wxyz,

@@ -1,6 +1,6 @@
 //! What `study run` and `study show` print: a study's summary, its executor and its front.
 
-use jc_flight::mpc::weights::WEIGHT_NAMES;
+use jc_flight::WEIGHT_NAMES;
 use jc_study::report::EvaluationView;
 use jc_study::summary::{ExecutorView, StudyDetail};
 

@@ -7,6 +7,8 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::diagnostics::{f64_or_nan, f64s_or_nan};
+// P is the plant's thrust power (the plant integrates it at its own rate too).
+pub use crate::plant::thrust_power_w;
 
 /// Sampling interval of the objectives (s).
 pub const OBJECTIVE_DT_S: f64 = 0.1;
@@ -17,13 +19,6 @@ pub enum ObjectiveError {
     /// No samples were given.
     #[error("objectives: no samples")]
     Empty,
-    /// Argument lengths differ.
-    #[error("objectives: {field} has {got} entries, expected {expected}")]
-    Length {
-        field: &'static str,
-        got: usize,
-        expected: usize,
-    },
     /// A sample value is NaN or infinite.
     #[error("objectives: sample {index} ({field}) is not finite")]
     NonFinite { index: usize, field: &'static str },
@@ -60,40 +55,6 @@ pub struct Objectives {
     pub energy_j: f64,
     /// Number of samples used.
     pub samples: usize,
-}
-
-/// Thrust power P = F_thᵀ v_B + τ_thᵀ ω_B (W) with F_th = Σ T_i a_i and
-/// τ_th = Σ (p_i − p_B) × T_i a_i; all vectors in world axes, `thrust_axes` = direction of each
-/// thrust force (a_i, the jet frame's −z), `jet_positions_m` = points of application.
-pub fn thrust_power_w(
-    thrusts_n: &[f64],
-    jet_positions_m: &[Vector3<f64>],
-    thrust_axes: &[Vector3<f64>],
-    base_position_m: &Vector3<f64>,
-    base_linear_velocity_m_s: &Vector3<f64>,
-    base_angular_velocity_rad_s: &Vector3<f64>,
-) -> Result<f64, ObjectiveError> {
-    let n = thrusts_n.len();
-    for (field, got) in [
-        ("jet_positions_m", jet_positions_m.len()),
-        ("thrust_axes", thrust_axes.len()),
-    ] {
-        if got != n {
-            return Err(ObjectiveError::Length {
-                field,
-                got,
-                expected: n,
-            });
-        }
-    }
-    let mut force = Vector3::zeros();
-    let mut torque = Vector3::zeros();
-    for i in 0..n {
-        let f = thrust_axes[i] * thrusts_n[i];
-        force += f;
-        torque += (jet_positions_m[i] - base_position_m).cross(&f);
-    }
-    Ok(force.dot(base_linear_velocity_m_s) + torque.dot(base_angular_velocity_rad_s))
 }
 
 /// A running lower bound of a flight's objectives, at one objective sample
@@ -263,7 +224,7 @@ mod tests {
         assert!((p - 300.0).abs() < 1e-12);
         assert!(matches!(
             thrust_power_w(&[1.0, 2.0], &pos[..1], &axes[..2], &base, &v, &w),
-            Err(ObjectiveError::Length {
+            Err(crate::plant::ThrustPowerError {
                 field: "jet_positions_m",
                 ..
             })

@@ -10,9 +10,10 @@ use jc_model::Robot;
 // The plant clamps thrusts to the MJCF motors' range.
 use jc_model::export::mjcf::MAX_THRUST_N;
 
-use crate::flight::{FlightError, FlightLog, log_sample, trimmed_plant};
 use crate::jets::{JetModel, NUM_JETS};
-use crate::plant::{JetDrive, PHYSICS_DT_S, Plant, PlantError};
+use crate::plant::{
+    FlightLog, JetDrive, PHYSICS_DT_S, Plant, PlantError, log_sample, trimmed_plant,
+};
 
 /// Errors of an open-loop run (all bad input is reported before the run starts).
 #[derive(Debug, thiserror::Error)]
@@ -42,8 +43,6 @@ pub enum SimError {
     LogRate(f64),
     #[error("sim: state became non-finite at t = {0:.3} s")]
     Diverged(f64),
-    #[error(transparent)]
-    Flight(#[from] FlightError),
     #[error(transparent)]
     Plant(#[from] PlantError),
 }

@@ -7,8 +7,8 @@ mod common;
 
 use jc_flight::flight::FlightSettings;
 use jc_flight::mpc::weights::WeightMultipliers;
-use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::trajectory::Track;
+use jc_flight::{QpBackend, fly_with};
 
 #[test]
 fn default_weights_fly_the_climb_and_the_start_of_the_gates_loop() {

@@ -28,10 +28,10 @@ fn mpc_hover_holds_the_com_within_millimetres() {
     assert!(r.diagnostics.feasible, "{:?}", r.diagnostics.failure_reason);
     assert_eq!(r.diagnostics.qp_failures, 0);
     // Measured 0.34 µm over 3 s (< 0.1 mm over 10 s): the plant starts at its loaded servo
-    // equilibrium (flight::settled_plant) and the MPC holds it. From the rigid trim the servos
+    // equilibrium (plant::settled_plant) and the MPC holds it. From the rigid trim the servos
     // sag in the first 1.6 s and the error reached 13.1 mm (17.8 mm, without decay, before the
     // MPC modelled the attitude's effect on gravity); before the MPC was linearised on the
-    // locked body (Plant::operating_point) this hover diverged at ≈ 3.5 s. 1 mm: "millimetres".
+    // locked body (mpc::operating_point) this hover diverged at ≈ 3.5 s. 1 mm: "millimetres".
     assert!(
         r.diagnostics.max_com_error_m < 0.001,
         "max CoM error {}",

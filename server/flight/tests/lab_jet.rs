@@ -15,8 +15,8 @@ use jc_flight::lab_jet::checkpoint::CheckpointError;
 use jc_flight::lab_jet::net::LabJetNet;
 use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::options::{FlightOptions, JetPlantKind, MpcModel};
-use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::trajectory::Track;
+use jc_flight::{QpBackend, fly_with};
 
 fn checkpoint() -> PathBuf {
     jc_testkit::reference_file("lab-jet-nn/model_7.pth")

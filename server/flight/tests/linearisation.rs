@@ -3,12 +3,13 @@
 mod common;
 
 use jc_dynamics::JOINT_Q_OFFSET;
-use jc_flight::flight::trimmed_plant;
+use jc_flight::mpc::operating_point::NominalModel;
+use jc_flight::plant::{Plant, trimmed_plant};
 use nalgebra::SMatrix;
 
 /// The body-frame thrust wrench A_B(s) T for the plant's current joints.
-fn thrust_wrench(plant: &mut jc_flight::plant::Plant, t: &[f64; 4]) -> nalgebra::Vector6<f64> {
-    let op = plant.operating_point(t).unwrap().op;
+fn thrust_wrench(model: &mut NominalModel, plant: &Plant, t: &[f64; 4]) -> nalgebra::Vector6<f64> {
+    let op = model.operating_point(&plant.measurement(), t).unwrap().op;
     op.thrust_map * nalgebra::Vector4::from_column_slice(t)
 }
 
@@ -16,7 +17,11 @@ fn thrust_wrench(plant: &mut jc_flight::plant::Plant, t: &[f64; 4]) -> nalgebra:
 fn joint_map_matches_finite_differences_of_the_thrust_map() {
     let robot = common::reference_robot();
     let (mut plant, trim) = trimmed_plant(&robot).unwrap();
-    let op = plant.operating_point(&trim).unwrap().op;
+    let mut model = NominalModel::new(&robot, &plant.measurement()).unwrap();
+    let op = model
+        .operating_point(&plant.measurement(), &trim)
+        .unwrap()
+        .op;
     let arms = *plant.arm_joint_indices();
     let mut fd = SMatrix::<f64, 6, 8>::zeros();
     let h = 1e-6;
@@ -25,9 +30,9 @@ fn joint_map_matches_finite_differences_of_the_thrust_map() {
         // The map is evaluated at the commanded arm angles.
         let t0 = plant.joint_targets[k];
         plant.joint_targets[k] = t0 + h;
-        let wp = thrust_wrench(&mut plant, &trim);
+        let wp = thrust_wrench(&mut model, &plant, &trim);
         plant.joint_targets[k] = t0 - h;
-        let wm = thrust_wrench(&mut plant, &trim);
+        let wm = thrust_wrench(&mut model, &plant, &trim);
         plant.joint_targets[k] = t0;
         let _ = q0;
         fd.set_column(c, &((wp - wm) / (2.0 * h)));

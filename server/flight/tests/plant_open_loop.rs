@@ -2,7 +2,7 @@
 
 mod common;
 
-use jc_flight::flight::trimmed_plant;
+use jc_flight::plant::trimmed_plant;
 
 #[test]
 fn trimmed_plant_stays_in_hover_open_loop() {

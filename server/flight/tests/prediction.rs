@@ -3,16 +3,17 @@
 
 mod common;
 
-use jc_flight::flight::trimmed_plant;
 use jc_flight::jets::JetModel;
 use jc_flight::mpc::model::{ContinuousModel, StateVector, idx, linearise};
-use jc_flight::plant::JetDrive;
+use jc_flight::mpc::operating_point::NominalModel;
+use jc_flight::plant::{JetDrive, trimmed_plant};
 use nalgebra::Vector3;
 
 #[test]
 fn linear_model_predicts_a_throttle_step() {
     let robot = common::reference_robot();
     let (mut plant, trim) = trimmed_plant(&robot).unwrap();
+    let mut nominal = NominalModel::new(&robot, &plant.measurement()).unwrap();
     let jets = JetModel::lab();
     let v_trim: Vec<f64> = trim.iter().map(|&t| jets.steady_v(t).unwrap()).collect();
     // Let the servos sag into their loaded equilibrium first (the model starts from there).
@@ -20,7 +21,9 @@ fn linear_model_predicts_a_throttle_step() {
     for _ in 0..1500 {
         plant.step().unwrap();
     }
-    let m = plant.operating_point(&plant.thrusts_n()).unwrap();
+    let m = nominal
+        .operating_point(&plant.measurement(), &plant.thrusts_n())
+        .unwrap();
     let mut op = m.op;
     for j in 0..4 {
         op.jets[j] = jets.linearise(plant.jets[j], v_trim[j]);
@@ -52,7 +55,9 @@ fn linear_model_predicts_a_throttle_step() {
             // 0.3 s: the rigid-body model, linearised in the attitude, must follow the multibody
             // plant to a few % (measured 0.5 % on the CoM displacement — 2.3 % with R frozen, as
             // the lab's model — 4 % on the pitch change, 0.013 N thrust).
-            let p = plant.operating_point(&plant.thrusts_n()).unwrap();
+            let p = nominal
+                .operating_point(&plant.measurement(), &plant.thrusts_n())
+                .unwrap();
             let dp_plant = p.com_m - c0;
             let dp_model = Vector3::from(x.fixed_rows::<3>(idx::COM)) - c0;
             // 1.5 %: a model without the attitude terms (2.3 %) fails here.
@@ -73,7 +78,9 @@ fn linear_model_predicts_a_throttle_step() {
             );
         }
         if step % 100 == 0 {
-            let p = plant.operating_point(&plant.thrusts_n()).unwrap();
+            let p = nominal
+                .operating_point(&plant.measurement(), &plant.thrusts_n())
+                .unwrap();
             let dp_plant = p.com_m - c0;
             let dp_model = Vector3::from(x.fixed_rows::<3>(idx::COM)) - c0;
             eprintln!(

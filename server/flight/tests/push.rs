@@ -5,7 +5,7 @@ mod common;
 
 use jc_flight::flight::{FlightSettings, Push};
 use jc_flight::mpc::weights::WeightMultipliers;
-use jc_flight::qp::{QpBackend, fly_with};
+use jc_flight::{QpBackend, fly_with};
 
 #[test]
 fn lateral_push_during_hover_is_rejected() {
@@ -29,7 +29,7 @@ fn lateral_push_during_hover_is_rejected() {
     assert!(d.feasible, "{:?}", d.failure_reason);
     assert_eq!(d.qp_failures, 0);
     let log = r.log.unwrap();
-    let err = |s: &jc_flight::flight::LogSample| {
+    let err = |s: &jc_flight::LogSample| {
         (0..3)
             .map(|k| (s.com_m[k] - s.com_ref_m[k]).powi(2))
             .sum::<f64>()

@@ -10,10 +10,10 @@ use jc_flight::mpc::weights::WeightMultipliers;
 use jc_flight::qp::{
     ClarabelQp, ClarabelQpSettings, QpError, QpProblem, QpSolver, QpStats, QpStatus, kkt_residuals,
 };
-use jc_flight::qp::{QpBackend, fly_with};
 use jc_flight::qp_fast::{FastQp, FastQpSettings};
 use jc_flight::sizes::NV;
 use jc_flight::trajectory::Track;
+use jc_flight::{QpBackend, fly_with};
 use jc_testkit::TrackFile;
 
 /// Flies with `inner` and keeps a copy of every `every`-th QP and of every throttle tick's.

@@ -6,11 +6,7 @@ use std::path::Path;
 use std::str::FromStr;
 
 use jc_design::{ClusterSettings, DoeSettings, ModelSource, Workbench};
-use jc_flight::mpc::grid::Grid;
-use jc_flight::options::FlightOptions;
-use jc_flight::plant::PHYSICS_DT_S;
-use jc_flight::qp::QpBackend;
-use jc_flight::trajectory::{BUILTIN_TRACKS, Track};
+use jc_flight::{BUILTIN_TRACKS, FlightOptions, Grid, PHYSICS_DT_S, QpBackend, Track};
 use jc_optimize::nsga2::Nsga2Settings;
 use jc_optimize::space::{Gene, SearchSpace};
 use serde::{Deserialize, Serialize};

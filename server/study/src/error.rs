@@ -19,7 +19,7 @@ pub enum StudyError {
     },
     /// The track cannot be loaded.
     #[error(transparent)]
-    Track(#[from] jc_flight::trajectory::TrackError),
+    Track(#[from] jc_flight::TrackError),
     /// The study database failed.
     #[error(transparent)]
     Store(#[from] crate::persist::PersistError),
@@ -41,7 +41,7 @@ pub enum StudyError {
     },
     /// A flight could not be set up.
     #[error(transparent)]
-    Flight(#[from] jc_flight::flight::FlightError),
+    Flight(#[from] jc_flight::FlightError),
     /// A stored study does not match what this build regenerates from its configuration.
     #[error("study {study}: {reason}")]
     Inconsistent { study: i64, reason: String },

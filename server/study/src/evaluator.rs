@@ -2,11 +2,10 @@
 //! objectives or a failure out.
 
 use jc_design::Workbench;
-use jc_flight::flight::{Diagnostics, FlightResult, FlightSettings, TimedDiagnostics, Timings};
-use jc_flight::mpc::weights::WeightMultipliers;
-use jc_flight::objectives::{ObjectiveBound, Objectives};
-use jc_flight::qp::{QpBackend, fly_with, fly_with_until};
-use jc_flight::trajectory::Track;
+use jc_flight::{
+    Diagnostics, FlightResult, FlightSettings, ObjectiveBound, Objectives, QpBackend,
+    TimedDiagnostics, Timings, Track, WeightMultipliers, fly_with, fly_with_until,
+};
 use jc_model::DesignParams;
 use jc_model::variation::Variation;
 use jc_optimize::space::Genome;
@@ -211,7 +210,7 @@ pub struct FlightEvaluator {
     track: Track,
     mpc_period_s: f64,
     backend: QpBackend,
-    options: jc_flight::options::FlightOptions,
+    options: jc_flight::FlightOptions,
 }
 
 impl FlightEvaluator {

@@ -2,7 +2,7 @@
 //! (`docs/optimization.md`, "Exact pruning", has the argument).
 //!
 //! Both objectives only grow during a flight, so its running lower bound
-//! ([`jc_flight::objectives::ObjectiveAccumulator::lower_bound`]) bounds its final objectives.
+//! ([`jc_flight::ObjectiveAccumulator::lower_bound`]) bounds its final objectives.
 //! Once that bound is strictly dominated by at least μ (the population size) individuals of the
 //! selection pool whose objectives are known, the flight can neither survive nor change any
 //! survivor's rank or crowding distance: it is stopped and stored as *pruned*.

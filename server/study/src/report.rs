@@ -3,7 +3,7 @@
 use std::collections::BTreeMap;
 use std::io::Write;
 
-use jc_flight::mpc::weights::WEIGHT_NAMES;
+use jc_flight::WEIGHT_NAMES;
 use jc_optimize::pareto::non_dominated;
 use serde::Serialize;
 
@@ -257,7 +257,7 @@ pub fn flight_log(
         cluster: row.cluster,
         design_id: rep.design_id,
         params: rep.params,
-        weights: jc_flight::mpc::weights::WeightMultipliers(row.weights),
+        weights: jc_flight::WeightMultipliers(row.weights),
     };
     let robot = crate::runner::study_robot(&study_row)?;
     let result = FlightEvaluator::new(&config, &robot)?.fly(&candidate, Some(LOG_RATE_HZ))?;

@@ -12,9 +12,7 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use jc_flight::flight::{Diagnostics, TimedDiagnostics, Timings};
-use jc_flight::mpc::weights::WeightMultipliers;
-use jc_flight::objectives::Objectives;
+use jc_flight::{Diagnostics, Objectives, TimedDiagnostics, Timings, WeightMultipliers};
 use jc_store::Store;
 use jc_study::executor::slurm::scheduler::{
     ArrayJob, JobState, QueueStates, Scheduler, TaskId, TaskStatus,

@@ -1,10 +1,7 @@
 //! The flight evaluator on a tiny track: a success is exactly `fly_with`'s objectives, a
 //! failed flight is infeasible with the flight's own violation and no objective values.
 
-use jc_flight::flight::FlightSettings;
-use jc_flight::mpc::weights::WeightMultipliers;
-use jc_flight::qp::{QpBackend, fly_with};
-use jc_flight::trajectory::Track;
+use jc_flight::{FlightSettings, QpBackend, Track, WeightMultipliers, fly_with};
 use jc_model::DesignParams;
 use jc_study::{Candidate, Evaluated, Evaluator, FlightEvaluator, Overrides, Preset, StudyConfig};
 use jc_testkit::TrackFile;

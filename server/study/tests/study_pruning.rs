@@ -7,7 +7,7 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use jc_design::Workbench;
-use jc_flight::trajectory::Track;
+use jc_flight::Track;
 use jc_store::{EvaluationRow, RunnerLock, Store};
 use jc_study::report::{PruningSummary, front};
 use jc_study::runner::study_config;

@@ -1,4 +1,4 @@
-//! Track files (the TOML format of `jc_flight::trajectory`) for tests to fly: waypoints at
+//! Track files (the TOML format of `jc_flight::Track`) for tests to fly: waypoints at
 //! given times, every one a hover point (the only kind the tests use).
 
 use std::fmt::Write as _;

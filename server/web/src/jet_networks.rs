@@ -6,7 +6,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use jc_flight::lab_jet::net::LabJetNet;
+use jc_flight::LabJetNet;
 use serde::Serialize;
 
 use crate::robots::is_clean_name;

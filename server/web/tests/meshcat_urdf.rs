@@ -7,8 +7,7 @@ use std::io::Cursor;
 use std::time::Instant;
 
 use jc_design::{ModelSource, RobotSource, Workbench};
-use jc_flight::flight::{FlightLog, LogSample};
-use jc_flight::trajectory::Track;
+use jc_flight::{FlightLog, LogSample, Track};
 use jc_model::mesh::TriMesh;
 use jc_model::primitives::geometry_mesh;
 use jc_model::{DesignParams, Geometry};

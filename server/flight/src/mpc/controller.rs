@@ -9,8 +9,10 @@ use crate::mpc::grid::{Grid, KNOTS};
 use crate::mpc::model::{
     ContinuousModel, MpcModel, OperatingPoint, StateVector, idx, linearise_as,
 };
+use crate::mpc::operating_point::NominalModel;
 use crate::mpc::problem::{MpcQp, TickData, ds_offset, v_offset, x_offset};
 use crate::mpc::weights::{WeightMultipliers, Weights};
+use crate::plant::PlantMeasurement;
 use crate::qp::{QpSolver, QpStatus};
 use crate::sizes::{NS, NV};
 use crate::trajectory::Track;
@@ -64,6 +66,8 @@ pub struct MpcConfig {
 /// The controller state carried across ticks.
 pub struct Mpc<S: QpSolver> {
     pub grid: Grid,
+    /// The controller's own model of the robot, which it evaluates its operating point on.
+    nominal: NominalModel,
     weights: Weights,
     qp: MpcQp,
     solver: S,
@@ -86,12 +90,14 @@ pub struct Mpc<S: QpSolver> {
 }
 
 impl<S: QpSolver> Mpc<S> {
-    /// Configures the controller at the start of a flight: the CoM at which the track's offsets
-    /// start, the attitude reference (trim), the arm commands in force (also the posture the
-    /// regularisation pulls back to) and the throttles.
+    /// Configures the controller at the start of a flight: its nominal model, the CoM at which
+    /// the track's offsets start, the attitude reference (trim), the arm commands in force (also
+    /// the posture the regularisation pulls back to) and the throttles; `start` is measured on
+    /// `nominal` ([`NominalModel::measure`]).
     pub fn new(
         config: MpcConfig,
         solver: S,
+        nominal: NominalModel,
         start: &Measurement,
         start_arm_targets_rad: SVector<f64, NS>,
         start_throttle_pct: [f64; NUM_JETS],
@@ -108,6 +114,7 @@ impl<S: QpSolver> Mpc<S> {
         }
         Ok(Self {
             grid,
+            nominal,
             weights,
             qp,
             solver,
@@ -131,6 +138,17 @@ impl<S: QpSolver> Mpc<S> {
             qp_failures: 0,
             config,
         })
+    }
+
+    /// The controller's measurement of what the plant measured: its operating point evaluated on
+    /// the nominal model at that state, Λ at `thrusts_for_lambda`.
+    pub fn measure(
+        &mut self,
+        reading: &PlantMeasurement,
+        thrusts_for_lambda: &[f64; NUM_JETS],
+    ) -> Result<Measurement, MpcError> {
+        self.nominal
+            .measure(self.config.model, reading, thrusts_for_lambda)
     }
 
     /// The commands in force.

@@ -4,6 +4,7 @@
 pub mod controller;
 pub mod grid;
 pub mod model;
+pub mod operating_point;
 pub mod problem;
 pub mod weights;
 
@@ -14,4 +15,10 @@ pub enum MpcError {
     Settings(String),
     #[error("MPC weights: {0}")]
     Weights(String),
+    #[error("MPC measurement: {0}")]
+    Measurement(String),
+    #[error("MPC model: robot must name 4 jets and a base frame")]
+    Roles,
+    #[error(transparent)]
+    Dynamics(#[from] jc_dynamics::DynamicsError),
 }

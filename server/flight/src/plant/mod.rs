@@ -2,11 +2,14 @@
 //! servos, joint and base damping, jets whose thrust acts at their frames along −z, integrated
 //! at 1 ms by semi-implicit Euler on ABA. Allocation-free after construction.
 //!
-//! The MPC's operating point measured on it is in [`operating_point`].
+//! What the controller reads off it is a [`PlantMeasurement`]; files: `start` (the plant at
+//! trim), `log` (the replay log), `power` (the thrust power P).
 
-mod operating_point;
+mod log;
+mod power;
+mod start;
 
-use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Vector3};
+use nalgebra::{DVector, Isometry3, Matrix3, Vector3};
 
 use jc_dynamics::{
     Data, DynamicsError, ExternalForces, JOINT_Q_OFFSET, JOINT_V_OFFSET, Model, ReferenceFrame,
@@ -17,10 +20,13 @@ use jc_model::Robot;
 
 use crate::jets::{JetModel, JetState, NUM_JETS};
 use crate::lab_jet::LabJets;
-use crate::objectives::thrust_power_w;
 use crate::sizes::NS;
+use crate::trim::TrimError;
 
-pub use operating_point::{OperatingMeasurement, rpy_of};
+pub(crate) use log::log_sample;
+pub use log::{FlightLog, LogSample};
+pub use power::{ThrustPowerError, thrust_power_w};
+pub use start::{home_posture, settled_plant, trimmed_plant};
 
 /// The 8 joints the MPC moves, in its input order.
 pub const ARM_JOINTS: [&str; NS] = [
@@ -41,9 +47,9 @@ pub const PHYSICS_DT_S: f64 = 0.001;
 /// Time constant (s) of the low-pass estimate of each servo's deflection from its target: it cuts
 /// the ≈ 14 Hz arm ringing and damps the ≈ 5–7 Hz body rocking (×0.3) yet follows the sag as it
 /// builds up from the rigid trim (10 s hover max CoM error, measured before the MPC's attitude
-/// terms and the settled start of `flight::settled_plant`: 15.5 mm at 0.03 s, 17.8 mm at 0.1 s,
-/// 22.7 mm at 0.25 s, the lag of the sag estimate acting as a thrust bias; see
-/// [`Plant::operating_point`]).
+/// terms and the settled start of [`settled_plant`]: 15.5 mm at 0.03 s, 17.8 mm at 0.1 s,
+/// 22.7 mm at 0.25 s, the lag of the sag estimate acting as a thrust bias; see the MPC's
+/// operating point, `mpc/operating_point.rs`).
 pub const SERVO_DEFLECTION_TAU_S: f64 = 0.1;
 
 /// How the jets are driven.
@@ -74,6 +80,8 @@ pub enum PlantError {
     NoServo(String),
     #[error("robot must name 4 jets and a base frame")]
     Roles,
+    #[error(transparent)]
+    Trim(#[from] TrimError),
 }
 
 /// The plant's state and workspace.
@@ -100,21 +108,32 @@ pub struct Plant {
     upper: DVector<f64>,
     tau: DVector<f64>,
     armature: DVector<f64>,
-    q_lin: DVector<f64>,
     fext: ExternalForces,
     jet_frames: [usize; NUM_JETS],
     base_frame: usize,
     arm_joints: [usize; NS],
-    jac_rel: DMatrix<f64>,
-    jac_base: DMatrix<f64>,
-    jac_chest: DMatrix<f64>,
-    /// Joint angles (configuration order) at which the locked-body attitude equals the chest's.
-    posture_ref: DVector<f64>,
     /// Low-passed q − target per joint (configuration order).
     servo_deflection: DVector<f64>,
 }
 
-/// A measured snapshot of the plant for the controller and the logs (world axes unless stated).
+/// What the flight loop reads off the plant and hands to the controller: the state and the jets
+/// as they are, and each servo's command and deflection (configuration order). The deflection is
+/// the read-out the plant low-passes at its 1 ms rate ([`SERVO_DEFLECTION_TAU_S`]).
+#[derive(Debug, Clone, Copy)]
+pub struct PlantMeasurement<'a> {
+    pub time_s: f64,
+    /// Configuration q (base pose, then joints; jc_dynamics layout).
+    pub q: &'a [f64],
+    /// Velocity v (base twist, then joints).
+    pub v: &'a [f64],
+    /// Joint commands in force (rad), before the servos clamp them to the joint range.
+    pub joint_targets_rad: &'a [f64],
+    /// Low-passed q − clamped command per joint (rad).
+    pub servo_deflection_rad: &'a [f64],
+    pub jets: [JetState; NUM_JETS],
+}
+
+/// A kinematic snapshot of the plant for the objectives and the logs (world axes unless stated).
 #[derive(Debug, Clone, Copy)]
 pub struct PlantState {
     pub com_m: Vector3<f64>,
@@ -188,11 +207,6 @@ impl Plant {
             jet_plant: JetPlant::Polynomial(JetModel::lab()),
             tau: DVector::zeros(nv),
             armature: DVector::zeros(n),
-            q_lin: q.clone(),
-            jac_rel: DMatrix::zeros(6, nv),
-            jac_base: DMatrix::zeros(3, nv),
-            jac_chest: DMatrix::zeros(6, nv),
-            posture_ref: DVector::from_column_slice(joints),
             servo_deflection: DVector::zeros(n),
             time_s: 0.0,
             kp,
@@ -402,6 +416,18 @@ impl Plant {
         for (k, &target) in targets.iter().enumerate().take(self.model.n_joints) {
             self.joint_targets[k] = target;
             self.servo_deflection[k] = self.q[JOINT_Q_OFFSET + k] - target;
+        }
+    }
+
+    /// What the controller measures now.
+    pub fn measurement(&self) -> PlantMeasurement<'_> {
+        PlantMeasurement {
+            time_s: self.time_s,
+            q: self.q.as_slice(),
+            v: self.v.as_slice(),
+            joint_targets_rad: self.joint_targets.as_slice(),
+            servo_deflection_rad: self.servo_deflection.as_slice(),
+            jets: self.jets,
         }
     }
 

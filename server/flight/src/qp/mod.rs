@@ -1,6 +1,6 @@
 //! Convex QPs for the MPC behind a small trait, with two backends: clarabel's interior-point
 //! solver ([`ClarabelQp`], the reference) and the structure-exploiting exact solver
-//! ([`crate::qp_fast::FastQp`]); [`QpBackend`] names them and [`fly_with`] flies with either.
+//! ([`crate::qp_fast::FastQp`]); the flight stage names them (`QpBackend`) and flies with either.
 //!
 //! Problem: minimise ½ zᵀPz + qᵀz subject to A_eq z = b_eq and lo ≤ z ≤ hi (±∞ allowed; lo = hi
 //! pins a variable). P (upper triangle) and A_eq are CSC matrices whose sparsity pattern stays
@@ -13,9 +13,8 @@
 //!
 //! Files: `csc` (the matrix), `problem` (the instance and its validation), `solver` (the trait
 //! and its reports), `clarabel` (the backend), `kkt` (an independent optimality check),
-//! `backend` (choosing a backend for a flight), `lru` (the structure cache both backends use).
+//! `lru` (the structure cache both backends use).
 
-mod backend;
 mod clarabel;
 mod csc;
 mod error;
@@ -24,7 +23,6 @@ pub(crate) mod lru;
 mod problem;
 mod solver;
 
-pub use backend::{QpBackend, fly_with, fly_with_until};
 pub use clarabel::{ClarabelQp, ClarabelQpSettings};
 pub use csc::CscMatrix;
 pub use error::QpError;

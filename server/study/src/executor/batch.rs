@@ -4,7 +4,7 @@
 //! [`FlightEvaluator`](crate::FlightEvaluator), and both go through
 //! [`flight_outcome`], so a candidate gets a bit-identical outcome from either.
 
-use jc_flight::trajectory::{Track, TrackSpec};
+use jc_flight::{Track, TrackSpec};
 
 use crate::config::StudyConfig;
 use crate::error::StudyError;

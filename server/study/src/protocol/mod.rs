@@ -33,7 +33,7 @@
 //! - `settings` (optional): `mpc_period_ms` (5; must divide 100 ms), `qp` (`fast` or
 //!   `clarabel`), `duration_s` (default: the track's end), `jet_plant` (`polynomial` or
 //!   `lab-nn`), `jet_nn` (the lab's network checkpoint for `lab-nn`; relative to the batch
-//!   file's folder), `mpc_model` (`attitude` or `lab`); see [`jc_flight::options`].
+//!   file's folder), `mpc_model` (`attitude` or `lab`); see [`jc_flight::FlightOptions`].
 //!
 //! Unknown fields are refused. A malformed request is an error naming its position, label and
 //! the field at fault (`request 3 ('rep-2'): settings.qp: unknown variant …`); nothing is flown.
@@ -44,7 +44,7 @@
 //! `design_id`, `params`, `weights` (all 8), `track` (its name), `settings`, `objectives`
 //! (`mse_m2`, `mse_total_m2`, `energy_j`, `samples`; null when the flight did not start or took
 //! no sample), `diagnostics` (one flat object: the deterministic fields of
-//! `jc_flight::flight::Diagnostics` and the timings of `jc_flight::flight::Timings`; null when
+//! `jc_flight::Diagnostics` and the timings of `jc_flight::Timings`; null when
 //! the flight did not start) and `error` (why the flight could not start, e.g. no trim for the
 //! design). Everything but the timing fields (`Timings::FIELDS`) is identical whatever the number
 //! of threads or the machine. A non-finite number is written as `null` and read back as NaN.

@@ -3,12 +3,10 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use jc_flight::mpc::grid::Grid;
-use jc_flight::mpc::model::MpcModel;
-use jc_flight::mpc::weights::{WEIGHT_NAMES, WeightMultipliers};
-use jc_flight::options::{FlightOptions, JetPlantKind};
-use jc_flight::qp::QpBackend;
-use jc_flight::trajectory::{BUILTIN_TRACKS, Track, TrackSpec};
+use jc_flight::{
+    BUILTIN_TRACKS, FlightOptions, Grid, JetPlantKind, MpcModel, QpBackend, Track, TrackSpec,
+    WEIGHT_NAMES, WeightMultipliers,
+};
 use jc_model::DesignParams;
 use serde::{Deserialize, Serialize};
 use serde_json::value::RawValue;

@@ -2,9 +2,7 @@
 
 use std::collections::BTreeMap;
 
-use jc_flight::flight::{FlightSettings, TimedDiagnostics};
-use jc_flight::objectives::Objectives;
-use jc_flight::qp::fly_with;
+use jc_flight::{FlightSettings, Objectives, TimedDiagnostics, fly_with};
 use jc_model::variation::{Variation, VariationSpec};
 use jc_model::{DesignParams, Robot};
 use rayon::prelude::*;

@@ -3,7 +3,7 @@
 //! weights. Stored, resumed, stopped and executed (local pool or Slurm) as any generation.
 
 use jc_design::cluster;
-use jc_flight::mpc::weights::WeightMultipliers;
+use jc_flight::WeightMultipliers;
 use jc_optimize::space::{GeneValue, Genome};
 
 use super::generations::Run;

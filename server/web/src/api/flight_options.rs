@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use axum::Json;
 use axum::extract::State;
-use jc_flight::options::{FlightOptions, JetPlantKind, MpcModel};
+use jc_flight::{FlightOptions, JetPlantKind, MpcModel};
 use serde::Serialize;
 use serde_json::{Map, Value};
 

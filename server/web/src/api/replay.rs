@@ -13,8 +13,7 @@ use axum::extract::{Path, Query, State};
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
-use jc_flight::flight::FlightLog;
-use jc_flight::trajectory::Track;
+use jc_flight::{FlightLog, Track};
 use jc_model::robot::Robot;
 use jc_store::{Store, StoreError, StoreOptions};
 use jc_study::{StudyError, report, runner};
@@ -219,7 +218,7 @@ struct ReplayView<'a> {
     duration_s: f64,
     jets: &'a [String],
     joint_names: &'a [String],
-    samples: &'a [jc_flight::flight::LogSample],
+    samples: &'a [jc_flight::LogSample],
     track: TrackView,
 }
 

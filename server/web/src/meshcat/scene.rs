@@ -9,8 +9,7 @@
 
 use std::io::Cursor;
 
-use jc_flight::flight::FlightLog;
-use jc_flight::trajectory::Track;
+use jc_flight::{FlightLog, Track};
 use jc_model::kinematics::{Posture, link_poses};
 use jc_model::primitives::{ROUND_SEGMENTS, frustum_mesh, geometry_mesh, sphere_mesh};
 use jc_model::robot::{Geometry, Joint, JointKind, Robot};

@@ -1,18 +1,22 @@
-//! The MPC's operating point, measured on the plant: the locked rigid body the prediction
-//! model linearises about (thrust map, Λ, inertia, momenta in body axes) and the measured
-//! state it starts from.
+//! The MPC's operating point: the locked rigid body the prediction model linearises about
+//! (thrust map, Λ, inertia, momenta in body axes) and the measured state it starts from. The
+//! controller evaluates it on its own model of the robot ([`NominalModel`]) at the state the
+//! plant measures ([`PlantMeasurement`]), so the plant it flies may differ from that model.
 
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
 
 use jc_dynamics::{
-    JOINT_Q_OFFSET, JOINT_V_OFFSET, ReferenceFrame, centroidal_momentum,
+    Data, JOINT_Q_OFFSET, JOINT_V_OFFSET, Model, ReferenceFrame, centroidal_momentum,
     centroidal_momentum_matrix, com_jacobian, forward_kinematics, frame_com_offset_jacobian,
     frame_jacobian, frame_placement, frame_velocity, relative_frame_jacobian,
 };
+use jc_model::Robot;
 
-use super::{Plant, PlantError};
 use crate::jets::{JetLinearisation, NUM_JETS};
+use crate::mpc::MpcError;
+use crate::mpc::controller::Measurement;
 use crate::mpc::model::{MpcModel, OperatingPoint};
+use crate::plant::{ARM_JOINTS, PlantMeasurement};
 use crate::sizes::{NS, NV};
 
 /// The MPC's operating point with the measured CoM, momentum (chest axes) and arm angles.
@@ -27,8 +31,113 @@ pub struct OperatingMeasurement {
     pub chest_rpy: Vector3<f64>,
 }
 
-impl Plant {
-    /// The MPC's operating point and the measured state at the current configuration.
+/// The controller's own dynamics model of the robot, its nominal model, with the workspace the
+/// operating point is evaluated in. Allocation-free after construction.
+pub struct NominalModel {
+    pub model: Model,
+    data: Data,
+    base_frame: usize,
+    jet_frames: [usize; NUM_JETS],
+    arm_joints: [usize; NS],
+    /// Range of each joint command (configuration order), as the servos clamp it.
+    lower: DVector<f64>,
+    upper: DVector<f64>,
+    /// Joint angles (configuration order) at which the locked-body attitude equals the chest's:
+    /// the posture measured at the start.
+    posture_ref: DVector<f64>,
+    q_lin: DVector<f64>,
+    jac_rel: DMatrix<f64>,
+    jac_base: DMatrix<f64>,
+    jac_chest: DMatrix<f64>,
+}
+
+impl NominalModel {
+    /// The model of `robot`, with the locked body's reference posture taken from `start`.
+    pub fn new(robot: &Robot, start: &PlantMeasurement) -> Result<Self, MpcError> {
+        let model = Model::from_robot(robot)?;
+        if robot.jets.len() != NUM_JETS || robot.base_frame.is_empty() {
+            return Err(MpcError::Roles);
+        }
+        let mut jet_frames = [0; NUM_JETS];
+        for (k, name) in robot.jets.iter().enumerate() {
+            jet_frames[k] = model.frame_index(name)?;
+        }
+        let base_frame = model.frame_index(&robot.base_frame)?;
+        let mut arm_joints = [0; NS];
+        for (k, name) in ARM_JOINTS.iter().enumerate() {
+            arm_joints[k] = model.joint_index(name)?;
+        }
+        let n = model.n_joints;
+        let mut lower = DVector::from_element(n, f64::NEG_INFINITY);
+        let mut upper = DVector::from_element(n, f64::INFINITY);
+        for k in 0..n {
+            if let Some(l) = model.joint_limits[k] {
+                lower[k] = l.lower_rad;
+                upper[k] = l.upper_rad;
+            }
+        }
+        Self::check(&model, start)?;
+        let nv = model.nv;
+        Ok(Self {
+            data: Data::new(&model),
+            base_frame,
+            jet_frames,
+            arm_joints,
+            lower,
+            upper,
+            posture_ref: DVector::from_column_slice(&start.q[JOINT_Q_OFFSET..]),
+            q_lin: DVector::from_column_slice(start.q),
+            jac_rel: DMatrix::zeros(6, nv),
+            jac_base: DMatrix::zeros(3, nv),
+            jac_chest: DMatrix::zeros(6, nv),
+            model,
+        })
+    }
+
+    /// A measurement must be of a robot with this model's joints.
+    fn check(model: &Model, m: &PlantMeasurement) -> Result<(), MpcError> {
+        for (what, got, expected) in [
+            ("configuration", m.q.len(), model.nq),
+            ("velocity", m.v.len(), model.nv),
+            ("joint targets", m.joint_targets_rad.len(), model.n_joints),
+            (
+                "servo deflections",
+                m.servo_deflection_rad.len(),
+                model.n_joints,
+            ),
+        ] {
+            if got != expected {
+                return Err(MpcError::Measurement(format!(
+                    "{what} has {got} entries, the MPC's model {expected}"
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The controller's measurement: the measured state and the operating point of prediction
+    /// model `kind` (Λ at `thrusts_for_lambda`).
+    pub fn measure(
+        &mut self,
+        kind: MpcModel,
+        m: &PlantMeasurement,
+        thrusts_for_lambda: &[f64; NUM_JETS],
+    ) -> Result<Measurement, MpcError> {
+        let point = self.operating_point_as(kind, m, thrusts_for_lambda)?;
+        Ok(Measurement {
+            time_s: m.time_s,
+            com_m: point.com_m,
+            linear_momentum_body: point.linear_momentum_body,
+            rpy: point.op.rpy,
+            angular_momentum_body: point.angular_momentum_body,
+            jets: m.jets,
+            arm_joints_rad: point.arm_joints_rad,
+            alpha_g: 1.0,
+            op: point.op,
+        })
+    }
+
+    /// The MPC's operating point and the measured state at the measured configuration.
     ///
     /// The MPC models the robot as one locked rigid body (`docs/flight.md`, "The MPC"), but the plant's
     /// chest rocks on the light torso and hip servos (≈ 5–7 Hz, barely damped) while the total
@@ -39,17 +148,18 @@ impl Plant {
     /// diverges. So the operating point is taken on the robot made rigid at its commanded posture
     /// (every joint at its servo target: the MPC's joint increments are added to the commands, so
     /// this is also the configuration they are increments of), plus each servo's slowly varying
-    /// sag under load (the deflection low-passed with [`SERVO_DEFLECTION_TAU_S`]; without it the
+    /// sag under load (the deflection the plant low-passes with [`crate::plant::SERVO_DEFLECTION_TAU_S`]; without it the
     /// ≈ 5 mrad torso sag alone biases the modelled thrust by ≈ 3 N), and turned so that its locked-body
     /// attitude equals the measured one ([`Self::locked_body_turn`]). B is the chest of that rigid
     /// robot: thrust map, Λ and inertia are evaluated in it, momenta are measured (exactly, in the
     /// world) and expressed in its axes, ω is the locked-body rate I⁻¹k and φ (`op.rpy`) is the
-    /// measured locked-body attitude. CoM and momenta are the plant's own, unaffected by the choice.
+    /// measured locked-body attitude. CoM and momenta are the measured state's, unaffected by the choice.
     pub fn operating_point(
         &mut self,
+        m: &PlantMeasurement,
         thrust_for_lambda: &[f64; NUM_JETS],
-    ) -> Result<OperatingMeasurement, PlantError> {
-        self.operating_point_as(MpcModel::Attitude, thrust_for_lambda)
+    ) -> Result<OperatingMeasurement, MpcError> {
+        self.operating_point_as(MpcModel::Attitude, m, thrust_for_lambda)
     }
 
     /// The operating point of a prediction model: [`MpcModel::Attitude`] is
@@ -59,10 +169,12 @@ impl Plant {
     pub fn operating_point_as(
         &mut self,
         kind: MpcModel,
+        m: &PlantMeasurement,
         thrust_for_lambda: &[f64; NUM_JETS],
-    ) -> Result<OperatingMeasurement, PlantError> {
+    ) -> Result<OperatingMeasurement, MpcError> {
+        Self::check(&self.model, m)?;
         let lab = kind == MpcModel::Lab;
-        let (q, v) = (self.q.as_slice(), self.v.as_slice());
+        let (q, v) = (m.q, m.v);
         let mut chest_omega_body = Vector3::zeros();
         if lab {
             // The gyro: the chest's angular velocity in its own axes.
@@ -84,18 +196,18 @@ impl Plant {
         let locked_rot = if lab {
             chest_rot
         } else {
-            let turn = self.locked_body_turn(false)?;
+            let turn = self.locked_body_turn(m.q, false)?;
             nalgebra::Rotation3::new(-turn).into_inner() * chest_rot
         };
         let mut arms = SVector::<f64, NS>::zeros();
         for (c, &k) in self.arm_joints.iter().enumerate() {
-            arms[c] = self.q[JOINT_Q_OFFSET + k];
+            arms[c] = m.q[JOINT_Q_OFFSET + k];
         }
-        self.q_lin.copy_from(&self.q);
+        self.q_lin.copy_from_slice(m.q);
         if !lab {
             for k in 0..self.model.n_joints {
-                let target = self.joint_targets[k].clamp(self.lower[k], self.upper[k]);
-                self.q_lin[JOINT_Q_OFFSET + k] = target + self.servo_deflection[k];
+                let target = m.joint_targets_rad[k].clamp(self.lower[k], self.upper[k]);
+                self.q_lin[JOINT_Q_OFFSET + k] = target + m.servo_deflection_rad[k];
             }
         }
         let q = self.q_lin.as_slice();
@@ -106,7 +218,7 @@ impl Plant {
         let rot = if lab {
             lin_chest_rot
         } else {
-            let lin_turn = self.locked_body_turn(true)?;
+            let lin_turn = self.locked_body_turn(m.q, true)?;
             // The rigid robot turned as a whole so that its locked attitude is the measured one;
             // body-axes quantities of the rigid robot are invariant under that turn.
             let lin_locked_rot = nalgebra::Rotation3::new(-lin_turn).into_inner() * lin_chest_rot;
@@ -200,7 +312,11 @@ impl Plant {
     /// chest's angular Jacobian, A_j: the joint columns of the angular rows of the centroidal
     /// momentum matrix), so to first order the turn is (J_c − I⁻¹ A_j)(q − q_start).
     /// Needs the kinematics and the centroidal matrix current at that configuration.
-    fn locked_body_turn(&mut self, rigid: bool) -> Result<Vector3<f64>, PlantError> {
+    fn locked_body_turn(
+        &mut self,
+        measured_q: &[f64],
+        rigid: bool,
+    ) -> Result<Vector3<f64>, MpcError> {
         frame_jacobian(
             &self.model,
             &self.data,
@@ -213,7 +329,11 @@ impl Plant {
             .centroidal_inertia
             .try_inverse()
             .unwrap_or_else(Matrix3::zeros);
-        let q = if rigid { &self.q_lin } else { &self.q };
+        let q = if rigid {
+            self.q_lin.as_slice()
+        } else {
+            measured_q
+        };
         let mut chest_turn = Vector3::zeros();
         let mut momentum = Vector3::zeros();
         for k in 0..self.model.n_joints {

@@ -1,31 +1,35 @@
 //! A whole flight: trim, the closed loop (MPC at its period, physics at 1 ms), stop conditions,
-//! objectives, diagnostics and the replay log.
+//! objectives, diagnostics and the replay log; `backend` picks the QP backend by name.
+
+mod backend;
 
 use std::time::Instant;
 
-use nalgebra::{SVector, UnitQuaternion, Vector3};
+use nalgebra::{SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
 use jc_model::Robot;
-use jc_model::kinematics::Posture;
 
 pub use crate::diagnostics::{Diagnostics, TimedDiagnostics, Timings};
-use crate::jets::{JetModel, JetState, NUM_JETS};
+use crate::jets::{JetModel, NUM_JETS};
 use crate::lab_jet::LabJets;
 use crate::mpc::MpcError;
 use crate::mpc::controller::{Measurement, Mpc, MpcConfig, TickReport};
-use crate::mpc::model::MpcModel;
+use crate::mpc::operating_point::NominalModel;
 use crate::mpc::weights::WeightMultipliers;
 use crate::objectives::{
     OBJECTIVE_DT_S, ObjectiveAccumulator, ObjectiveBound, ObjectiveSample, Objectives,
     thrust_power_w,
 };
 use crate::options::{FlightOptions, OptionsError};
-use crate::plant::{ARM_JOINTS, JetDrive, JetPlant, PHYSICS_DT_S, Plant, PlantError};
+use crate::plant::{
+    ARM_JOINTS, FlightLog, JetDrive, JetPlant, PHYSICS_DT_S, Plant, PlantError, log_sample,
+    settled_plant,
+};
 use crate::qp::{QpSolver, QpStatus};
 use crate::sizes::NS;
 use crate::trajectory::Track;
-use crate::trim::{TrimError, solve_trim};
+pub use backend::{QpBackend, fly_with, fly_with_until};
 
 /// CoM error (m) beyond which a flight has failed.
 pub const MAX_COM_ERROR_M: f64 = 2.5;
@@ -57,8 +61,6 @@ pub struct FlightSettings {
 #[derive(Debug, thiserror::Error)]
 pub enum FlightError {
     #[error(transparent)]
-    Trim(#[from] TrimError),
-    #[error(transparent)]
     Plant(#[from] PlantError),
     #[error(transparent)]
     Mpc(#[from] MpcError),
@@ -66,26 +68,6 @@ pub enum FlightError {
     Options(#[from] OptionsError),
     #[error("flight settings: {0}")]
     Settings(String),
-}
-
-/// One replay sample.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct LogSample {
-    pub time_s: f64,
-    pub base_position_m: [f64; 3],
-    pub base_quat_wxyz: [f64; 4],
-    pub joint_positions_rad: Vec<f64>,
-    pub thrusts_n: [f64; NUM_JETS],
-    pub throttles_pct: [f64; NUM_JETS],
-    pub com_m: [f64; 3],
-    pub com_ref_m: [f64; 3],
-}
-
-/// The replay log of a flight (root_link pose, joints in `joint_names` order).
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct FlightLog {
-    pub joint_names: Vec<String>,
-    pub samples: Vec<LogSample>,
 }
 
 /// Result of one flight.
@@ -110,102 +92,6 @@ impl FlightResult {
     }
 }
 
-/// The home posture of a robot as a name → angle map.
-pub fn home_posture(robot: &Robot) -> Posture {
-    robot.home_posture.clone()
-}
-
-/// Builds the plant at the airborne trim: home posture, zero velocity, root CoM at the origin.
-pub fn trimmed_plant(robot: &Robot) -> Result<(Plant, [f64; NUM_JETS]), FlightError> {
-    let posture = home_posture(robot);
-    let trim = solve_trim(robot, &posture, 9.81)?;
-    let joints = robot.home_configuration();
-    let root = trim.root_pose(Vector3::zeros());
-    let jets = trim.thrusts_n.map(|t| JetState {
-        thrust_n: t,
-        rate_n_per_s: 0.0,
-    });
-    let mut plant = Plant::new(robot, &root, &joints, jets)?;
-    // Put the CoM at the world origin so track offsets are world positions.
-    let com = plant.state()?.com_m;
-    let mut q = plant.q.clone();
-    for k in 0..3 {
-        q[k] -= com[k];
-    }
-    plant.q = q;
-    Ok((plant, trim.thrusts_n))
-}
-
-/// Fixed-point passes of [`settled_plant`]; the sag changes the trim by well under 1 % per pass.
-const SAG_PASSES: usize = 4;
-
-/// The trimmed plant started at its loaded servo equilibrium: every joint commanded to the home
-/// posture but deflected by the static torque it carries (gravity and thrusts) over its servo
-/// gain, with attitude and thrusts trimmed for that deflected posture. Started from the rigid
-/// trim instead, the servos sag in the first second and the CoM drops by ≈ 1 cm before the MPC
-/// catches it (the lab lets its robot settle for 2 s on the ground before flying).
-pub fn settled_plant(robot: &Robot) -> Result<(Plant, [f64; NUM_JETS]), FlightError> {
-    let home = robot.home_configuration();
-    let (mut plant, mut thrusts) = trimmed_plant(robot)?;
-    for _ in 0..SAG_PASSES {
-        let torques = plant.static_joint_torques()?;
-        let kp = plant.servo_kp();
-        // A joint without position gain has no servo equilibrium to settle into: keep it home.
-        let joints: Vec<f64> = (0..home.len())
-            .map(|k| {
-                if kp[k] > 0.0 {
-                    home[k] - torques[k] / kp[k]
-                } else {
-                    home[k]
-                }
-            })
-            .collect();
-        let names = &plant.model.joint_names;
-        let posture: Posture = names.iter().cloned().zip(joints.iter().copied()).collect();
-        let trim = solve_trim(robot, &posture, 9.81)?;
-        thrusts = trim.thrusts_n;
-        let jets = thrusts.map(|t| JetState {
-            thrust_n: t,
-            rate_n_per_s: 0.0,
-        });
-        plant = Plant::new(robot, &trim.root_pose(Vector3::zeros()), &joints, jets)?;
-    }
-    let com = plant.state()?.com_m;
-    for k in 0..3 {
-        plant.q[k] -= com[k];
-    }
-    plant.hold_with_current_sag(&home);
-    Ok((plant, thrusts))
-}
-
-/// Measures the plant for the controller, with Λ evaluated at `thrusts_for_lambda`.
-pub fn measure(
-    plant: &mut Plant,
-    thrusts_for_lambda: &[f64; NUM_JETS],
-) -> Result<Measurement, PlantError> {
-    measure_as(plant, MpcModel::Attitude, thrusts_for_lambda)
-}
-
-/// [`measure`] at the operating point of prediction model `kind`.
-pub fn measure_as(
-    plant: &mut Plant,
-    kind: MpcModel,
-    thrusts_for_lambda: &[f64; NUM_JETS],
-) -> Result<Measurement, PlantError> {
-    let m = plant.operating_point_as(kind, thrusts_for_lambda)?;
-    Ok(Measurement {
-        time_s: plant.time_s,
-        com_m: m.com_m,
-        linear_momentum_body: m.linear_momentum_body,
-        rpy: m.op.rpy,
-        angular_momentum_body: m.angular_momentum_body,
-        jets: plant.jets,
-        arm_joints_rad: m.arm_joints_rad,
-        alpha_g: 1.0,
-        op: m.op,
-    })
-}
-
 /// One flight's closed loop, advanced one MPC tick at a time (what [`fly`] runs); every call
 /// after construction is allocation-free.
 pub struct ClosedLoop<S: QpSolver> {
@@ -215,7 +101,6 @@ pub struct ClosedLoop<S: QpSolver> {
     lower: SVector<f64, NS>,
     upper: SVector<f64, NS>,
     steps_per_tick: usize,
-    mpc_model: MpcModel,
 }
 
 impl<S: QpSolver> ClosedLoop<S> {
@@ -248,7 +133,9 @@ impl<S: QpSolver> ClosedLoop<S> {
         solver: S,
     ) -> Result<Self, FlightError> {
         let net = options.load_network()?;
-        let (mut plant, trim_thrusts) = settled_plant(robot)?;
+        // The start trim is solved on the robot the controller models, so that it starts at the
+        // thrusts it expects; here the plant and the controller's nominal model are one robot.
+        let (mut plant, trim_thrusts) = settled_plant(robot, robot)?;
         let jet_model = JetModel::lab();
         let mut throttle = [0.0; NUM_JETS];
         for j in 0..NUM_JETS {
@@ -286,24 +173,27 @@ impl<S: QpSolver> ClosedLoop<S> {
             arm_upper_rad: upper,
             model: options.mpc_model,
         };
-        let start = measure_as(&mut plant, options.mpc_model, &trim_thrusts)?;
+        // The controller's own model of the robot (the plant's robot here), its locked-body
+        // reference posture the one measured now.
+        let mut nominal = NominalModel::new(robot, &plant.measurement())?;
+        let start = nominal.measure(options.mpc_model, &plant.measurement(), &trim_thrusts)?;
         let arm_targets =
             SVector::<f64, NS>::from_fn(|c, _| plant.joint_targets[plant.arm_joint_indices()[c]]);
-        let mpc = Mpc::new(config, solver, &start, arm_targets, throttle)?;
+        let mpc = Mpc::new(config, solver, nominal, &start, arm_targets, throttle)?;
         Ok(Self {
             plant,
             mpc,
             lower,
             upper,
             steps_per_tick: (mpc_period_s / PHYSICS_DT_S).round() as usize,
-            mpc_model: options.mpc_model,
         })
     }
 
-    /// Measures the plant (Λ at the current thrusts).
-    pub fn measure(&mut self) -> Result<Measurement, PlantError> {
+    /// Reads the plant's measurement and hands it to the controller, which evaluates its
+    /// operating point on its nominal model at that state (Λ at the current thrusts).
+    pub fn measure(&mut self) -> Result<Measurement, MpcError> {
         let thrusts = self.plant.thrusts_n();
-        measure_as(&mut self.plant, self.mpc_model, &thrusts)
+        self.mpc.measure(&self.plant.measurement(), &thrusts)
     }
 
     /// Runs the MPC on `m` and hands its commands to the plant; also returns how many arm
@@ -535,27 +425,4 @@ pub fn fly_until<S: QpSolver>(
         timings,
         log,
     })
-}
-
-/// One replay sample of the plant's current state.
-pub(crate) fn log_sample(
-    plant: &Plant,
-    com: Vector3<f64>,
-    com_ref: Vector3<f64>,
-    throttles: [f64; NUM_JETS],
-) -> LogSample {
-    let q = plant.q.as_slice();
-    let quat = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[6], q[3], q[4], q[5]));
-    LogSample {
-        time_s: plant.time_s,
-        base_position_m: [q[0], q[1], q[2]],
-        base_quat_wxyz: [quat.w, quat.i, quat.j, quat.k],
-        joint_positions_rad: (0..plant.model.n_joints)
-            .map(|k| plant.joint_position(k))
-            .collect(),
-        thrusts_n: plant.thrusts_n(),
-        throttles_pct: throttles,
-        com_m: com.into(),
-        com_ref_m: com_ref.into(),
-    }
 }

@@ -4,9 +4,9 @@ use serde::{Deserialize, Serialize};
 
 use jc_model::Robot;
 
-use super::{ClarabelQp, ClarabelQpSettings};
 use crate::flight::{FlightError, FlightResult, FlightSettings, fly_until};
 use crate::objectives::ObjectiveBound;
+use crate::qp::{ClarabelQp, ClarabelQpSettings};
 use crate::qp_fast::{FastQp, FastQpSettings};
 
 /// Which QP solver the MPC uses.
