@@ -148,12 +148,14 @@ impl NominalModel {
     /// diverges. So the operating point is taken on the robot made rigid at its commanded posture
     /// (every joint at its servo target: the MPC's joint increments are added to the commands, so
     /// this is also the configuration they are increments of), plus each servo's slowly varying
-    /// sag under load (the deflection the plant low-passes with [`crate::plant::SERVO_DEFLECTION_TAU_S`]; without it the
+    /// sag under load (the deflection the plant low-passes with
+    /// [`crate::plant::SERVO_DEFLECTION_TAU_S`]; without it the
     /// ≈ 5 mrad torso sag alone biases the modelled thrust by ≈ 3 N), and turned so that its locked-body
     /// attitude equals the measured one ([`Self::locked_body_turn`]). B is the chest of that rigid
     /// robot: thrust map, Λ and inertia are evaluated in it, momenta are measured (exactly, in the
     /// world) and expressed in its axes, ω is the locked-body rate I⁻¹k and φ (`op.rpy`) is the
-    /// measured locked-body attitude. CoM and momenta are the measured state's, unaffected by the choice.
+    /// measured locked-body attitude. CoM and momenta are the measured state's, unaffected by the
+    /// choice.
     pub fn operating_point(
         &mut self,
         m: &PlantMeasurement,
