@@ -1,6 +1,8 @@
-//! The README's command lines list exactly the flags the binary accepts: every leaf subcommand of
-//! `jetcodesign` (found by walking `--help`) has a README line, every long flag its `--help` shows is on
-//! that line, and every flag on that line is one the binary accepts.
+//! The documents' command lines agree with the binary. GUIDE.md holds the command synopses:
+//! every leaf subcommand of `jetcodesign` (found by walking `--help`) has a line there, every long
+//! flag its `--help` shows is on that line, and every flag on that line is one the binary accepts.
+//! The README's own `jetcodesign` lines (its tour) name real subcommands and only flags they
+//! accept.
 
 use std::collections::BTreeSet;
 
@@ -61,8 +63,10 @@ fn leaves(path: Vec<String>, out: &mut Vec<(Vec<String>, BTreeSet<String>)>) {
     if subs.is_empty() {
         let mut flags: BTreeSet<String> = section(&text, "Options:")
             .iter()
+            // Only the flag column of the lines naming an option, not flags quoted in a
+            // description (which `--help` prints on the lines below the option's own).
+            .filter(|l| l.trim_start().starts_with('-'))
             .flat_map(|l| {
-                // Only the flag column, not flags quoted in a description.
                 let column = l.trim_start().split("  ").next().unwrap_or("");
                 long_flags(column)
             })
@@ -79,16 +83,18 @@ fn leaves(path: Vec<String>, out: &mut Vec<(Vec<String>, BTreeSet<String>)>) {
     }
 }
 
-/// Every `jetcodesign …` command line in the README's code blocks, with its indented continuation lines.
-/// `[ROBOT]` stands for the robot option group a code line `# ROBOT: …` spells out.
-fn readme_commands() -> Vec<String> {
-    let readme = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md"))
-        .expect("README.md");
+/// Every `jetcodesign …` command line in a document's code blocks, with its indented
+/// continuation lines (a ` # ` comment ends a line's code). `[ROBOT]` stands for the robot
+/// option group a code line `# ROBOT: …` spells out. Quoted arguments are dropped: the flags in
+/// `--slurm-extra "--time=…"` are sbatch's, not ours.
+fn doc_commands(name: &str) -> Vec<String> {
+    let path = format!("{}/{name}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
     let mut commands: Vec<String> = Vec::new();
     let mut in_block = false;
     let mut continuing = false;
     let mut robot_group = None;
-    for line in readme.lines() {
+    for line in text.lines() {
         if line.trim_start().starts_with("```") {
             in_block = !in_block;
             continuing = false;
@@ -102,7 +108,7 @@ fn readme_commands() -> Vec<String> {
             continuing = false;
             continue;
         }
-        let code = line.split(" # ").next().unwrap_or("");
+        let code = unquoted(line.split(" # ").next().unwrap_or(""));
         if let Some(at) = code.find("jetcodesign ") {
             // Several commands may share a line; each starts at its own `jetcodesign `.
             for part in code[at..]
@@ -123,7 +129,7 @@ fn readme_commands() -> Vec<String> {
     let uses_group = commands.iter().any(|c| c.contains("[ROBOT]"));
     assert!(
         !uses_group || robot_group.is_some(),
-        "the README uses [ROBOT] but no `# ROBOT:` line defines it"
+        "{name} uses [ROBOT] but no `# ROBOT:` line defines it"
     );
     if let Some(group) = robot_group {
         for command in &mut commands {
@@ -133,8 +139,31 @@ fn readme_commands() -> Vec<String> {
     commands
 }
 
+/// A line with every double-quoted string replaced by `""`.
+fn unquoted(line: &str) -> String {
+    let mut out = String::new();
+    for (i, piece) in line.split('"').enumerate() {
+        if i % 2 == 0 {
+            out.push_str(piece);
+        } else {
+            out.push_str("\"\"");
+        }
+    }
+    out
+}
+
+/// Whether `command` (without the leading `jetcodesign `) is an invocation of `path`.
+fn invokes(command: &str, path: &[String]) -> bool {
+    let prefix = path.join(" ");
+    command.starts_with(&prefix)
+        && command[prefix.len()..]
+            .chars()
+            .next()
+            .is_none_or(|ch| ch == ' ')
+}
+
 #[test]
-fn readme_lists_every_flag_of_every_command() {
+fn guide_lists_every_flag_of_every_command() {
     let mut found = Vec::new();
     leaves(Vec::new(), &mut found);
     assert!(
@@ -142,32 +171,59 @@ fn readme_lists_every_flag_of_every_command() {
         "walked only {} subcommands: {found:?}",
         found.len()
     );
-    let commands = readme_commands();
+    let commands = doc_commands("GUIDE.md");
     let mut problems = Vec::new();
     for (path, flags) in &found {
         let prefix = path.join(" ");
-        let lines: Vec<&String> = commands
-            .iter()
-            .filter(|c| {
-                c.starts_with(&prefix)
-                    && c[prefix.len()..].chars().next().is_none_or(|ch| ch == ' ')
-            })
-            .collect();
+        let lines: Vec<&String> = commands.iter().filter(|c| invokes(c, path)).collect();
         if lines.is_empty() {
             problems.push(format!(
-                "`jetcodesign {prefix}` has no command line in the README"
+                "`jetcodesign {prefix}` has no command line in GUIDE.md"
             ));
             continue;
         }
         let documented: BTreeSet<String> = lines.iter().flat_map(|l| long_flags(l)).collect();
         for flag in flags.difference(&documented) {
             problems.push(format!(
-                "`jetcodesign {prefix}` accepts {flag}, which its README line does not list"
+                "`jetcodesign {prefix}` accepts {flag}, which its GUIDE.md line does not list"
             ));
         }
         for flag in documented.difference(flags) {
             problems.push(format!(
-                "the README lists {flag} for `jetcodesign {prefix}`, which does not accept it"
+                "GUIDE.md lists {flag} for `jetcodesign {prefix}`, which does not accept it"
+            ));
+        }
+    }
+    assert!(
+        problems.is_empty(),
+        "GUIDE.md and --help disagree:\n{}",
+        problems.join("\n")
+    );
+}
+
+#[test]
+fn readme_commands_use_only_accepted_flags() {
+    let mut found = Vec::new();
+    leaves(Vec::new(), &mut found);
+    let commands = doc_commands("README.md");
+    // The README's tour shows at least designs, fly and study commands.
+    assert!(
+        commands.len() >= 4,
+        "only {} jetcodesign lines in the README: {commands:?}",
+        commands.len()
+    );
+    let mut problems = Vec::new();
+    for command in &commands {
+        let Some((path, flags)) = found.iter().find(|(path, _)| invokes(command, path)) else {
+            problems.push(format!(
+                "the README's `jetcodesign {command}` names no subcommand"
+            ));
+            continue;
+        };
+        for flag in long_flags(command).difference(flags) {
+            problems.push(format!(
+                "the README uses {flag} with `jetcodesign {}`, which does not accept it",
+                path.join(" ")
             ));
         }
     }
@@ -176,4 +232,19 @@ fn readme_lists_every_flag_of_every_command() {
         "README and --help disagree:\n{}",
         problems.join("\n")
     );
+}
+
+#[test]
+fn quoted_arguments_are_not_flags() {
+    assert_eq!(
+        unquoted(r#"run --slurm-extra "--time=1 --qos=x" --db F"#),
+        r#"run --slurm-extra "" --db F"#
+    );
+    let flags = long_flags(&unquoted(r#"run --slurm-extra "--time=1" --db F"#));
+    assert_eq!(flags, ["--db", "--slurm-extra"].map(String::from).into());
+    assert!(invokes(
+        "study run --preset paper-50",
+        &["study".into(), "run".into()]
+    ));
+    assert!(!invokes("study runner", &["study".into(), "run".into()]));
 }
