@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Plant × controller fidelity report (README "Flight fidelity"): batch files and their summary.
+"""Plant × controller fidelity report (docs/flight.md, "Flight fidelity"): batch files and their summary.
 
     python3 scripts/fidelity-report.py batch DIR CHECKPOINT
         reads DIR/clusters.json (`jetcodesign designs run --count 5000 --k 100 --seed 1

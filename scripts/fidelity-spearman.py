@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Do the plant x controller combinations agree on which bodies are good? (README "Flight fidelity")
+"""Do the plant x controller combinations agree on which bodies are good? (docs/flight.md, "Flight fidelity")
 
     python3 scripts/fidelity-spearman.py LABEL=EXPORT.json LABEL=EXPORT.json ...
 

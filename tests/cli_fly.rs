@@ -217,7 +217,7 @@ fn lab_nn_plant_flies_the_opening_of_short() {
         "polynomial max CoM error {max_poly} m"
     );
     // The network plant is another jet, and costs less thrust power here as on all of `short`
-    // (README: median E 703 J vs 1409 J); measured 34.8 J vs 43.5 J.
+    // (docs/flight.md, "Flight fidelity": median E 703 J vs 1409 J); measured 34.8 J vs 43.5 J.
     let (e_nn, e_poly) = (num(&nn, "energy_j"), num(&poly, "energy_j"));
     assert!(
         e_nn > 0.0 && e_nn < 0.9 * e_poly,
