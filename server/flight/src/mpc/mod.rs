@@ -1,5 +1,5 @@
 //! The momentum-based linear time-varying MPC of the lab (`docs/flight.md`, "The MPC"), with the
-//! project's choices (README "Flight model choices"): references sampled at knot times, joint-limit boxes, α_g state.
+//! project's choices (docs/flight.md, "Flight model choices"): references sampled at knot times, joint-limit boxes, α_g state.
 //!
 //! The controller keeps its own model of the robot ([`operating_point::NominalModel`]) and
 //! evaluates its operating point on it at the state the plant measures, so the plant it flies

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 pub enum MpcModel {
     /// The project's: linearised on the rigid robot at its commanded posture turned to the
     /// measured locked-body attitude, with the first-order attitude terms in gravity and
-    /// momentum direction (README "Flight model choices").
+    /// momentum direction (docs/flight.md, "Flight model choices").
     #[default]
     Attitude,
     /// The lab's: chest rotation frozen over the horizon (no attitude terms), linearised at the
