@@ -74,4 +74,10 @@ pub enum OptimizeError {
         /// What is wrong with it.
         reason: String,
     },
+    /// Preference weights of a decision rule are unusable.
+    #[error("weights: {reason}")]
+    Weights {
+        /// What is wrong with them.
+        reason: String,
+    },
 }

@@ -1,8 +1,10 @@
 //! Multi-objective optimisation, independent of what is optimised: search spaces, Pareto
 //! utilities, quality indicators, a deterministic ask/tell NSGA-II, ZDT benchmark problems and
-//! a generation loop for cheap objectives ([`minimize`]). The co-design studies built on it
-//! live in `jc-study`.
+//! a generation loop for cheap objectives ([`minimize`]) and decision making on a front
+//! ([`decision`]: knees, compromise programming, pseudo-weights). The co-design studies built
+//! on it live in `jc-study`.
 
+pub mod decision;
 pub mod error;
 pub mod hypervolume;
 pub mod minimize;
