@@ -20,6 +20,7 @@ use jc_study::{
 use crate::robot::RobotArgs;
 
 pub(crate) mod compare;
+mod pick;
 mod print;
 mod progress;
 
@@ -52,6 +53,9 @@ enum StudyCommand {
     /// Compare studies: hypervolumes against one common reference point, per configuration
     /// (median, range) and Mann-Whitney rank tests between configurations.
     Compare(CompareArgs),
+    /// Pick one design on a study's front: its knees, the compromise point for weights, or the
+    /// point nearest weights by pseudo-weights.
+    Pick(pick::PickArgs),
 }
 
 #[derive(Args)]
@@ -311,6 +315,7 @@ pub fn run(args: StudyArgs) -> anyhow::Result<()> {
         StudyCommand::Export(a) => export(a),
         StudyCommand::Log(a) => log(a),
         StudyCommand::Compare(a) => compare(a),
+        StudyCommand::Pick(a) => pick::run(a),
     }
 }
 

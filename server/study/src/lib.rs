@@ -12,6 +12,7 @@
 //! - [`runner`]: create, run and resume studies.
 //! - [`pruning`]: exact early stops of offspring flights that cannot survive selection.
 //! - [`report`]: fronts, the export of every evaluation, flight logs.
+//! - [`pick`]: one design on a study's front (knees, compromise programming, pseudo-weights).
 //! - [`survey`]: design surveys (every design flown once) and their statistics.
 //! - [`compare`]: hypervolumes of several studies against one reference point, per
 //!   configuration, with rank tests ([`stats`]).
@@ -26,6 +27,7 @@ mod error;
 pub mod evaluator;
 pub mod executor;
 pub mod persist;
+pub mod pick;
 pub mod protocol;
 pub mod pruning;
 pub mod records;

@@ -6,6 +6,7 @@ pub mod designs;
 pub mod evaluations;
 pub mod executors;
 pub mod flight_options;
+pub mod pick;
 pub mod replay;
 pub mod studies;
 pub mod surveys;
@@ -40,6 +41,7 @@ pub fn router() -> axum::Router<Arc<AppState>> {
         .route("/api/studies/{id}/events", get(crate::events::events))
         .route("/api/studies/{id}/evaluations", get(evaluations::list))
         .route("/api/studies/{id}/front", get(evaluations::front))
+        .route("/api/studies/{id}/pick", get(pick::pick))
         .route("/api/studies/{id}/export", get(evaluations::export))
         .route(
             "/api/studies/{id}/designs/{design_id}",
