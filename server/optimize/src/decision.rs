@@ -38,7 +38,7 @@ pub struct HighTradeoffs {
 /// point i's trade-off is the smallest sacrifice / gain over its neighbours (0 / 0 skipped).
 /// Among the finite trade-offs, the knees are those at least 2 standard deviations (divisor n)
 /// above their mean; when there is none, the largest one if it is more than 1 standard deviation
-/// above. No finite trade-off, or all of them equal, means no knee.
+/// above. Fewer than 3 finite trade-offs, or all of them equal, means no knee.
 pub fn high_tradeoffs(front: &[Vec<f64>]) -> Result<HighTradeoffs, OptimizeError> {
     let m = check_front(front)?;
     let n = front.len();
@@ -94,8 +94,10 @@ fn neighbours(front: &[Vec<f64>], i: usize, min_neighbours: usize) -> Vec<usize>
     nearest
 }
 
-/// pymoo's `find_outliers_upper_tail` over the finite values, without its failures: no finite
-/// value (pymoo raises) or all of them equal (pymoo divides by a zero deviation) is no outlier.
+/// pymoo's `find_outliers_upper_tail` over the finite values, without its failures and its
+/// noise: fewer than 3 finite values is no outlier (pymoo raises on none; two values lie exactly
+/// one deviation either side of their mean, so its "more than 1" is decided by rounding), and
+/// neither are values all equal (pymoo divides by a zero deviation).
 fn upper_tail_outliers(values: &[Option<f64>]) -> Vec<usize> {
     let finite: Vec<(usize, f64)> = values
         .iter()
@@ -108,7 +110,7 @@ fn upper_tail_outliers(values: &[Option<f64>]) -> Vec<usize> {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
             (lo.min(x), hi.max(x))
         });
-    if xs.is_empty() || lo == hi {
+    if xs.len() < 3 || lo == hi {
         return Vec::new();
     }
     let count = xs.len() as f64;

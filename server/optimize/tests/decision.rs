@@ -111,6 +111,17 @@ fn cases() -> Vec<Case> {
             weights: two.clone(),
         },
         Case {
+            // Two points of a recorded study 0.2 mJ apart: both trade-offs are finite and lie
+            // exactly one deviation either side of their mean; rounding makes pymoo call the
+            // larger a knee.
+            name: "two points, two finite trade-offs",
+            front: vec![
+                vec![0.0032924262795662753, 709.2409696022811],
+                vec![0.0032924275608944282, 709.2407568607692],
+            ],
+            weights: two.clone(),
+        },
+        Case {
             name: "two points apart",
             front: vec![vec![0.0, 1.0], vec![1.0, 0.0]],
             weights: two.clone(),
@@ -170,8 +181,15 @@ fn knees_and_tradeoffs_match_pymoo() {
     for c in cases() {
         let theirs = &pymoo()[c.name]["knee"];
         let ours = high_tradeoffs(&c.front).unwrap();
-        // pymoo returns None when no point stands out, and raises when no trade-off is finite.
-        let expected = if theirs["indices"].is_null() {
+        // pymoo returns None when no point stands out and raises when no trade-off is finite;
+        // with fewer than 3 finite trade-offs its answer is rounding noise, and none here.
+        let finite = theirs["tradeoffs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|t| t.is_f64())
+            .count();
+        let expected = if theirs["indices"].is_null() || finite < 3 {
             Vec::new()
         } else {
             indices(&theirs["indices"])
@@ -215,6 +233,20 @@ fn the_analytic_knees_are_where_they_should_be() {
         let reading = high_tradeoffs(&front).unwrap();
         assert!(reading.knees.is_empty() && reading.tradeoffs.iter().all(Option::is_none));
     }
+}
+
+#[test]
+fn two_trade_offs_never_make_a_knee() {
+    // Where pymoo's answer is rounding: it calls the second point a knee (its deviation is
+    // 1 + 2^-52 sigma); mathematically both are exactly 1 sigma from the mean, and no knee.
+    let c = cases()
+        .into_iter()
+        .find(|c| c.name == "two points, two finite trade-offs")
+        .unwrap();
+    assert_eq!(pymoo()[c.name]["knee"]["indices"], json!([1]));
+    let reading = high_tradeoffs(&c.front).unwrap();
+    assert!(reading.tradeoffs.iter().all(Option::is_some), "{reading:?}");
+    assert!(reading.knees.is_empty());
 }
 
 #[test]
