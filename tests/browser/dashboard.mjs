@@ -174,7 +174,9 @@ async function run() {
     await page.waitForSelector('#studies tbody tr');
     check('studies page lists no study on a fresh database',
       (await page.textContent('#studies tbody')).includes('No studies yet'));
-    const study = { preset: 'paper-50', k: 3, population: 3, generations: 1, design_count: 50, track: 'short' };
+    // Seed 29: this study's front has three points, one of them a knee, and the weight slider
+    // moves the compromise pick between the others.
+    const study = { preset: 'paper-50', k: 3, population: 3, generations: 1, design_count: 50, track: 'short', seed: 29 };
     await fillForm(page, study);
     await page.click('#create-study');
     await page.waitForFunction(() => document.querySelector('.field-error[data-for="population"]').textContent !== '');
@@ -214,6 +216,44 @@ async function run() {
       check('the front table lists the front', views.frontRows >= 1, `${views.frontRows} rows`);
     }
     check('the overlay shows this study\'s front', views.overlay === 1, `${views.overlay} series`);
+    // Decision support: the marks on the Pareto plot and the front table's pseudo-weight and knee
+    // columns are the server's picks (GET /api/studies/{id}/pick) for the weight slider's value.
+    const pickApi = async (query) => (await fetch(`${url}/api/studies/${studyId}/pick?${query}`)).json();
+    const picksAt = async (value) => {
+      await page.$eval('#pick-weight', (el, v) => { el.value = v; el.dispatchEvent(new Event('input')); }, String(value));
+      const weights = await page.$eval('#pick-weight', (el) => el.dataset.weights);
+      await page.waitForFunction((w) => (document.getElementById('pareto-plot').data ?? [])
+        .some((t) => t.name === 'compromise' && t.meta === w), weights, { timeout: 15000 });
+      const marks = await page.evaluate(() => Object.fromEntries(document.getElementById('pareto-plot').data
+        .filter((t) => ['knee', 'compromise', 'pseudo-weights pick'].includes(t.name))
+        .map((t) => [t.name, { ids: [...t.customdata], x: [...t.x], y: [...t.y] }])));
+      const [knee, compromise, pseudo] = await Promise.all([pickApi('method=knee'),
+        pickApi(`method=compromise&weights=${weights}`), pickApi(`method=pseudo-weights&weights=${weights}`)]);
+      const same = (mark, report) => JSON.stringify(mark.ids) === JSON.stringify(report.picked.map((e) => e.evaluation_id))
+        && mark.x.every((x, i) => x === report.picked[i].mse_total_m2) && mark.y.every((y, i) => y === report.picked[i].energy_j);
+      return { weights, marks, knee, compromise, pseudo, same: same(marks.knee, knee) && same(marks.compromise, compromise)
+        && same(marks['pseudo-weights pick'], pseudo) && compromise.picked.length === 1 && pseudo.picked.length === 1 };
+    };
+    const towardsMse = await picksAt(0.9);
+    check('the knee, compromise and pseudo-weights marks are the API\'s picks',
+      towardsMse.same && towardsMse.knee.picked.length > 0,
+      `${towardsMse.weights}: ${JSON.stringify(towardsMse.marks)}`);
+    const towardsEnergy = await picksAt(0.1);
+    check('moving the weight slider moves the compromise mark to the API\'s new pick', towardsEnergy.same
+      && (towardsEnergy.compromise.front.length < 2 || towardsEnergy.marks.compromise.ids[0] !== towardsMse.marks.compromise.ids[0]),
+      `${towardsEnergy.weights}: ${JSON.stringify(towardsEnergy.marks.compromise)} after ${JSON.stringify(towardsMse.marks.compromise)}`);
+    const table = await page.evaluate(() => [...document.querySelectorAll('#front-table tbody tr[data-eval]')].map((tr) => ({
+      id: Number(tr.dataset.eval),
+      pw: [tr.querySelector('[data-col="pw-mse"]').textContent, tr.querySelector('[data-col="pw-e"]').textContent],
+      knee: tr.querySelector('[data-col="knee"]').textContent.includes('knee'),
+    })));
+    const apiRows = new Map(towardsEnergy.knee.front.map((p) => [p.evaluation_id, p]));
+    check('the front table shows each point\'s pseudo-weights and knee flag as the API',
+      table.length === apiRows.size && table.every((r) => apiRows.get(r.id)
+        && r.pw[0] === apiRows.get(r.id).pseudo_weights[0].toFixed(3) && r.pw[1] === apiRows.get(r.id).pseudo_weights[1].toFixed(3)
+        && r.knee === apiRows.get(r.id).knee),
+      JSON.stringify(table));
+    await page.$eval('#pick-weight', (el) => { el.value = '0.5'; el.dispatchEvent(new Event('input')); });
     // The sensitivity reading: two bars (within clusters, over all designs) per Table III parameter,
     // their lengths the API's numbers.
     const studyApi = await (await fetch(`${url}/api/studies/${studyId}`)).json();

@@ -47,7 +47,7 @@ export function hoverText(e, weightNames) {
  * hollow grey at their lower bounds (never on the front), infeasible flights hollow in a strip
  * below (x = violation, y = cluster), the selection and pinned point.
  */
-export function paretoFigure({ evals, front, k, weightNames, logAxes, selectedId, pinnedId }) {
+export function paretoFigure({ evals, front, k, weightNames, logAxes, selectedId, pinnedId, picks }) {
   const feasible = evals.filter(hasObjectives);
   const pruned = evals.filter((e) => !hasObjectives(e) && e.pruned);
   const infeasible = evals.filter((e) => !hasObjectives(e) && !e.pruned);
@@ -117,6 +117,7 @@ export function paretoFigure({ evals, front, k, weightNames, logAxes, selectedId
       marker: { symbol: 'circle-open', size: 8, color: PRUNED_COLOR, line: { width: 1.5 } },
     },
   ];
+  data.push(...pickTraces(picks));
   const pinned = mark(pinnedId, 'pinned', 'diamond-open', '#f59e0b');
   const selected = mark(selectedId, 'selected', 'circle-open', '#dc2626');
   if (pinned) data.push(pinned);
@@ -140,6 +141,35 @@ export function paretoFigure({ evals, front, k, weightNames, logAxes, selectedId
     }];
   }
   return { data, layout };
+}
+
+/**
+ * The decision marks of the Pareto view, from the server's pick reports (see picks.js): the
+ * knees, the compromise point and the pseudo-weights pick for the slider's weights. Always the
+ * same three traces (empty when there is nothing to mark), so the figure keeps its layout.
+ */
+export function pickTraces(picks) {
+  const trace = (name, report, symbol, color, what) => {
+    const rows = picks ? report.front.filter((p) => p.picked) : [];
+    return {
+      type: 'scatter', mode: 'markers', name,
+      x: rows.map((p) => p.mse_total_m2), y: rows.map((p) => p.energy_j),
+      customdata: rows.map((p) => p.evaluation_id),
+      text: rows.map((p) => `<b>${what(p)}</b><br>eval ${p.evaluation_id} · design ${p.design_id}`
+        + `<br>pseudo-weights MSE ${fmtNum(p.pseudo_weights[0], 3)} · E ${fmtNum(p.pseudo_weights[1], 3)}`),
+      hovertemplate: '%{text}<extra></extra>',
+      marker: { symbol, size: 18, color, line: { width: 2.5, color } },
+      // The weights these marks were picked with (the browser test waits on it).
+      meta: picks?.weights ?? null,
+    };
+  };
+  const w = picks?.compromise?.weights;
+  const weights = w ? `weights ${fmtNum(w[0], 2)} / ${fmtNum(w[1], 2)}` : '';
+  return [
+    trace('knee', picks?.knee, 'star-open', '#b45309', (p) => `knee (trade-off ${fmtNum(p.tradeoff)})`),
+    trace('compromise', picks?.compromise, 'square-open', '#047857', () => `compromise, ${weights}`),
+    trace('pseudo-weights pick', picks?.pseudo, 'triangle-up-open', '#1d4ed8', () => `pseudo-weights pick, ${weights}`),
+  ];
 }
 
 /** Hypervolume after each closed generation against the number of evaluations so far. */

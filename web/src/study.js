@@ -10,6 +10,7 @@ import {
 } from './charts.js';
 import { createDetail } from './detail.js';
 import { designFronts, nonDominated, upToGeneration } from './pareto.js';
+import { createPicks, rowsById, weightsParam } from './picks.js';
 
 const page = pageData();
 const studyId = page.study_id;
@@ -28,6 +29,9 @@ const state = {
   paramsByCluster: new Map(),
   overlay: new Map(),
 };
+
+// The server's knees, compromise and pseudo-weights picks on the front; redrawn when they arrive.
+const picks = createPicks(studyId, () => scheduleDraw());
 
 const detail = createDetail({
   studyId,
@@ -207,9 +211,16 @@ function draw() {
   $('gen-label').textContent = `up to generation ${g} of ${newest}${state.shownGeneration === null ? ' (live)' : ''}`
     + ` · ${shown.length} flights, ${infeasible} infeasible, ${pruned} pruned, ${front.length} on the front`;
 
+  // The picks are of the study's front over all evaluations: marked only when that is the one shown.
+  const live = g === newest;
+  const frontIds = front.map((e) => e.evaluation_id);
+  if (live) picks.update(frontIds, pickWeights());
+  const chosen = live ? picks.current(frontIds) : null;
+  updatePickStatus(chosen, live);
+
   const pareto = paretoFigure({
     evals: shown, front, k, weightNames: page.weights, logAxes,
-    selectedId: state.selectedId, pinnedId: state.pinnedId,
+    selectedId: state.selectedId, pinnedId: state.pinnedId, picks: chosen,
   });
   Plotly.react('pareto-plot', pareto.data, pareto.layout, PLOT_CONFIG);
 
@@ -221,8 +232,31 @@ function draw() {
   Plotly.react('design-fronts-plot', fronts.data, fronts.layout, PLOT_CONFIG);
 
   drawParcoords(shown, k);
-  drawFrontTable(front);
+  drawFrontTable(front, chosen);
   drawOverlay(front);
+}
+
+/** The weight slider's (MSE_total, E) weights as the API's `weights` parameter. */
+function pickWeights() {
+  return weightsParam(Number($('pick-weight').value));
+}
+
+/** One line on what the marks show: the picks, or why there are none. */
+function updatePickStatus(chosen, live) {
+  const line = $('pick-status');
+  const ids = (report) => report.picked.map((e) => e.evaluation_id).join(', ');
+  if (!live) {
+    line.textContent = 'Picks are of the front of all evaluations: move the generation slider to the newest to see them.';
+  } else if (picks.error()) {
+    line.textContent = `Could not pick: ${picks.error()}`;
+  } else if (!chosen) {
+    line.textContent = 'picking…';
+  } else if (chosen.knee.front.length === 0) {
+    line.textContent = chosen.knee.message;
+  } else {
+    line.textContent = `${chosen.knee.picked.length ? `knee: eval ${ids(chosen.knee)}` : chosen.knee.message}`
+      + ` · compromise: eval ${ids(chosen.compromise)} · pseudo-weights: eval ${ids(chosen.pseudo)}`;
+  }
 }
 
 /** The study-level sensitivity reading; fixed once the study exists, drawn once. */
@@ -255,12 +289,20 @@ function drawParcoords(shown, k) {
   Plotly.react('parcoords-plot', fig.data, fig.layout, PLOT_CONFIG);
 }
 
-function drawFrontTable(front) {
-  const rows = front.map((e) => `<tr data-eval="${e.evaluation_id}" class="${e.evaluation_id === state.selectedId ? 'selected' : ''}">
+function drawFrontTable(front, chosen) {
+  // Pseudo-weights and knee flags come with the picks (the same for every method).
+  const decided = rowsById(chosen?.knee);
+  const rows = front.map((e) => {
+    const d = decided.get(e.evaluation_id);
+    return `<tr data-eval="${e.evaluation_id}" class="${e.evaluation_id === state.selectedId ? 'selected' : ''}">
       <td>${e.evaluation_id}</td><td>${e.generation}</td><td>${e.design_id}</td><td>${e.cluster}</td>
-      <td class="num">${fmtNum(e.mse_total_m2)}</td><td class="num">${fmtNum(e.energy_j)}</td></tr>`);
+      <td class="num">${fmtNum(e.mse_total_m2)}</td><td class="num">${fmtNum(e.energy_j)}</td>
+      <td class="num" data-col="pw-mse">${d ? d.pseudo_weights[0].toFixed(3) : '–'}</td>
+      <td class="num" data-col="pw-e">${d ? d.pseudo_weights[1].toFixed(3) : '–'}</td>
+      <td data-col="knee">${d ? (d.knee ? '★ knee' : '') : '–'}</td></tr>`;
+  });
   $('front-table').querySelector('tbody').innerHTML = rows.join('')
-    || '<tr class="empty"><td colspan="6">No feasible flight yet.</td></tr>';
+    || '<tr class="empty"><td colspan="9">No feasible flight yet.</td></tr>';
 }
 
 function drawOverlay(front) {
@@ -293,6 +335,16 @@ $('front-table').addEventListener('click', (ev) => {
   if (row) select(Number(row.dataset.eval));
 });
 $('log-axes').addEventListener('change', () => { parcoordsCount = -1; scheduleDraw(); });
+
+// The weight slider: weight w on MSE_total, 1 − w on E, for the compromise and pseudo-weights picks.
+function showPickWeight() {
+  const slider = $('pick-weight');
+  slider.dataset.weights = pickWeights();
+  const [a, b] = slider.dataset.weights.split(',');
+  $('pick-weight-label').textContent = `MSE_total ${a} · E ${b}`;
+}
+$('pick-weight').addEventListener('input', () => { showPickWeight(); scheduleDraw(); });
+showPickWeight();
 
 // Generation playback: the slider shows the flights up to a generation; Play steps through all.
 let playTimer = null;
