@@ -11,7 +11,9 @@
 //!
 //! pymoo answers NaN (or raises) on degenerate fronts; here a front of 0, 1 or 2 points, of
 //! identical points or with an objective that does not vary gives plain numbers, and "no point"
-//! is an empty answer, never an error. Errors are for malformed input only.
+//! is an empty answer, never an error. The one departure in a defined case: with fewer than 3
+//! finite trade-offs there is no knee, where pymoo's answer is decided by rounding. Errors are
+//! for malformed input only.
 
 use crate::error::OptimizeError;
 

@@ -2,8 +2,9 @@
 //! `HighTradeoffPoints`, every point's `PseudoWeights` and the point they pick, and compromise
 //! programming (ASF on the front normalised by its ideal and nadir), on a front recorded from a
 //! real study, convex, concave and kinked analytic fronts, a 3-objective one and degenerate
-//! fronts. Indices must be equal; values agree to 1e-12 relative (the same formulas in the same
-//! order, so in practice to the last bit).
+//! fronts. Indices must be equal (but where pymoo's knee is rounding noise: fewer than 3 finite
+//! trade-offs, docs/optimization.md); values agree to 1e-12 relative (the same formulas in the
+//! same order, so in practice to the last bit).
 
 use std::sync::OnceLock;
 
