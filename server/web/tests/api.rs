@@ -553,6 +553,8 @@ async fn a_token_guards_every_request() {
 async fn a_study_runs_stops_resumes_and_is_deleted() {
     let s = server();
     let app = &s.app;
+    // Behind the closed gate the first study cannot finish before the test stops it.
+    s.state.manager.close_gate();
     let id = create(
         app,
         &json!({"preset": "paper-50", "k": 3, "population": 4, "generations": 2,
@@ -571,6 +573,7 @@ async fn a_study_runs_stops_resumes_and_is_deleted() {
         .await
         .error(StatusCode::CONFLICT, Some("state"));
 
+    s.state.manager.let_through(2);
     let s1 = wait_for(app, id, Duration::from_secs(60), |s| {
         s["evaluations_done"].as_u64().unwrap() >= 2
     })
@@ -644,6 +647,7 @@ async fn a_study_runs_stops_resumes_and_is_deleted() {
         .json();
     assert_eq!(evaluations.as_array().unwrap().len() as u64, done_at_stop);
 
+    s.state.manager.open_gate();
     let resumed = post(app, &format!("/api/studies/{id}/resume")).await;
     assert_eq!(resumed.status, StatusCode::ACCEPTED);
     assert!(resumed.json()["state"] == "queued" || resumed.json()["state"] == "running");
@@ -923,6 +927,9 @@ fn untar(bytes: &[u8]) -> Vec<(String, Vec<u8>)> {
 async fn deleting_a_running_study_stops_it_first() {
     let s = server();
     let app = &s.app;
+    // Held after its first evaluation: still running when the delete comes.
+    s.state.manager.close_gate();
+    s.state.manager.let_through(1);
     let id = create(app, &small_study(3)).await;
     wait_for(app, id, Duration::from_secs(60), |s| {
         s["evaluations_done"].as_u64().unwrap() >= 1
@@ -983,6 +990,9 @@ async fn a_restarted_server_resumes_its_studies_with_identical_results() {
     let dir = tempfile::tempdir().unwrap();
     let keep = dir.path().to_path_buf();
     let first = server_on(dir, Security::loopback(), 1);
+    // Held after two evaluations: the shutdown comes in the middle, whatever the pace.
+    first.state.manager.close_gate();
+    first.state.manager.let_through(2);
     let id = create(&first.app, &body).await;
     wait_for(&first.app, id, Duration::from_secs(60), |s| {
         s["evaluations_done"].as_u64().unwrap() >= 2
@@ -1052,6 +1062,8 @@ async fn a_second_manager_on_the_same_database_is_refused() {
 async fn max_running_bounds_the_studies_running_at_once() {
     let s = server_on(tempfile::tempdir().unwrap(), Security::loopback(), 2);
     let app = &s.app;
+    // Behind the closed gate no study can finish, so only the test frees a slot.
+    s.state.manager.close_gate();
     let ids = [
         create(app, &small_study(1)).await,
         create(app, &small_study(1)).await,
@@ -1076,11 +1088,14 @@ async fn max_running_bounds_the_studies_running_at_once() {
     })
     .await;
     let (running, queued) = s.state.manager.active();
-    assert!(
-        running.contains(&ids[2]) || study(app, ids[2]).await["state"] == "finished",
-        "{running:?}"
-    );
+    assert_eq!(running, ids[1..].to_vec());
     assert!(queued.is_empty());
+    let first = wait_for(app, ids[0], Duration::from_secs(60), |s| {
+        state_is(s, "stopped")
+    })
+    .await;
+    // Stopped before its first evaluation: it ends with generation 0 at the latest.
+    assert!(first["evaluations_done"].as_u64().unwrap() <= 4, "{first}");
     s.state.manager.shutdown();
 }
 

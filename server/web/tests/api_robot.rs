@@ -112,6 +112,9 @@ async fn a_urdf_study_through_the_api() {
 
     body["robot"] = json!("mk3");
     let create = body.clone();
+    // Held after its first evaluation, so the shutdown comes mid-study whatever the pace.
+    state.manager.close_gate();
+    state.manager.let_through(1);
     let (status, reply) = call(&app, Method::POST, "/api/studies", Some(body)).await;
     assert_eq!(
         status,
@@ -182,7 +185,10 @@ async fn a_urdf_study_through_the_api() {
     );
     std::fs::write(&mesh, &original).unwrap();
 
-    // A second study, interrupted by a shutdown: its mesh changes before the next start.
+    // A second study, interrupted by a shutdown (held after its first evaluation): its mesh
+    // changes before the next start.
+    state.manager.close_gate();
+    state.manager.let_through(1);
     let (status, reply) = call(&app, Method::POST, "/api/studies", Some(create.clone())).await;
     assert_eq!(
         status,

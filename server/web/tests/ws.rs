@@ -82,6 +82,9 @@ async fn a_study_streams_its_evaluations_and_its_stop() {
         Err(WsError::Http(r)) => assert_eq!(r.status(), StatusCode::NOT_FOUND),
         other => panic!("unknown study: {other:?}"),
     }
+    // Behind the closed gate the study waits for the test: it flies two evaluations when let
+    // through, then waits again, so the stop comes before the end whatever the pace.
+    state.manager.close_gate();
     let (status, created) = call(
         &app,
         Method::POST,
@@ -117,6 +120,7 @@ async fn a_study_streams_its_evaluations_and_its_stop() {
         "{first}"
     );
     let done_at_connect = first["evaluations_done"].as_u64().unwrap();
+    state.manager.let_through(2);
 
     // Two evaluations, then stop; then everything up to the stopped state.
     let mut evaluations: Vec<Value> = Vec::new();

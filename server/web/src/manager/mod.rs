@@ -7,6 +7,10 @@
 //! changed is refused (resume) or held (start-up) with its row untouched.
 //!
 //! Runner events are fanned out to per-study broadcast channels (the WebSocket streams).
+//!
+//! A closed evaluation gate ([`Manager::close_gate`]) makes every worker wait at its run's
+//! evaluation boundaries, so that a caller can look at queued and running studies that cannot
+//! finish meanwhile (the tests do: how fast a study flies must not decide what they see).
 
 use std::collections::{HashMap, VecDeque};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -58,6 +62,8 @@ pub struct Manager {
     inner: Mutex<Inner>,
     /// Signalled whenever a worker ends.
     ended: Condvar,
+    /// Signalled whenever a worker waiting at the gate may go on.
+    gate_moved: Condvar,
     /// Turns true when the server shuts down (WebSocket streams close on it).
     closing: watch::Sender<bool>,
 }
@@ -70,6 +76,8 @@ pub(super) struct Inner {
     /// Studies left running or queued whose robot no longer rebuilds, with the reason.
     held: HashMap<i64, String>,
     shutting_down: bool,
+    /// `None`: the gate is open; `Some(n)`: closed, letting `n` more evaluations be stored.
+    gate: Option<usize>,
 }
 
 struct Worker {
@@ -147,6 +155,7 @@ impl Manager {
                 ..Inner::default()
             }),
             ended: Condvar::new(),
+            gate_moved: Condvar::new(),
             closing: watch::channel(false).0,
         });
         manager.dispatch(&mut lock(&manager.inner));
@@ -271,6 +280,8 @@ impl Manager {
         } else if let Some(worker) = inner.running.get_mut(&id) {
             store.request_stop(id)?;
             worker.user_stop = true;
+            // A stopped study goes past the gate (to stop at its next boundary).
+            self.gate_moved.notify_all();
         } else {
             return Err(ManagerError::NotActive {
                 id,
@@ -332,6 +343,7 @@ impl Manager {
             if !worker.user_stop {
                 store.request_stop(id)?;
                 worker.user_stop = true;
+                self.gate_moved.notify_all();
             }
             inner = self.ended.wait(inner).unwrap_or_else(|e| e.into_inner());
         }
@@ -356,10 +368,52 @@ impl Manager {
                 })
                 .collect()
         };
+        self.gate_moved.notify_all();
         self.closing.send_replace(true);
         for t in threads {
             // A worker catches its own panics; a join error leaves nothing more to do.
             let _ = t.join();
+        }
+    }
+
+    /// Closes the evaluation gate: from now on every worker waits at its run's next evaluation
+    /// boundary (the start of the run, and each evaluation it stores) until the gate lets more
+    /// through ([`Manager::let_through`]) or opens ([`Manager::open_gate`]), its study is
+    /// stopped, or the server shuts down. A study behind the closed gate cannot finish.
+    pub fn close_gate(&self) {
+        lock(&self.inner).gate.get_or_insert(0);
+    }
+
+    /// Lets `n` more evaluations through the closed gate (counted over every worker), after
+    /// which the workers wait again; does nothing while the gate is open.
+    pub fn let_through(&self, n: usize) {
+        if let Some(left) = lock(&self.inner).gate.as_mut() {
+            *left += n;
+        }
+        self.gate_moved.notify_all();
+    }
+
+    /// Opens the evaluation gate: every worker goes on, and no worker waits from now on.
+    pub fn open_gate(&self) {
+        lock(&self.inner).gate = None;
+        self.gate_moved.notify_all();
+    }
+
+    /// A worker at an evaluation boundary of study `id` (`stored`: it has just stored an
+    /// evaluation): waits while the gate is closed with nothing left to let through.
+    fn pass_gate(&self, id: i64, stored: bool) {
+        let mut inner = lock(&self.inner);
+        if stored && let Some(left) = inner.gate.as_mut() {
+            *left = left.saturating_sub(1);
+        }
+        while inner.gate == Some(0)
+            && !inner.shutting_down
+            && inner.running.get(&id).is_some_and(|w| !w.user_stop)
+        {
+            inner = self
+                .gate_moved
+                .wait(inner)
+                .unwrap_or_else(|e| e.into_inner());
         }
     }
 
@@ -470,6 +524,11 @@ impl Manager {
         let inner = &self.inner;
         let mut observer = move |event: &Event| {
             observe(event, id, &reader, &mut front, pace, sender, inner);
+            match event {
+                Event::Started { .. } => self.pass_gate(id, false),
+                Event::Evaluated { .. } => self.pass_gate(id, true),
+                _ => {}
+            }
         };
         // On the executor stored with the study (local pool or Slurm); its notes go to the log.
         let log = Box::new(move |note: &str| eprintln!("study {id}: {note}"));
