@@ -8,19 +8,36 @@
 //! - [`python`]: runs a Python reference script and reads the JSON it prints.
 //! - [`tracks`]: writes the small track files the tests fly.
 //! - [`collada`]: writes small COLLADA documents for the DAE mesh tests.
+//! - [`alloc`]: the per-thread counting allocator of the allocation-free tests.
+//! - `robots` (features `model`, `design`): the public iRonCub-Mk3 as a `Robot`, as its URDF
+//!   describes it or posed and servoed like the built-in model.
+//! - `web` (feature `web`): requests sent through an axum router in process, their replies,
+//!   and polling a study until it reaches a state.
 //!
-//! A dev-dependency only (`publish = false`); it depends on no project crate.
+//! A dev-dependency only (`publish = false`). Without features it depends on no project crate,
+//! so every crate's tests can use it; a feature that needs a project crate is only turned on
+//! by the tests of crates below that one (no crate's tests pull the crate itself in).
 
+pub mod alloc;
 pub mod cli;
 pub mod collada;
 pub mod python;
 pub mod reference;
+#[cfg(feature = "model")]
+pub mod robots;
 pub mod tracks;
+#[cfg(feature = "web")]
+pub mod web;
 
+pub use alloc::{CountingAlloc, allocations_in};
 pub use cli::{Cli, assert_no_panic};
 pub use collada::dae_document;
 pub use python::Python;
 pub use reference::{
     copy_reference_model, reference_dir, reference_file, reference_root, reference_urdf,
 };
+#[cfg(feature = "design")]
+pub use robots::reference_robot_with_builtin_pose_and_servos;
+#[cfg(feature = "model")]
+pub use robots::reference_urdf_robot;
 pub use tracks::TrackFile;

@@ -1,0 +1,60 @@
+//! A counting global allocator for the allocation-free tests. A test binary installs it once,
+//! in its `main.rs`:
+//!
+//! ```ignore
+//! #[global_allocator]
+//! static ALLOC: jc_testkit::CountingAlloc = jc_testkit::CountingAlloc;
+//! ```
+//!
+//! and [`allocations_in`] then counts what a closure allocates. The count is kept per thread, so
+//! the other tests of the binary, running on their own threads meanwhile, do not add to it (a
+//! closure that hands work to other threads is not counted there).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+/// The system allocator, counting each allocation and reallocation on the calling thread.
+pub struct CountingAlloc;
+
+thread_local! {
+    // A const-initialised Cell needs no lazy set-up and no destructor, so the allocator may use
+    // it at any time, even while the thread starts or ends.
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    // `try_with`: a thread being torn down has no counter any more; it measures nothing then.
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+unsafe impl GlobalAlloc for CountingAlloc {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count();
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+/// How many allocations (and reallocations) `f` makes on this thread. Panics when the binary
+/// does not count (no [`CountingAlloc`] installed), since every count would then read 0.
+pub fn allocations_in(f: impl FnOnce()) -> usize {
+    let probe = ALLOCATIONS.with(Cell::get);
+    drop(std::hint::black_box(Box::new(0u64)));
+    assert!(
+        ALLOCATIONS.with(Cell::get) > probe,
+        "allocations are not counted: install jc_testkit::CountingAlloc as the test binary's #[global_allocator]"
+    );
+    let before = ALLOCATIONS.with(Cell::get);
+    f();
+    ALLOCATIONS.with(Cell::get) - before
+}
