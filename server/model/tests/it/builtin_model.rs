@@ -2,7 +2,7 @@
 //! ../shared/reference, never copied) and checked against it link by link.
 //!
 //! Regenerate `models/ironcub-mk3/robot.toml` with
-//! `JC_REGENERATE_MODEL=1 cargo test -p jc-model --test builtin_model`.
+//! `JC_REGENERATE_MODEL=1 cargo test --release -p jc-model --test it builtin_model::`.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -152,7 +152,7 @@ fn committed_description_is_the_generated_one() {
     assert!(
         committed == text,
         "models/ironcub-mk3/robot.toml differs from the generator; regenerate with \
-         JC_REGENERATE_MODEL=1 cargo test -p jc-model --test builtin_model"
+         JC_REGENERATE_MODEL=1 cargo test --release -p jc-model --test it builtin_model::"
     );
     // The embedded copy is the committed file (a stale build would embed an old one).
     assert!(
