@@ -1,6 +1,6 @@
 //! The project's built-in iRonCub-Mk3 description gives the same dynamics as the public URDF.
 
-mod common;
+use crate::common;
 
 use common::*;
 use jc_dynamics::{Data, Model, centroidal_momentum_matrix, crba};

@@ -2,7 +2,7 @@
 //! postures and velocities. The helper `pinocchio_reference.py` maps everything to our
 //! configuration order; the test fails with a clear message when Python or Pinocchio is missing.
 
-mod common;
+use crate::common;
 
 use common::*;
 use jc_dynamics::{

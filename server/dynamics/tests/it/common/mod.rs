@@ -3,20 +3,14 @@
 #![allow(dead_code)]
 
 use jc_dynamics::{Data, Model, Se3, forward_kinematics, frame_placement};
-use jc_model::Robot;
 use nalgebra::{DVector, Matrix3, UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-pub use jc_testkit::{reference_root, reference_urdf};
-
-pub fn reference_robot() -> Robot {
-    jc_model::urdf::load_urdf(&reference_urdf(), Some(&reference_root()))
-        .expect("reference URDF loads")
-}
+pub use jc_testkit::{reference_urdf, reference_urdf_robot};
 
 pub fn reference_model() -> Model {
-    Model::from_robot(&reference_robot()).expect("dynamics model builds")
+    Model::from_robot(&reference_urdf_robot()).expect("dynamics model builds")
 }
 
 pub fn rng(seed: u64) -> ChaCha8Rng {

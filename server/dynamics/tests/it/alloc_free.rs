@@ -1,12 +1,8 @@
-//! The hot-loop algorithms allocate nothing after `Data::new`: a counting global allocator
-//! (this test binary only) sees zero allocations on this thread across FK, CRBA, ABA and the
-//! other per-tick calls.
+//! The hot-loop algorithms allocate nothing after `Data::new`: the test binary's counting
+//! allocator (`jc_testkit::CountingAlloc`, per thread) sees zero allocations on this thread
+//! across FK, CRBA, ABA and the other per-tick calls.
 
-mod common;
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use crate::common;
 
 use common::*;
 use jc_dynamics::{
@@ -14,45 +10,8 @@ use jc_dynamics::{
     com_jacobian, crba, forward_kinematics, frame_com_offset_jacobian, frame_jacobian,
     frame_velocity, relative_frame_jacobian, rnea,
 };
+use jc_testkit::allocations_in as measure;
 use nalgebra::DMatrix;
-
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    // Only allocations made while this thread is measuring count (the harness has other threads).
-    static MEASURING: Cell<bool> = const { Cell::new(false) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if MEASURING.with(|m| m.get()) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if MEASURING.with(|m| m.get()) {
-            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn measure(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    MEASURING.with(|m| m.set(true));
-    f();
-    MEASURING.with(|m| m.set(false));
-    ALLOCATIONS.load(Ordering::Relaxed) - before
-}
 
 #[test]
 fn per_tick_algorithms_do_not_allocate() {

@@ -1,7 +1,7 @@
 //! Every Jacobian against central finite differences of forward kinematics through `integrate`
 //! (so base columns are checked on the manifold, w.r.t. the base twist in base axes).
 
-mod common;
+use crate::common;
 
 use common::*;
 use jc_dynamics::{

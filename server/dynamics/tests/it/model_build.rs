@@ -1,7 +1,7 @@
 //! Building the dynamics model from a description: body merging, frames, configuration helpers,
 //! error handling, and an analytic single-body case.
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeMap;
 
@@ -16,7 +16,7 @@ use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Vector3};
 
 #[test]
 fn reference_model_has_one_body_per_revolute_joint_and_every_link_as_a_frame() {
-    let robot = reference_robot();
+    let robot = reference_urdf_robot();
     let model = Model::from_robot(&robot).unwrap();
     assert_eq!(model.n_joints, 26);
     assert_eq!(model.n_bodies(), 27);
@@ -39,7 +39,7 @@ fn reference_model_has_one_body_per_revolute_joint_and_every_link_as_a_frame() {
 fn frames_and_mass_properties_match_the_description_kinematics() {
     // jc_model::kinematics is an independent, link-by-link implementation (no merging): every
     // frame pose and the whole-body mass properties must agree to rounding (1e-12).
-    let robot = reference_robot();
+    let robot = reference_urdf_robot();
     let model = Model::from_robot(&robot).unwrap();
     let mut data = Data::new(&model);
     let mut rng = rng(11);

@@ -2,7 +2,7 @@
 //! ABA inverts RNEA, CRBA is the symmetric positive-definite M that RNEA implies, and the
 //! centroidal momentum changes exactly by the external wrenches plus gravity.
 
-mod common;
+use crate::common;
 
 use common::*;
 use jc_dynamics::{

@@ -1,0 +1,17 @@
+//! jc-dynamics's integration tests in one test binary (one link for all of them), one module
+//! per subject. A module runs alone by name:
+//! `cargo test --release -p jc-dynamics --test it alloc_free::`.
+
+// The allocation-free test (alloc_free) counts with this allocator, per thread: the tests that
+// run meanwhile on the binary's other threads do not add to its counts.
+#[global_allocator]
+static ALLOC: jc_testkit::CountingAlloc = jc_testkit::CountingAlloc;
+
+mod common;
+
+mod alloc_free;
+mod builtin_model;
+mod invariants;
+mod jacobians;
+mod model_build;
+mod pinocchio;
