@@ -3,7 +3,7 @@
 //! effect on gravity and momentum directions (mpc::model::linearise), a growing x–z oscillation
 //! started by the climb left the 2.5 m error bound at t = 24.2 s.
 
-mod common;
+use crate::common;
 
 use jc_flight::flight::FlightSettings;
 use jc_flight::mpc::weights::WeightMultipliers;
@@ -12,7 +12,7 @@ use jc_flight::trajectory::Track;
 
 #[test]
 fn default_weights_fly_the_climb_and_the_start_of_the_gates_loop() {
-    let robot = common::reference_robot();
+    let robot = common::reference_robot_with_builtin_pose_and_servos();
     let settings = FlightSettings {
         track: Track::builtin("gates").unwrap(),
         weights: WeightMultipliers::default(),

@@ -1,7 +1,7 @@
 //! The MPC's prediction model against the nonlinear plant: from trim, a throttle step on one
 //! jet, both integrated for 0.5 s (arms held), must agree on CoM, momentum, attitude and thrust.
 
-mod common;
+use crate::common;
 
 use jc_flight::flight::trimmed_plant;
 use jc_flight::jets::JetModel;
@@ -11,7 +11,7 @@ use nalgebra::Vector3;
 
 #[test]
 fn linear_model_predicts_a_throttle_step() {
-    let robot = common::reference_robot();
+    let robot = common::reference_robot_with_builtin_pose_and_servos();
     let (mut plant, trim) = trimmed_plant(&robot).unwrap();
     let jets = JetModel::lab();
     let v_trim: Vec<f64> = trim.iter().map(|&t| jets.steady_v(t).unwrap()).collect();

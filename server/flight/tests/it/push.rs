@@ -1,7 +1,7 @@
 //! Disturbance rejection: a 20 N lateral push on the chest for 0.5 s during hover is rejected by
 //! the MPC: peak displacement and recovery bounds are stated below.
 
-mod common;
+use crate::common;
 
 use jc_flight::flight::{FlightSettings, Push};
 use jc_flight::mpc::weights::WeightMultipliers;
@@ -9,7 +9,7 @@ use jc_flight::qp::{QpBackend, fly_with};
 
 #[test]
 fn lateral_push_during_hover_is_rejected() {
-    let robot = common::reference_robot();
+    let robot = common::reference_robot_with_builtin_pose_and_servos();
     let (start, duration, end) = (1.0, 0.5, 6.5);
     let settings = FlightSettings {
         track: common::hover_track(end),

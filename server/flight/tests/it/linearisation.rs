@@ -1,6 +1,6 @@
 //! The MPC's linearisation against finite differences of the nonlinear model.
 
-mod common;
+use crate::common;
 
 use jc_dynamics::JOINT_Q_OFFSET;
 use jc_flight::flight::trimmed_plant;
@@ -14,7 +14,7 @@ fn thrust_wrench(plant: &mut jc_flight::plant::Plant, t: &[f64; 4]) -> nalgebra:
 
 #[test]
 fn joint_map_matches_finite_differences_of_the_thrust_map() {
-    let robot = common::reference_robot();
+    let robot = common::reference_robot_with_builtin_pose_and_servos();
     let (mut plant, trim) = trimmed_plant(&robot).unwrap();
     let op = plant.operating_point(&trim).unwrap().op;
     let arms = *plant.arm_joint_indices();

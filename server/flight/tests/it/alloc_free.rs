@@ -7,9 +7,7 @@ use jc_flight::qp::{ClarabelQp, CscMatrix, QpProblem, QpSolver, QpStatus};
 use jc_flight::trajectory::Track;
 use nalgebra::Vector3;
 
-#[path = "common/counting_alloc.rs"]
-mod counting_alloc;
-use counting_alloc::allocations_in;
+use jc_testkit::allocations_in;
 
 #[test]
 fn counting_allocator_sees_allocations() {

@@ -3,7 +3,7 @@
 //! no torch), the static map of the reference note, bad checkpoint files, and closed-loop
 //! flights on the `lab-nn` plant.
 
-mod common;
+use crate::common;
 
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -258,7 +258,7 @@ fn bad_checkpoints_are_clear_errors() {
 
 #[test]
 fn lab_nn_plant_hovers() {
-    let robot = common::reference_robot();
+    let robot = common::reference_robot_with_builtin_pose_and_servos();
     let settings = FlightSettings {
         track: common::hover_track(5.0),
         weights: WeightMultipliers::default(),
@@ -291,7 +291,7 @@ const HOVER_BOUND_M: f64 = 0.05;
 
 #[test]
 fn lab_nn_plant_flies_the_first_30_s_of_gates() {
-    let robot = common::reference_robot();
+    let robot = common::reference_robot_with_builtin_pose_and_servos();
     let settings = FlightSettings {
         track: Track::builtin("gates").unwrap(),
         weights: WeightMultipliers::default(),

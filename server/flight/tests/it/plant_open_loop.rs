@@ -1,12 +1,12 @@
 //! Open-loop plant at trim: thrust application, servos and integrator.
 
-mod common;
+use crate::common;
 
 use jc_flight::flight::trimmed_plant;
 
 #[test]
 fn trimmed_plant_stays_in_hover_open_loop() {
-    let robot = common::reference_robot();
+    let robot = common::reference_robot_with_builtin_pose_and_servos();
     let (mut plant, _) = trimmed_plant(&robot).unwrap();
     let s0 = plant.state().unwrap();
     let q0 = plant.q.clone();

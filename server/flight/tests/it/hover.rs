@@ -1,6 +1,6 @@
 //! Closed-loop check of the MPC on the plant: hover from trim holds.
 
-mod common;
+use crate::common;
 
 use jc_flight::flight::{FlightSettings, fly};
 use jc_flight::mpc::weights::WeightMultipliers;
@@ -8,7 +8,7 @@ use jc_flight::qp::{ClarabelQp, ClarabelQpSettings};
 
 #[test]
 fn mpc_hover_holds_the_com_within_millimetres() {
-    let robot = common::reference_robot();
+    let robot = common::reference_robot_with_builtin_pose_and_servos();
     let settings = FlightSettings {
         track: common::hover_track(3.0),
         weights: WeightMultipliers::default(),

@@ -1,13 +1,13 @@
 //! The trim of the public iRonCub-Mk3 at the home posture matches the Pinocchio-checked values of docs/flight.md.
 
-mod common;
+use crate::common;
 
 use jc_flight::trim::solve_trim;
 
 #[test]
 fn nominal_trim_matches_reference_values() {
     // The public URDF at the lab's home posture (docs/flight.md's values were computed with Pinocchio on it).
-    let robot = common::reference_robot();
+    let robot = common::reference_robot_with_builtin_pose_and_servos();
     let trim = solve_trim(&robot, &robot.home_posture, 9.81).unwrap();
     // docs/flight.md: roll −0.93°, pitch +17.76° (2-decimal rounding → 0.006°), thrusts to 0.01 N.
     assert!(

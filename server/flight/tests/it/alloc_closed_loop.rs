@@ -8,9 +8,7 @@ use jc_flight::qp::QpStatus;
 use jc_flight::qp_fast::FastQp;
 use jc_flight::trajectory::Track;
 
-#[path = "common/counting_alloc.rs"]
-mod counting_alloc;
-use counting_alloc::allocations_in;
+use jc_testkit::allocations_in;
 
 /// One tick as `fly` runs it (without the replay log), returning the QP status.
 fn tick(cl: &mut ClosedLoop<FastQp>, track: &Track, k: usize) -> QpStatus {
