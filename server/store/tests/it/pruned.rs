@@ -114,9 +114,9 @@ fn a_version_2_database_migrates_unpruned() {
     {
         // The schema as the two earlier migrations left it, with one evaluation.
         let raw = Connection::open(&path).unwrap();
-        raw.execute_batch(include_str!("../src/migrations/0001_initial.sql"))
+        raw.execute_batch(include_str!("../../src/migrations/0001_initial.sql"))
             .unwrap();
-        raw.execute_batch(include_str!("../src/migrations/0002_slurm.sql"))
+        raw.execute_batch(include_str!("../../src/migrations/0002_slurm.sql"))
             .unwrap();
         raw.execute_batch(
             "CREATE TABLE IF NOT EXISTS schema_version (version INTEGER NOT NULL);

@@ -113,7 +113,7 @@ fn a_version_1_database_is_migrated_and_deleting_a_study_removes_its_records() {
     let path = dir.path().join("v1.db");
     {
         let conn = Connection::open(&path).unwrap();
-        conn.execute_batch(include_str!("../src/migrations/0001_initial.sql"))
+        conn.execute_batch(include_str!("../../src/migrations/0001_initial.sql"))
             .unwrap();
         conn.execute_batch(
             "CREATE TABLE schema_version (version INTEGER NOT NULL);
