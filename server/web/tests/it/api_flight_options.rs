@@ -7,49 +7,31 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use axum::Router;
-use axum::body::Body;
-use axum::http::{Method, Request, StatusCode, header};
+use axum::http::{Method, StatusCode};
+use jc_web::AppState;
 use jc_web::jet_networks::JetNetworks;
-use jc_web::{AppState, Manager, Security};
 use serde_json::{Value, json};
-use tower::ServiceExt;
+
+use crate::common;
 
 fn checkpoint() -> PathBuf {
     jc_testkit::reference_file("lab-jet-nn/model_7.pth")
 }
 
 fn server(dir: &Path, networks: JetNetworks) -> (Arc<AppState>, Router) {
-    let db = dir.join("studies.db");
-    let root = dir.join("static");
-    std::fs::create_dir_all(root.join("app")).unwrap();
-    let manager = Manager::start(&db, 1).unwrap();
-    let state = Arc::new(
-        AppState::new(db, root, manager, Security::loopback()).with_jet_networks(networks),
-    );
-    let app = jc_web::app(Arc::clone(&state));
-    (state, app)
+    let s = common::server(dir).jet_networks(networks).start();
+    (s.state, s.app)
 }
 
+/// The reply's status and JSON (`null` when empty, the text as a string when not JSON).
 async fn call(app: &Router, method: Method, uri: &str, body: Option<Value>) -> (StatusCode, Value) {
-    let mut req = Request::builder()
-        .method(method)
-        .uri(uri)
-        .header(header::HOST, "localhost:8080");
-    if body.is_some() {
-        req = req.header(header::CONTENT_TYPE, "application/json");
-    }
-    let body = body.map_or(Body::empty(), |b| Body::from(b.to_string()));
-    let response = app.clone().oneshot(req.body(body).unwrap()).await.unwrap();
-    let status = response.status();
-    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
-        .await
-        .unwrap();
-    let value = if bytes.is_empty() {
+    let reply = common::call(app, method, uri, body.as_ref()).await;
+    let value = if reply.body.is_empty() {
         Value::Null
     } else {
-        serde_json::from_slice(&bytes).unwrap_or_else(|_| json!(String::from_utf8_lossy(&bytes)))
+        serde_json::from_slice(&reply.body).unwrap_or_else(|_| json!(reply.text()))
     };
-    (status, value)
+    (reply.status, value)
 }
 
 /// A study small enough to create in well under a second (the test ends before it flies far).

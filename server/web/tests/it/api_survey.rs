@@ -2,20 +2,18 @@
 //! evaluator linear in the design parameters (so its SRC fit is exact, R² = 1), next to a
 //! co-design study, which is not a survey (404), and malformed or unknown ids (400, 404).
 
-use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use axum::body::Body;
-use axum::http::{Method, Request, StatusCode, header};
+use axum::http::{Method, StatusCode};
 use jc_design::Workbench;
 use jc_store::{RunnerLock, Store, StudyState};
 use jc_study::{
     Candidate, Evaluated, Evaluator, Outcome, Overrides, Preset, StudyConfig, create_study,
     run_study,
 };
-use jc_web::{AppState, Manager, Security};
 use serde_json::Value;
-use tower::ServiceExt;
+
+use crate::common;
 
 /// Objectives exactly linear in the 8 parameters (and positive over the design space).
 struct Linear;
@@ -30,19 +28,8 @@ impl Evaluator for Linear {
 }
 
 async fn get(app: &axum::Router, uri: &str) -> (StatusCode, Vec<u8>) {
-    let request = Request::builder()
-        .method(Method::GET)
-        .uri(uri)
-        .header(header::HOST, "localhost:8080")
-        .body(Body::empty())
-        .unwrap();
-    let response = app.clone().oneshot(request).await.unwrap();
-    let status = response.status();
-    let body = axum::body::to_bytes(response.into_body(), usize::MAX)
-        .await
-        .unwrap()
-        .to_vec();
-    (status, body)
+    let reply = common::call(app, Method::GET, uri, None).await;
+    (reply.status, reply.body)
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -90,16 +77,7 @@ async fn survey_route_and_page() {
         let other = create_study(&mut store, &study, &robot).unwrap();
         store.set_state(other, StudyState::Stopped, None).unwrap();
     }
-    let static_root = dir.path().join("static");
-    std::fs::create_dir_all(&static_root).unwrap();
-    let manager = Manager::start(&db, 1).unwrap();
-    let state = Arc::new(AppState::new(
-        db,
-        static_root,
-        manager,
-        Security::loopback(),
-    ));
-    let app = jc_web::app(Arc::clone(&state));
+    let app = common::server(dir.path()).start().app;
 
     let (status, body) = get(&app, "/api/surveys/1").await;
     assert_eq!(status, StatusCode::OK, "{}", String::from_utf8_lossy(&body));

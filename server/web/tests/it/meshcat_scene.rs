@@ -5,8 +5,8 @@
 use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 use std::sync::atomic::AtomicBool;
-use std::sync::{Arc, OnceLock};
 
 use jc_model::kinematics::{Posture, link_poses, whole_body};
 use jc_store::{EvaluationRow, RunnerLock, Store};
@@ -16,6 +16,8 @@ use jc_web::api::replay::{ReplayCache, flight, replay_json, scene_frames};
 use jc_web::meshcat::scene::{PLUME_M_PER_N, SCENE_FPS, replay_scene};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde_json::Value as Json;
+
+use crate::common;
 
 const INSPECT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/meshcat_inspect.py");
 
@@ -464,26 +466,11 @@ fn dechunk(mut data: &[u8]) -> Vec<u8> {
     }
 }
 
-/// Serves the replay routes on a loopback port in a background runtime.
+/// Serves the replay routes of a server on the fixture's database on a loopback port.
 fn serve(db: &Path) -> std::net::SocketAddr {
-    let state = Arc::new(jc_web::AppState::new(
-        db.to_path_buf(),
-        db.parent().unwrap().to_path_buf(),
-        jc_web::manager::Manager::start(db, 1).unwrap(),
-        Default::default(),
-    ));
-    let app = jc_web::api::replay::router().with_state(state);
-    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    let addr = listener.local_addr().unwrap();
-    listener.set_nonblocking(true).unwrap();
-    std::thread::spawn(move || {
-        let rt = tokio::runtime::Runtime::new().unwrap();
-        rt.block_on(async move {
-            let listener = tokio::net::TcpListener::from_std(listener).unwrap();
-            axum::serve(listener, app).await.unwrap();
-        });
-    });
-    addr
+    let server = common::server(db.parent().unwrap()).start();
+    assert_eq!(server.state.db_path, db);
+    common::serve_on_loopback(jc_web::api::replay::router().with_state(server.state))
 }
 
 #[test]

@@ -4,15 +4,16 @@
 
 use std::path::Path;
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use axum::Router;
 use axum::body::Body;
-use axum::http::{HeaderMap, Method, Request, StatusCode, header};
+use axum::http::{Method, Request, StatusCode, header};
 use jc_store::{Store, StudyState};
 use jc_web::{AppState, Manager, Security};
 use serde_json::{Value, json};
-use tower::ServiceExt;
+
+use crate::common::{self, Reply, request, send, wait_for};
 
 /// A small study: 3 representatives of 50 designs, population 4, on the short track.
 fn small_study(generations: usize) -> Value {
@@ -35,15 +36,11 @@ fn static_root(dir: &Path) -> std::path::PathBuf {
 }
 
 fn server_on(dir: tempfile::TempDir, security: Security, max_running: usize) -> Server {
-    let db = dir.path().join("studies.db");
-    let manager = Manager::start(&db, max_running).unwrap();
-    let state = Arc::new(AppState::new(
-        db,
-        static_root(dir.path()),
-        manager,
-        security,
-    ));
-    let app = jc_web::app(Arc::clone(&state));
+    static_root(dir.path());
+    let common::TestServer { state, app } = common::server(dir.path())
+        .security(security)
+        .max_running(max_running)
+        .start();
     Server {
         _dir: dir,
         state,
@@ -53,51 +50,6 @@ fn server_on(dir: tempfile::TempDir, security: Security, max_running: usize) -> 
 
 fn server() -> Server {
     server_on(tempfile::tempdir().unwrap(), Security::loopback(), 1)
-}
-
-struct Reply {
-    status: StatusCode,
-    headers: HeaderMap,
-    body: Vec<u8>,
-}
-
-impl Reply {
-    fn json(&self) -> Value {
-        serde_json::from_slice(&self.body)
-            .unwrap_or_else(|e| panic!("not JSON ({e}): {}", String::from_utf8_lossy(&self.body)))
-    }
-
-    /// Checks an error reply: status, the JSON error shape and the field at fault.
-    fn error(&self, status: StatusCode, field: Option<&str>) -> String {
-        let v = self.json();
-        assert_eq!(self.status, status, "{v}");
-        assert_eq!(v["field"].as_str(), field, "{v}");
-        let message = v["error"].as_str().expect("error message").to_string();
-        assert!(!message.is_empty());
-        message
-    }
-}
-
-async fn send(app: &Router, request: Request<Body>) -> Reply {
-    let response = app.clone().oneshot(request).await.unwrap();
-    let status = response.status();
-    let headers = response.headers().clone();
-    let body = axum::body::to_bytes(response.into_body(), usize::MAX)
-        .await
-        .unwrap()
-        .to_vec();
-    Reply {
-        status,
-        headers,
-        body,
-    }
-}
-
-fn request(method: Method, uri: &str) -> axum::http::request::Builder {
-    Request::builder()
-        .method(method)
-        .uri(uri)
-        .header(header::HOST, "localhost:8080")
 }
 
 async fn get(app: &Router, uri: &str) -> Reply {
@@ -139,18 +91,6 @@ async fn study(app: &Router, id: i64) -> Value {
 }
 
 /// Polls a study until `done` holds (or panics after `limit`).
-async fn wait_for(app: &Router, id: i64, limit: Duration, done: impl Fn(&Value) -> bool) -> Value {
-    let start = Instant::now();
-    loop {
-        let s = study(app, id).await;
-        if done(&s) {
-            return s;
-        }
-        assert!(start.elapsed() < limit, "timed out waiting; study is {s}");
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
-}
-
 fn state_is(s: &Value, state: &str) -> bool {
     s["state"] == state
 }

@@ -6,28 +6,22 @@
 
 use std::path::Path;
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use axum::Router;
-use axum::body::Body;
-use axum::http::{Method, Request, StatusCode, header};
+use axum::http::{Method, StatusCode};
 use jc_design::{ModelSource, RobotSource, Workbench};
+use jc_web::AppState;
 use jc_web::robots::Robots;
-use jc_web::{AppState, Manager, Security};
 use serde_json::{Value, json};
-use tower::ServiceExt;
+
+use crate::common;
 
 const MESH: &str = "iRonCub-Mk3/iRonCub/meshes/stl/sim_icub3_l_elbow_prosup.stl";
 
 fn server(dir: &Path, robots: Robots) -> (Arc<AppState>, Router) {
-    let db = dir.join("studies.db");
-    let root = dir.join("static");
-    std::fs::create_dir_all(root.join("app")).unwrap();
-    let manager = Manager::start(&db, 1).unwrap();
-    let state =
-        Arc::new(AppState::new(db, root, manager, Security::loopback()).with_robots(robots));
-    let app = jc_web::app(Arc::clone(&state));
-    (state, app)
+    let s = common::server(dir).robots(robots).start();
+    (s.state, s.app)
 }
 
 async fn call(
@@ -36,20 +30,8 @@ async fn call(
     uri: &str,
     body: Option<Value>,
 ) -> (StatusCode, Vec<u8>) {
-    let mut req = Request::builder()
-        .method(method)
-        .uri(uri)
-        .header(header::HOST, "localhost:8080");
-    if body.is_some() {
-        req = req.header(header::CONTENT_TYPE, "application/json");
-    }
-    let body = body.map_or(Body::empty(), |b| Body::from(b.to_string()));
-    let response = app.clone().oneshot(req.body(body).unwrap()).await.unwrap();
-    let status = response.status();
-    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
-        .await
-        .unwrap();
-    (status, bytes.to_vec())
+    let reply = common::call(app, method, uri, body.as_ref()).await;
+    (reply.status, reply.body)
 }
 
 async fn json(app: &Router, uri: &str) -> Value {
@@ -64,18 +46,7 @@ async fn json(app: &Router, uri: &str) -> Value {
 }
 
 async fn wait_for(app: &Router, id: i64, done: impl Fn(&Value) -> bool) -> Value {
-    let start = Instant::now();
-    loop {
-        let s = json(app, &format!("/api/studies/{id}")).await;
-        if done(&s) {
-            return s;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(240),
-            "timed out; study is {s}"
-        );
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
+    common::wait_for(app, id, Duration::from_secs(240), done).await
 }
 
 #[tokio::test(flavor = "multi_thread")]

@@ -6,37 +6,18 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use axum::Router;
-use axum::body::Body;
-use axum::http::{Method, Request, StatusCode, header};
+use axum::http::{Method, StatusCode};
 use futures_util::StreamExt;
 use jc_store::Store;
-use jc_web::{AppState, Manager, Security};
 use serde_json::{Value, json};
 use tokio_tungstenite::tungstenite::client::IntoClientRequest;
 use tokio_tungstenite::tungstenite::{Error as WsError, Message};
-use tower::ServiceExt;
+
+use crate::common;
 
 async fn call(app: &Router, method: Method, uri: &str, body: Option<Value>) -> (StatusCode, Value) {
-    let mut req = Request::builder()
-        .method(method)
-        .uri(uri)
-        .header(header::HOST, "localhost");
-    let body = match body {
-        Some(b) => {
-            req = req.header(header::CONTENT_TYPE, "application/json");
-            Body::from(b.to_string())
-        }
-        None => Body::empty(),
-    };
-    let response = app.clone().oneshot(req.body(body).unwrap()).await.unwrap();
-    let status = response.status();
-    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
-        .await
-        .unwrap();
-    (
-        status,
-        serde_json::from_slice(&bytes).unwrap_or(Value::Null),
-    )
+    let reply = common::call(app, method, uri, body.as_ref()).await;
+    (reply.status, reply.json_or_null())
 }
 
 type Socket =
@@ -66,13 +47,7 @@ fn f64_bits(v: &Value) -> Option<u64> {
 async fn a_study_streams_its_evaluations_and_its_stop() {
     let dir = tempfile::tempdir().unwrap();
     let db = dir.path().join("studies.db");
-    let state = Arc::new(AppState::new(
-        db.clone(),
-        dir.path().join("static"),
-        Manager::start(&db, 1).unwrap(),
-        Security::loopback(),
-    ));
-    let app = jc_web::app(Arc::clone(&state));
+    let common::TestServer { state, app } = common::server(dir.path()).start();
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
     tokio::spawn(axum::serve(listener, app.clone()).into_future());
