@@ -1,0 +1,19 @@
+//! The integration tests of the `jetcodesign` binary and the dashboard's browser test, in one
+//! test binary (one link for all of them), one module per subject. A module runs alone by name:
+//! `cargo test --release --test it cli_fly::`.
+
+mod browser;
+mod cli_bench;
+mod cli_compare;
+mod cli_designs;
+mod cli_evaluate;
+mod cli_fly;
+mod cli_model;
+mod cli_readme;
+mod cli_serve;
+mod cli_sim;
+mod cli_study;
+mod cli_study_robot;
+mod cli_study_slurm;
+mod cli_study_spread;
+mod cli_survey;
