@@ -58,3 +58,49 @@ pub fn allocations_in(f: impl FnOnce()) -> usize {
     f();
     ALLOCATIONS.with(Cell::get) - before
 }
+
+#[cfg(test)]
+mod tests {
+    use std::hint::black_box;
+    use std::sync::{Arc, Barrier};
+
+    use super::*;
+
+    #[global_allocator]
+    static ALLOC: CountingAlloc = CountingAlloc;
+
+    #[test]
+    fn counts_what_this_thread_allocates() {
+        assert_eq!(allocations_in(|| drop(black_box(1u64 + 1))), 0);
+        assert_eq!(allocations_in(|| drop(black_box(vec![1u8; 16]))), 1);
+        assert_eq!(allocations_in(|| drop(black_box(vec![0u8; 16]))), 1);
+        let mut v: Vec<u8> = Vec::with_capacity(1);
+        assert_eq!(
+            allocations_in(|| v.reserve_exact(1024)),
+            1,
+            "a reallocation counts"
+        );
+    }
+
+    #[test]
+    fn another_thread_allocating_meanwhile_does_not_count() {
+        let (start, done) = (Arc::new(Barrier::new(2)), Arc::new(Barrier::new(2)));
+        let worker = {
+            let (start, done) = (Arc::clone(&start), Arc::clone(&done));
+            std::thread::spawn(move || {
+                start.wait();
+                for _ in 0..1000 {
+                    drop(black_box(vec![1u8; 64]));
+                }
+                done.wait();
+            })
+        };
+        // The worker allocates 1000 times between the two barriers, inside the measurement.
+        let here = allocations_in(|| {
+            start.wait();
+            done.wait();
+        });
+        worker.join().unwrap();
+        assert_eq!(here, 0);
+    }
+}
