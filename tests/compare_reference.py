@@ -1,4 +1,4 @@
-"""Independent computations for tests/cli_compare.rs, fed JSON on stdin, printing JSON.
+"""Independent computations for tests/it/cli_compare.rs, fed JSON on stdin, printing JSON.
 
 mode "mannwhitney": {"samples": [[x, y], ...]} -> [{"u", "p"}] from scipy.stats.mannwhitneyu
 (alternative="two-sided", the default method="auto").

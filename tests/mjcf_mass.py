@@ -1,4 +1,4 @@
-"""Prints the total body mass of an MJCF file as MuJoCo compiles it (used by tests/cli_model.rs)."""
+"""Prints the total body mass of an MJCF file as MuJoCo compiles it (used by tests/it/cli_model.rs)."""
 import sys
 
 try:

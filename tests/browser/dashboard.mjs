@@ -3,7 +3,7 @@
 //
 //   node tests/browser/dashboard.mjs PATH/TO/jetcodesign
 //
-// Run by tests/browser.rs (so `cargo test` covers it). Checks the form's field-level
+// Run by tests/it/browser.rs (so `cargo test` covers it). Checks the form's field-level
 // validation, starts a small study from the form, waits for points in the Pareto plot, clicks
 // one, checks the meshcat canvas shows the scene (pixels that change when the robot is
 // hidden), checks the time series, stops a running study and deletes it from the list page.
@@ -27,8 +27,9 @@ const CHROMIUM_ARGS = [
   '--disable-background-networking', '--disable-component-update', '--disable-sync',
 ];
 const ARTIFACTS = join(repo, 'artifacts', 'browser');
-// The public iRonCub-Mk3 CAD export, offered by the server as the robot `mk3`. tests/browser.rs
-// passes its package root (the test kit's path, checked there); run by hand, it sits next to the repo.
+// The public iRonCub-Mk3 CAD export, offered by the server as the robot `mk3`.
+// tests/it/browser.rs passes its package root (the test kit's path, checked there); run by hand,
+// it sits next to the repo.
 const PUBLIC_ROOT = process.env.JC_REFERENCE_ROOT ?? resolve(repo, '../shared/reference/ironcub-models');
 const PUBLIC_URDF = join(PUBLIC_ROOT, 'iRonCub-Mk3/iRonCub/robots/iRonCub-Mk3/model_stl.urdf');
 const TOTAL_TIMEOUT_MS = 9 * 60 * 1000;

@@ -335,7 +335,7 @@ mod tests {
         assert_eq!(log.samples.len(), 16, "0.3 s at 50 Hz plus the start");
         assert_eq!(log.joint_names.len(), 26);
         // Defaults: the trim thrusts and the home posture are held, the robot stays put (the
-        // servo sag drifts it by millimetres, see tests/plant_open_loop.rs).
+        // servo sag drifts it by millimetres, see tests/it/plant_open_loop.rs).
         let r = simulate(
             &robot,
             &SimSettings {

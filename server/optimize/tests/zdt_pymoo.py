@@ -1,4 +1,4 @@
-"""Evaluate ZDT problems with pymoo for the cross-check in tests/problems.rs.
+"""Evaluate ZDT problems with pymoo for the cross-check in tests/it/problems.rs.
 
 stdin: JSON {"zdt1": [[x...], ...], ...}; stdout: JSON {"zdt1": [[f1, f2], ...], ...}.
 """
