@@ -9,7 +9,7 @@
 
 use jc_model::kinematics::Posture;
 use jc_model::variation::{Part, TrackedPoint, Variation, VariationSpec, resolve_link};
-use jc_model::{DesignParams, JointKind, ModelError, Robot};
+use jc_model::{DesignParams, ModelError, Robot};
 use nalgebra::{Isometry3, Unit, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -320,13 +320,7 @@ fn home_motions(robot: &Robot, posture: &Posture) -> Vec<UnitQuaternion<f64>> {
     robot
         .joints
         .iter()
-        .map(|j| match j.kind {
-            JointKind::Revolute => {
-                let q = posture.get(&j.name).copied().unwrap_or(0.0);
-                UnitQuaternion::from_axis_angle(&Unit::new_normalize(j.axis), q)
-            }
-            JointKind::Fixed => UnitQuaternion::identity(),
-        })
+        .map(|j| j.motion(posture.get(&j.name).copied().unwrap_or(0.0)))
         .collect()
 }
 

@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 
-use nalgebra::{Isometry3, Matrix3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Vector3};
 
 use crate::error::ModelError;
 use crate::inertia::Inertial;
@@ -18,14 +18,9 @@ pub fn link_poses(robot: &Robot, root: &Isometry3<f64>, posture: &Posture) -> Ve
     let mut poses = Vec::with_capacity(robot.links.len());
     poses.push(*root);
     for joint in &robot.joints {
-        let mut local = joint.origin;
-        if joint.kind == JointKind::Revolute {
-            let q = posture.get(&joint.name).copied().unwrap_or(0.0);
-            let axis = nalgebra::Unit::new_normalize(joint.axis);
-            local *= UnitQuaternion::from_axis_angle(&axis, q);
-        }
+        let q = posture.get(&joint.name).copied().unwrap_or(0.0);
         debug_assert_eq!(poses.len(), joint.child);
-        poses.push(poses[joint.parent] * local);
+        poses.push(poses[joint.parent] * joint.transform(q));
     }
     poses
 }

@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Unit, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::ModelError;
@@ -98,6 +98,24 @@ pub struct Joint {
     pub axis: Vector3<f64>,
     pub limits: Option<JointLimits>,
     pub damping: f64,
+}
+
+impl Joint {
+    /// The joint's own rotation at angle `q` (rad): about `axis` for a revolute joint, none
+    /// for a fixed one (which ignores `q`).
+    pub fn motion(&self, q: f64) -> UnitQuaternion<f64> {
+        match self.kind {
+            JointKind::Revolute => {
+                UnitQuaternion::from_axis_angle(&Unit::new_normalize(self.axis), q)
+            }
+            JointKind::Fixed => UnitQuaternion::identity(),
+        }
+    }
+
+    /// The child frame in the parent frame at angle `q`: `origin` then [`Joint::motion`].
+    pub fn transform(&self, q: f64) -> Isometry3<f64> {
+        self.origin * self.motion(q)
+    }
 }
 
 /// A joint as written in a description file: parent and child by link name.

@@ -13,7 +13,7 @@ use jc_flight::flight::FlightLog;
 use jc_flight::trajectory::Track;
 use jc_model::kinematics::{Posture, link_poses};
 use jc_model::primitives::{ROUND_SEGMENTS, frustum_mesh, geometry_mesh, sphere_mesh};
-use jc_model::robot::{Geometry, Joint, JointKind, Robot};
+use jc_model::robot::{Geometry, JointKind, Robot};
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use thiserror::Error;
 
@@ -263,7 +263,7 @@ pub fn replay_scene(
                     let s = &log.samples[keep[f]];
                     root_pose(s.base_position_m, s.base_quat_wxyz)
                 }
-                Some(j) => joint_local(j, joint_q[f][l - 1]),
+                Some(j) => j.transform(joint_q[f][l - 1]),
             }
         };
         commands.push(set_transform(&node, column_major(&local(0))));
@@ -403,17 +403,6 @@ pub fn replay_scene(
 /// Plume length for a thrust (never exactly zero, which would make a singular transform).
 pub fn plume_length(thrust_n: f64) -> f64 {
     (thrust_n.max(0.0) * PLUME_M_PER_N).max(1e-3)
-}
-
-/// A joint's child frame in its parent frame at angle `q` (fixed joints ignore `q`).
-fn joint_local(joint: &Joint, q: f64) -> Isometry3<f64> {
-    match joint.kind {
-        JointKind::Revolute => {
-            let axis = nalgebra::Unit::new_normalize(joint.axis);
-            joint.origin * UnitQuaternion::from_axis_angle(&axis, q)
-        }
-        JointKind::Fixed => joint.origin,
-    }
 }
 
 /// A clip of the scene's rate.
