@@ -2,6 +2,7 @@
 //! clustering into representative designs, and the design/cluster file formats.
 
 pub mod cluster;
+pub mod digest;
 pub mod doe;
 pub mod error;
 pub mod io;

@@ -3,10 +3,10 @@
 //! representatives, with their cluster's size and parameter spread, are stored with the study
 //! (that is all an evaluation and the sensitivity reading need).
 
+use jc_design::digest::sha256_hex;
 use jc_design::{Clustering, Design, ParamSpread, Workbench, cluster, generate};
 use jc_model::DesignParams;
 use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
 
 use crate::config::StudyConfig;
 use crate::error::StudyError;
@@ -34,14 +34,6 @@ pub struct DesignBasis {
     pub design_set: NewDesignSet,
     pub clustering: NewClustering,
     pub representatives: Vec<Representative>,
-}
-
-/// Lower-case hex SHA-256 of `bytes`.
-pub fn sha256_hex(bytes: &[u8]) -> String {
-    Sha256::digest(bytes)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
 }
 
 /// Hash of a design sample (ids and parameters, in order).

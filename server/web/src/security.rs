@@ -60,7 +60,7 @@ impl Security {
 pub fn generate_token() -> std::io::Result<String> {
     let mut bytes = [0u8; 16];
     std::fs::File::open("/dev/urandom")?.read_exact(&mut bytes)?;
-    Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
+    Ok(jc_design::digest::hex(&bytes))
 }
 
 /// Checks a token for use on the command line: printable ASCII without separators, so it

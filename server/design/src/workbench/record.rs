@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use super::{RobotError, RobotSource};
+use crate::digest::{hex, sha256_hex};
 
 /// One input file of a robot.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -25,7 +26,7 @@ impl FileDigest {
         Self {
             role: role.to_string(),
             path: path.to_string(),
-            sha256: hex(&Sha256::digest(bytes)),
+            sha256: sha256_hex(bytes),
         }
     }
 }
@@ -39,10 +40,6 @@ pub struct RobotRecord {
     /// identifies the robot, wherever the files live).
     pub sha256: String,
     pub files: Vec<FileDigest>,
-}
-
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 fn combined(files: &[FileDigest]) -> String {

@@ -24,7 +24,7 @@ use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use sha2::{Digest, Sha256};
+use jc_design::digest::sha256_hex;
 
 use super::batch::BatchSpec;
 use super::{Executor, Sink, Work};
@@ -125,8 +125,9 @@ impl SlurmExecutor {
             }
         };
         // The folder name ties it to this very study (not another database's study `id`).
-        let digest = Sha256::digest(format!("{}\n{}", study.created_at, study.config_json));
-        let tag: String = digest[..4].iter().map(|b| format!("{b:02x}")).collect();
+        // The first 4 bytes of the digest (8 hex digits).
+        let digest = sha256_hex(format!("{}\n{}", study.created_at, study.config_json).as_bytes());
+        let tag = &digest[..8];
         let dir = workdir.join(format!("study-{}-{tag}", study.id));
         std::fs::create_dir_all(&dir)
             .map_err(|e| fail(format!("cannot create {}: {e}", dir.display())))?;
