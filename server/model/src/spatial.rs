@@ -1,6 +1,6 @@
 //! Small geometric helpers shared by the model layer: URDF rpy conventions and skew matrices.
 
-use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
 /// Rotation from URDF fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll).
 pub fn rotation_from_rpy(rpy: [f64; 3]) -> UnitQuaternion<f64> {
@@ -24,9 +24,4 @@ pub fn pose(xyz: [f64; 3], rpy: [f64; 3]) -> Isometry3<f64> {
 /// Skew-symmetric matrix S(v) with S(v) w = v × w.
 pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
-}
-
-/// Rotation matrix about an axis through the origin.
-pub fn axis_angle(axis: &Vector3<f64>, angle: f64) -> Rotation3<f64> {
-    Rotation3::from_axis_angle(&nalgebra::Unit::new_normalize(*axis), angle)
 }

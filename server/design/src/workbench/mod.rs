@@ -7,7 +7,8 @@
 //! the record; rebuilding from it ([`Workbench::from_record`]) refuses a robot whose files
 //! changed or vanished, naming the file, so a resumed study never flies another robot.
 //!
-//! This module is the only place that constructs the built-in robot or its variation spec.
+//! Outside jc-model, this module is the only caller of the built-in robot's and spec's
+//! constructors (`jc_model::builtin::ironcub_mk3`, `VariationSpec::ironcub_mk3`).
 
 mod record;
 
@@ -23,7 +24,7 @@ use crate::screening::Screener;
 use crate::{Design, DesignError, DoeReport, DoeSettings};
 
 /// Repository path of the embedded variation spec (named in records and errors).
-pub const BUILTIN_VARIATION_PATH: &str = "models/ironcub-mk3/variation.toml";
+pub const BUILTIN_VARIATION_PATH: &str = jc_model::variation::IRONCUB_MK3_PATH;
 
 /// Which base model.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -216,7 +217,7 @@ impl Workbench {
                     &format!("{BUILTIN_VARIATION_PATH} (built in)"),
                     IRONCUB_MK3_TOML.as_bytes(),
                 ));
-                VariationSpec::from_toml_str(IRONCUB_MK3_TOML, Path::new(BUILTIN_VARIATION_PATH))?
+                VariationSpec::ironcub_mk3()
             }
             Some(path) => {
                 let bytes = read(path, "the variation spec")?;

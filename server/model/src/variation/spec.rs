@@ -11,6 +11,9 @@ use crate::error::ModelError;
 /// The iRonCub-Mk3 variation spec, embedded from `models/ironcub-mk3/variation.toml`.
 pub const IRONCUB_MK3_TOML: &str = include_str!("../../../../models/ironcub-mk3/variation.toml");
 
+/// Repository path of the embedded spec (named in robot records and error messages).
+pub const IRONCUB_MK3_PATH: &str = "models/ironcub-mk3/variation.toml";
+
 /// Placeholder replaced by a side's tag in every name of a spec entry.
 pub const SIDE_PLACEHOLDER: &str = "{s}";
 
@@ -182,13 +185,10 @@ impl Expansion<'_> {
 }
 
 impl VariationSpec {
-    /// The built-in iRonCub-Mk3 spec.
+    /// The built-in iRonCub-Mk3 spec: the one place the workspace parses it.
     pub fn ironcub_mk3() -> Self {
-        Self::from_toml_str(
-            IRONCUB_MK3_TOML,
-            Path::new("models/ironcub-mk3/variation.toml"),
-        )
-        .expect("the embedded iRonCub-Mk3 variation spec parses (checked by a unit test)")
+        Self::from_toml_str(IRONCUB_MK3_TOML, Path::new(IRONCUB_MK3_PATH))
+            .expect("the embedded iRonCub-Mk3 variation spec parses (checked by a unit test)")
     }
 
     /// Parses a spec; `source` names the file in errors.
@@ -197,15 +197,6 @@ impl VariationSpec {
             path: source.to_path_buf(),
             message: e.to_string(),
         })
-    }
-
-    /// Reads a spec file.
-    pub fn from_file(path: &Path) -> Result<Self, ModelError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Self::from_toml_str(&text, path)
     }
 
     /// The expansions of an entry naming `names`: one per side when any name holds `{s}`,
