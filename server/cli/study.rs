@@ -492,7 +492,7 @@ fn list(a: ListArgs) -> anyhow::Result<()> {
             "{:>4}  {:<10} {:<9} {:>13} {:>11} {:>12}  {:<24} {}",
             r.id,
             r.preset,
-            r.state.as_str(),
+            r.state.name(),
             format!("{}/{}", r.evaluations_done, r.evaluations_total),
             // The initial population counts as a generation to close.
             format!("{}/{}", r.generations_closed, r.generations + 1),

@@ -5,10 +5,8 @@
 //! Designs CSV: the header [`DESIGNS_CSV_HEADER`] then one design per line.
 
 use std::collections::HashMap;
-use std::fmt;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 
 use jc_model::{DesignParams, PARAMETERS};
 use serde::de::{self, Deserializer};
@@ -29,43 +27,20 @@ pub const DESIGNS_KIND: &str = "jetcodesign.designs";
 pub const CLUSTERS_KIND: &str = "jetcodesign.clusters";
 const VERSION: u32 = 1;
 
-/// File format of a design or cluster file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Format {
-    #[default]
-    Json,
-    Csv,
+jc_model::named_enum! {
+    /// File format of a design or cluster file; its name is also the file extension.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+    pub enum Format("format") {
+        #[default]
+        Json = "json",
+        Csv = "csv",
+    }
 }
 
 impl Format {
     /// Format implied by a `.json` or `.csv` extension (case-insensitive).
     pub fn from_extension(path: &Path) -> Option<Format> {
-        match path.extension()?.to_str()?.to_ascii_lowercase().as_str() {
-            "json" => Some(Format::Json),
-            "csv" => Some(Format::Csv),
-            _ => None,
-        }
-    }
-}
-
-impl FromStr for Format {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s.to_ascii_lowercase().as_str() {
-            "json" => Ok(Format::Json),
-            "csv" => Ok(Format::Csv),
-            other => Err(format!("unknown format '{other}' (expected json or csv)")),
-        }
-    }
-}
-
-impl fmt::Display for Format {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Format::Json => "json",
-            Format::Csv => "csv",
-        })
+        Format::from_name(&path.extension()?.to_str()?.to_ascii_lowercase())
     }
 }
 

@@ -1,6 +1,7 @@
 //! Robot description for jetcodesign: the kinematic tree (links, joints, frames), URDF import,
 //! the built-in iRonCub-Mk3 description, meshes and mass properties, the 8 design parameters
-//! applied as geometric variations, and URDF/MJCF export.
+//! applied as geometric variations, and URDF/MJCF export. Beside them, the workspace's
+//! [`named_enum!`] for enums known by name (the lowest crate every user of it depends on).
 
 pub mod builtin;
 pub mod collada;
@@ -10,6 +11,7 @@ pub mod export;
 pub mod inertia;
 pub mod kinematics;
 pub mod mesh;
+pub mod names;
 pub mod params;
 pub mod primitives;
 pub mod robot;

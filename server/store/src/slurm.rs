@@ -137,7 +137,7 @@ impl Store {
                     study,
                     generation as i64,
                     chunk,
-                    state.as_str(),
+                    state.name(),
                     slurm_state,
                     failed as i64
                 ],

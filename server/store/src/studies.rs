@@ -124,7 +124,7 @@ impl Store {
         self.update_study(
             id,
             &format!("UPDATE studies SET state = ?2, error = ?3, updated_at = {NOW} WHERE id = ?1"),
-            &[&id, &state.as_str(), &error],
+            &[&id, &state.name(), &error],
         )
     }
 
@@ -253,5 +253,8 @@ fn study_from_row(r: &Row<'_>) -> rusqlite::Result<Result<StudyRow, String>> {
         updated_at: r.get(15)?,
         robot_json: r.get(16)?,
     };
-    Ok(state.parse().map(|state| StudyRow { state, ..row }))
+    Ok(state
+        .parse()
+        .map(|state| StudyRow { state, ..row })
+        .map_err(|e| e.to_string()))
 }

@@ -1,9 +1,7 @@
 //! Study configuration: the paper's presets (Table II), overrides, validation, and the
 //! 9-gene search space.
 
-use std::fmt;
 use std::path::Path;
-use std::str::FromStr;
 
 use jc_design::{ClusterSettings, DoeSettings, ModelSource, Workbench};
 use jc_flight::mpc::grid::Grid;
@@ -58,84 +56,38 @@ pub fn base_model_of(robot: &Workbench) -> String {
 /// first closed population that has feasible members.
 pub const REFERENCE_SCALE: f64 = 1.1;
 
-/// How a study's NSGA-II proceeds.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub enum StudyMode {
-    /// Generation after generation (μ + λ), each one's evaluations finishing before the next
-    /// is bred: the paper's NSGA-II.
-    #[default]
-    #[serde(rename = "generational")]
-    Generational,
-    /// Asynchronous (μ + 1): after the initial population, a child is bred and submitted
-    /// whenever an evaluation slot frees, and each finished child is integrated at once
-    /// ([`crate::runner`]'s steady-state loop).
-    #[serde(rename = "steady-state")]
-    SteadyState,
+jc_model::named_enum! {
+    /// How a study's NSGA-II proceeds.
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+    pub enum StudyMode("mode") {
+        /// Generation after generation (μ + λ), each one's evaluations finishing before the
+        /// next is bred: the paper's NSGA-II.
+        #[default]
+        Generational = "generational",
+        /// Asynchronous (μ + 1): after the initial population, a child is bred and submitted
+        /// whenever an evaluation slot frees, and each finished child is integrated at once
+        /// ([`crate::runner`]'s steady-state loop).
+        SteadyState = "steady-state",
+    }
 }
 
 impl StudyMode {
-    /// Every mode.
-    pub const ALL: [StudyMode; 2] = [StudyMode::Generational, StudyMode::SteadyState];
-
-    /// Its name (`generational`, `steady-state`).
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Generational => "generational",
-            Self::SteadyState => "steady-state",
-        }
-    }
-
     fn is_default(&self) -> bool {
         *self == Self::Generational
     }
 }
 
-impl fmt::Display for StudyMode {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+jc_model::named_enum! {
+    /// A preset of the paper's Table II.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub enum Preset("preset") {
+        Paper50 = "paper-50",
+        Paper100 = "paper-100",
+        Paper250 = "paper-250",
     }
-}
-
-impl FromStr for StudyMode {
-    type Err = StudyError;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Self::ALL
-            .into_iter()
-            .find(|m| m.name() == s)
-            .ok_or_else(|| {
-                setting(
-                    "mode",
-                    s,
-                    "unknown mode (expected generational or steady-state)",
-                )
-            })
-    }
-}
-
-/// A preset of the paper's Table II.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Preset {
-    #[serde(rename = "paper-50")]
-    Paper50,
-    #[serde(rename = "paper-100")]
-    Paper100,
-    #[serde(rename = "paper-250")]
-    Paper250,
 }
 
 impl Preset {
-    /// Every preset.
-    pub const ALL: [Preset; 3] = [Preset::Paper50, Preset::Paper100, Preset::Paper250];
-
-    /// Its name (`paper-50`, ...).
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Paper50 => "paper-50",
-            Self::Paper100 => "paper-100",
-            Self::Paper250 => "paper-250",
-        }
-    }
-
     /// Number of clusters K.
     pub fn k(self) -> usize {
         match self {
@@ -163,22 +115,6 @@ impl Preset {
     /// Generations after the initial population.
     pub fn generations(self) -> usize {
         60
-    }
-}
-
-impl fmt::Display for Preset {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Preset {
-    type Err = StudyError;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Self::ALL
-            .into_iter()
-            .find(|p| p.name() == s)
-            .ok_or_else(|| StudyError::Preset(s.to_string()))
     }
 }
 

@@ -7,9 +7,6 @@ use jc_optimize::OptimizeError;
 /// Everything that can go wrong configuring, running or reading a study.
 #[derive(Debug, Error)]
 pub enum StudyError {
-    /// Not one of the presets.
-    #[error("unknown preset '{0}' (expected paper-50, paper-100 or paper-250)")]
-    Preset(String),
     /// A study setting is out of range.
     #[error("{field} = {value}: {reason}")]
     Setting {

@@ -1,58 +1,23 @@
 //! The plain records a study reads from and writes to its database ([`crate::persist`]).
 
-use std::fmt;
-use std::str::FromStr;
-
 use serde::{Deserialize, Serialize};
 
 use crate::pruning::PrunedBound;
 
-/// Life cycle of a study.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum StudyState {
-    /// Created, not started yet.
-    Queued,
-    /// A runner is (or was, if it was killed) working on it.
-    Running,
-    /// Stopped on request; resumable.
-    Stopped,
-    /// Every generation closed.
-    Finished,
-    /// The runner hit an error (recorded in the study's `error`); resumable.
-    Failed,
-}
-
-impl StudyState {
-    /// The name stored in the database.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::Queued => "queued",
-            Self::Running => "running",
-            Self::Stopped => "stopped",
-            Self::Finished => "finished",
-            Self::Failed => "failed",
-        }
-    }
-}
-
-impl fmt::Display for StudyState {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for StudyState {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "queued" => Ok(Self::Queued),
-            "running" => Ok(Self::Running),
-            "stopped" => Ok(Self::Stopped),
-            "finished" => Ok(Self::Finished),
-            "failed" => Ok(Self::Failed),
-            other => Err(format!("unknown study state '{other}'")),
-        }
+jc_model::named_enum! {
+    /// Life cycle of a study (its name is what the database stores).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub enum StudyState("study state") {
+        /// Created, not started yet.
+        Queued = "queued",
+        /// A runner is (or was, if it was killed) working on it.
+        Running = "running",
+        /// Stopped on request; resumable.
+        Stopped = "stopped",
+        /// Every generation closed.
+        Finished = "finished",
+        /// The runner hit an error (recorded in the study's `error`); resumable.
+        Failed = "failed",
     }
 }
 
@@ -281,65 +246,32 @@ pub struct ExecutorRow {
     pub settings_json: String,
 }
 
-/// Life cycle of one chunk of a generation (one Slurm array task).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum SlurmTaskState {
-    /// Defined (batch file written), not submitted yet.
-    New,
-    /// Submitted, waiting for resources.
-    Pending,
-    /// Running on a node.
-    Running,
-    /// Its results are stored.
-    Ingested,
-    /// Ended without a results file (failed, timed out, cancelled by someone else, …).
-    Failed,
-    /// Cancelled because the study was stopped; re-submitted on resume.
-    Cancelled,
-    /// Slurm no longer knows the task and it left no results file.
-    Lost,
+jc_model::named_enum! {
+    /// Life cycle of one chunk of a generation (one Slurm array task; its name is what the
+    /// database stores).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    pub enum SlurmTaskState("Slurm task state") {
+        /// Defined (batch file written), not submitted yet.
+        New = "new",
+        /// Submitted, waiting for resources.
+        Pending = "pending",
+        /// Running on a node.
+        Running = "running",
+        /// Its results are stored.
+        Ingested = "ingested",
+        /// Ended without a results file (failed, timed out, cancelled by someone else, …).
+        Failed = "failed",
+        /// Cancelled because the study was stopped; re-submitted on resume.
+        Cancelled = "cancelled",
+        /// Slurm no longer knows the task and it left no results file.
+        Lost = "lost",
+    }
 }
 
 impl SlurmTaskState {
-    /// The name stored in the database.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Self::New => "new",
-            Self::Pending => "pending",
-            Self::Running => "running",
-            Self::Ingested => "ingested",
-            Self::Failed => "failed",
-            Self::Cancelled => "cancelled",
-            Self::Lost => "lost",
-        }
-    }
-
     /// Whether the task has been submitted and may still produce results.
     pub fn in_flight(self) -> bool {
         matches!(self, Self::Pending | Self::Running)
-    }
-}
-
-impl fmt::Display for SlurmTaskState {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.as_str())
-    }
-}
-
-impl FromStr for SlurmTaskState {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Ok(match s {
-            "new" => Self::New,
-            "pending" => Self::Pending,
-            "running" => Self::Running,
-            "ingested" => Self::Ingested,
-            "failed" => Self::Failed,
-            "cancelled" => Self::Cancelled,
-            "lost" => Self::Lost,
-            other => return Err(format!("unknown Slurm task state '{other}'")),
-        })
     }
 }
 

@@ -98,7 +98,6 @@ impl From<StoreError> for ApiError {
 impl From<StudyError> for ApiError {
     fn from(e: StudyError) -> Self {
         match e {
-            StudyError::Preset(_) => Self::invalid("preset", e.to_string()),
             StudyError::Setting { field, .. } => Self::invalid(field, e.to_string()),
             StudyError::Track(_) => Self::invalid("track", e.to_string()),
             // The study's robot files changed or vanished: nothing is run or written.

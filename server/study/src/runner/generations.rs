@@ -207,7 +207,7 @@ pub(super) fn close_population(
                 StudyMode::SteadyState => serde_json::json!({
                     "generator": "ChaCha8",
                     "seed": config.nsga2.seed,
-                    "mode": "steady-state",
+                    "mode": StudyMode::SteadyState.name(),
                     "child_stream_base": jc_optimize::steady::STEADY_STREAM_BASE,
                     "integrated": generation * config.nsga2.population_size as u64,
                 }),

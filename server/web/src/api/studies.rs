@@ -186,14 +186,16 @@ pub fn parse_create(body: &Map<String, Value>) -> Result<(Preset, Overrides), Ap
         None => {
             return Err(ApiError::invalid(
                 "preset",
-                "preset is required (paper-50, paper-100 or paper-250)",
+                format!("preset is required ({})", Preset::NAMES.join(", ")),
             ));
         }
-        Some(Value::String(s)) => s.parse::<Preset>()?,
+        Some(Value::String(s)) => s
+            .parse::<Preset>()
+            .map_err(|e| ApiError::invalid("preset", e.to_string()))?,
         Some(_) => {
             return Err(ApiError::invalid(
                 "preset",
-                "preset must be a string (paper-50, paper-100 or paper-250)",
+                format!("preset must be a string ({})", Preset::NAMES.join(", ")),
             ));
         }
     };
@@ -278,16 +280,10 @@ pub fn parse_create(body: &Map<String, Value>) -> Result<(Preset, Overrides), Ap
     };
     let qp_backend = match string("qp")? {
         None => None,
-        Some(q) => Some(match q.as_str() {
-            "fast" => QpBackend::Fast,
-            "clarabel" => QpBackend::Clarabel,
-            _ => {
-                return Err(ApiError::invalid(
-                    "qp",
-                    format!("qp = '{q}': unknown QP backend (expected fast or clarabel)"),
-                ));
-            }
-        }),
+        Some(q) => Some(
+            q.parse::<QpBackend>()
+                .map_err(|e| ApiError::invalid("qp", format!("qp: {e}")))?,
+        ),
     };
     let pruning = match get("pruning") {
         None => None,
@@ -301,12 +297,10 @@ pub fn parse_create(body: &Map<String, Value>) -> Result<(Preset, Overrides), Ap
     };
     let mode = match get("mode") {
         None => None,
-        Some(Value::String(m)) => Some(m.parse::<StudyMode>().map_err(|_| {
-            ApiError::invalid(
-                "mode",
-                format!("mode = '{m}': unknown mode (expected generational or steady-state)"),
-            )
-        })?),
+        Some(Value::String(m)) => Some(
+            m.parse::<StudyMode>()
+                .map_err(|e| ApiError::invalid("mode", e.to_string()))?,
+        ),
         Some(v) => {
             return Err(ApiError::invalid(
                 "mode",
