@@ -40,7 +40,7 @@ pub(crate) fn print_comparison(c: &Comparison) {
             "{:>4} {:>3} {:>13.6e} {:>13.6e} {:>13.6e}  {} (studies {})",
             i,
             k.n,
-            k.hypervolume.median,
+            k.hypervolume.median.unwrap_or(f64::NAN),
             k.hypervolume.min,
             k.hypervolume.max,
             k.label,
@@ -63,7 +63,7 @@ pub(crate) fn print_comparison(c: &Comparison) {
             print!("{n:>11}");
             for conf in &c.configurations {
                 match conf.at_evaluations.get(k) {
-                    Some(s) => print!(" {:>13.6e}", s.median),
+                    Some(s) => print!(" {:>13.6e}", s.median.unwrap_or(f64::NAN)),
                     None => print!(" {:>13}", "-"),
                 }
             }

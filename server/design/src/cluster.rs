@@ -11,6 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::spread::Spread;
 use crate::{Design, DesignError};
 
 /// Default number of clusters (the paper's main preset; 50 and 250 are the others).
@@ -51,15 +52,14 @@ impl ClusterSettings {
     }
 }
 
-/// Spread of one parameter inside a cluster, in the parameter's unit (deg or mm).
+/// Spread of one parameter inside a cluster, in the parameter's unit (deg or mm); written
+/// flat, `{"name", "mean", "std", "median", "min", "max"}` (no `median` in records written
+/// before spreads carried it).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ParamSpread {
     pub name: String,
-    pub mean: f64,
-    /// Population standard deviation (divides by the cluster size).
-    pub std: f64,
-    pub min: f64,
-    pub max: f64,
+    #[serde(flatten)]
+    pub spread: Spread,
 }
 
 /// One cluster: its representative design, size and parameter spread.
@@ -204,26 +204,29 @@ pub fn sensitivity(clusters: &[(usize, &[ParamSpread])]) -> Option<Vec<ParamSens
         .map(|(p, name)| {
             let mean = clusters
                 .iter()
-                .map(|(n, s)| *n as f64 * s[p].mean)
+                .map(|(n, s)| *n as f64 * s[p].spread.mean)
                 .sum::<f64>()
                 / n_total;
             let var = clusters
                 .iter()
-                .map(|(n, s)| *n as f64 * (s[p].std.powi(2) + (s[p].mean - mean).powi(2)))
+                .map(|(n, s)| {
+                    let s = &s[p].spread;
+                    *n as f64 * (s.std.powi(2) + (s.mean - mean).powi(2))
+                })
                 .sum::<f64>()
                 / n_total;
             let within = clusters
                 .iter()
-                .map(|(n, s)| *n as f64 * s[p].std)
+                .map(|(n, s)| *n as f64 * s[p].spread.std)
                 .sum::<f64>()
                 / n_total;
             let min = clusters
                 .iter()
-                .map(|(_, s)| s[p].min)
+                .map(|(_, s)| s[p].spread.min)
                 .fold(f64::INFINITY, f64::min);
             let max = clusters
                 .iter()
-                .map(|(_, s)| s[p].max)
+                .map(|(_, s)| s[p].spread.max)
                 .fold(f64::NEG_INFINITY, f64::max);
             let range = max - min;
             let over = |v: f64| (range > 0.0).then(|| v / range);
@@ -532,15 +535,10 @@ fn describe(designs: &[Design], points: &[Point], run: &Run) -> Vec<Cluster> {
                 .map(|(p, spec)| {
                     let values: Vec<f64> =
                         idx.iter().map(|&i| designs[i].params.values()[p]).collect();
-                    let mean = values.iter().sum::<f64>() / values.len() as f64;
-                    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>()
-                        / values.len() as f64;
                     ParamSpread {
                         name: spec.name.to_string(),
-                        mean,
-                        std: var.sqrt(),
-                        min: values.iter().copied().fold(f64::INFINITY, f64::min),
-                        max: values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                        spread: Spread::of(&values)
+                            .expect("clusters are never empty and design parameters are finite"),
                     }
                 })
                 .collect();
@@ -606,8 +604,11 @@ mod tests {
             "{} vs {expected}",
             c.inertia
         );
-        let s = &c.clusters[0].spread[1];
-        assert_eq!((s.min, s.max, s.mean), (0.0, 10.0, 5.0));
+        let s = &c.clusters[0].spread[1].spread;
+        assert_eq!(
+            (s.min, s.max, s.mean, s.median),
+            (0.0, 10.0, 5.0, Some(5.0))
+        );
         // Population std of {0, 5, 10}.
         assert!((s.std - (50.0f64 / 3.0).sqrt()).abs() < 1e-12);
     }
@@ -663,7 +664,7 @@ mod tests {
             assert_eq!(rep.params, cl.representative);
             // The centroid is the members' mean, matching the reported spread means.
             for (p, s) in cl.spread.iter().enumerate() {
-                assert!((s.mean / PARAMETERS[p].max - cl.centroid[p]).abs() < 1e-12);
+                assert!((s.spread.mean / PARAMETERS[p].max - cl.centroid[p]).abs() < 1e-12);
             }
         }
     }
@@ -731,13 +732,7 @@ mod tests {
         );
         // A parameter that never varies has no normalised value and ranks last.
         let mut flat = spread.clone();
-        flat[0] = ParamSpread {
-            name: flat[0].name.clone(),
-            mean: 4.0,
-            std: 0.0,
-            min: 4.0,
-            max: 4.0,
-        };
+        flat[0].spread = Spread::of(&[4.0, 4.0]).unwrap();
         let one = sensitivity(&[(5, flat.as_slice()), (2, flat.as_slice())]).unwrap();
         let last = one.last().unwrap();
         assert_eq!(

@@ -456,6 +456,7 @@ pub fn write_clustering(
             for c in &clustering.clusters {
                 s.push_str(&format!("{},{},{}", c.index, c.representative_id, c.size));
                 for p in &c.spread {
+                    let p = &p.spread;
                     s.push_str(&format!(",{},{},{},{}", p.mean, p.std, p.min, p.max));
                 }
                 s.push('\n');
@@ -796,7 +797,7 @@ mod tests {
         assert_eq!(first.len(), 35);
         assert_eq!(first[1], c.clusters[0].representative_id as f64);
         assert_eq!(first[2], c.clusters[0].size as f64);
-        assert_eq!(first[3], c.clusters[0].spread[0].mean);
-        assert_eq!(first[34], c.clusters[0].spread[7].max);
+        assert_eq!(first[3], c.clusters[0].spread[0].spread.mean);
+        assert_eq!(first[34], c.clusters[0].spread[7].spread.max);
     }
 }

@@ -7,6 +7,7 @@ pub mod doe;
 pub mod error;
 pub mod io;
 pub mod screening;
+pub mod spread;
 pub mod workbench;
 
 pub use cluster::{
@@ -17,6 +18,7 @@ pub use error::DesignError;
 pub use io::{
     DesignSet, Format, Generation, read_design_set, read_designs, write_design_set, write_designs,
 };
+pub use spread::Spread;
 pub use workbench::{ModelSource, RobotError, RobotRecord, RobotSource, Workbench};
 
 use jc_model::DesignParams;

@@ -25,6 +25,7 @@
 use serde::Serialize;
 use serde_json::Value;
 
+use jc_design::Spread;
 use jc_optimize::hypervolume::hypervolume_2d;
 use jc_optimize::pareto::non_dominated;
 
@@ -34,7 +35,7 @@ use crate::persist::StudyStore;
 use crate::records::{EvaluationRow, StudyState};
 use crate::report::front;
 use crate::runner::study_config;
-use crate::stats::{MannWhitney, Spread, mann_whitney};
+use crate::stats::{MannWhitney, mann_whitney};
 use crate::summary::ReferencePoint;
 
 /// Most studies one comparison takes.
@@ -109,7 +110,8 @@ pub struct ConfigurationSummary {
     pub at_evaluations: Vec<Spread>,
 }
 
-/// Median and range of the configuration's hypervolumes after one generation.
+/// The spread (median, range, mean, std) of the configuration's hypervolumes after one
+/// generation.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct GenerationBand {
     pub generation: u64,

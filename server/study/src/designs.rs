@@ -98,3 +98,54 @@ pub fn prepare(config: &StudyConfig, robot: &Workbench) -> Result<DesignBasis, S
         representatives,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use jc_model::PARAMETERS;
+
+    /// A stored representatives row as the runner and `GET /api/studies/{id}` read it, from a
+    /// build whose spreads had no median: `{"name", "mean", "std", "min", "max"}`.
+    fn old_row() -> serde_json::Value {
+        let spread: Vec<serde_json::Value> = PARAMETERS
+            .iter()
+            .enumerate()
+            .map(|(p, spec)| {
+                let mean = p as f64;
+                serde_json::json!({
+                    "name": spec.name, "mean": mean, "std": 0.5, "min": mean - 1.0, "max": mean + 1.0,
+                })
+            })
+            .collect();
+        serde_json::json!([{
+            "cluster": 0,
+            "design_id": 7,
+            "params": DesignParams::nominal(),
+            "cluster_size": 4,
+            "spread": spread,
+        }])
+    }
+
+    #[test]
+    fn representatives_stored_before_spreads_carried_a_median_read_as_stored() {
+        let row = old_row().to_string();
+        let reps: Vec<Representative> = serde_json::from_str(&row).unwrap();
+        let spread = reps[0].spread.as_ref().expect("the old row has its spread");
+        assert_eq!(spread.len(), 8);
+        assert_eq!(spread[3].name, "forearm_mm");
+        let s = spread[3].spread;
+        assert_eq!(
+            (s.mean, s.std, s.median, s.min, s.max),
+            (3.0, 0.5, None, 2.0, 4.0)
+        );
+        // Written back (as the API serves it) exactly as stored: no median appears.
+        assert_eq!(serde_json::to_value(&reps).unwrap(), old_row());
+        // The sensitivity reading needs no median: every parameter has std 0.5 in a range 2.
+        let sens = jc_design::sensitivity(&[(reps[0].cluster_size, spread.as_slice())]).unwrap();
+        assert!(
+            sens.iter()
+                .all(|p| p.within_cluster_std == 0.5 && p.range == 2.0),
+            "{sens:?}"
+        );
+    }
+}

@@ -1,5 +1,5 @@
-//! The statistics of a comparison of studies: medians and spreads of hypervolumes, and the
-//! two-sided Mann–Whitney U (Wilcoxon rank-sum) test between two samples, computed as SciPy's
+//! The statistics of a comparison of studies beside the hypervolumes' spreads
+//! ([`jc_design::Spread`]): the two-sided Mann–Whitney U (Wilcoxon rank-sum) test between two samples, computed as SciPy's
 //! `scipy.stats.mannwhitneyu(x, y, alternative="two-sided")` computes it by default
 //! (`method="auto"`, `use_continuity=True`):
 //!
@@ -11,36 +11,6 @@
 //!   p = 2 · (1 − Φ(z)), clipped to 1 (σ = 0, every value tied, gives p = 1).
 
 use serde::Serialize;
-
-/// Median, smallest and largest of a sample.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Spread {
-    pub median: f64,
-    pub min: f64,
-    pub max: f64,
-}
-
-impl Spread {
-    /// `None` for an empty sample (or one with a NaN).
-    pub fn of(values: &[f64]) -> Option<Self> {
-        if values.is_empty() || values.iter().any(|v| v.is_nan()) {
-            return None;
-        }
-        let mut sorted = values.to_vec();
-        sorted.sort_by(f64::total_cmp);
-        let n = sorted.len();
-        let median = if n % 2 == 1 {
-            sorted[n / 2]
-        } else {
-            (sorted[n / 2 - 1] + sorted[n / 2]) / 2.0
-        };
-        Some(Self {
-            median,
-            min: sorted[0],
-            max: sorted[n - 1],
-        })
-    }
-}
 
 /// How the p-value of a rank test was computed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

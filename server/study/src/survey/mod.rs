@@ -10,6 +10,7 @@ pub mod stats;
 
 use std::collections::BTreeMap;
 
+use jc_design::Spread;
 use jc_model::params::PARAMETERS;
 use jc_optimize::space::GeneValue;
 use serde::{Deserialize, Serialize};
@@ -20,9 +21,7 @@ use crate::error::StudyError;
 use crate::persist::StudyStore;
 use crate::records::{EvaluationRow, StudyState};
 use crate::runner::{representatives, study_config};
-use stats::{
-    Spread, Src, mean_abs_deviation, spread, standardised_regression, within_group_fraction,
-};
+use stats::{Src, mean_abs_deviation, standardised_regression, within_group_fraction};
 
 /// The responses analysed: both objectives and their log10 (both are right-skewed).
 pub const RESPONSES: [&str; 4] = [
@@ -249,7 +248,7 @@ pub fn statistics(flights: &[SurveyFlight], reps: &[Representative]) -> SurveySt
                         ObjectiveSpread {
                             response: RESPONSES[k].into(),
                             representative,
-                            members: spread(&values),
+                            members: Spread::of(&values),
                             mean_abs_deviation_from_representative: representative
                                 .and_then(|r| mean_abs_deviation(&values, r)),
                         }

@@ -1,37 +1,14 @@
 //! The statistics of a design survey, as pure functions on plain numbers: the ANOVA
-//! decomposition of a response into within- and between-cluster parts, a sample's spread, and
-//! standardised regression coefficients (SRC, the linear-regression measure of Saltelli's
+//! decomposition of a response into within- and between-cluster parts and standardised
+//! regression coefficients (SRC, the linear-regression measure of Saltelli's
 //! global sensitivity analysis). The formulas are in `docs/optimization.md`, "Design survey".
 
+use jc_design::Spread;
 use serde::{Deserialize, Serialize};
-
-/// Mean, population standard deviation (divisor n) and range of a sample.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Spread {
-    pub n: usize,
-    pub mean: f64,
-    /// Population standard deviation: sqrt(Σ (y − ȳ)² / n).
-    pub std: f64,
-    pub min: f64,
-    pub max: f64,
-}
 
 /// The arithmetic mean; `None` for an empty sample.
 pub fn mean(values: &[f64]) -> Option<f64> {
     (!values.is_empty()).then(|| values.iter().sum::<f64>() / values.len() as f64)
-}
-
-/// The spread of `values`; `None` for an empty sample.
-pub fn spread(values: &[f64]) -> Option<Spread> {
-    let m = mean(values)?;
-    let ss: f64 = values.iter().map(|v| (v - m) * (v - m)).sum();
-    Some(Spread {
-        n: values.len(),
-        mean: m,
-        std: (ss / values.len() as f64).sqrt(),
-        min: values.iter().copied().fold(f64::INFINITY, f64::min),
-        max: values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-    })
 }
 
 /// Mean absolute deviation of `values` from `reference`: Σ |y_i − r| / n; `None` when empty.
@@ -94,7 +71,7 @@ pub fn standardised_regression(x: &[Vec<f64>], y: &[f64]) -> Option<Src> {
         return None;
     }
     let standardise = |col: &[f64]| -> Option<Vec<f64>> {
-        let s = spread(col)?;
+        let s = Spread::of(col)?;
         (s.std > 0.0).then(|| col.iter().map(|v| (v - s.mean) / s.std).collect())
     };
     let z = standardise(y)?;
@@ -189,11 +166,11 @@ mod tests {
         assert!((src.r_squared - 1.0).abs() < 1e-12, "{src:?}");
         assert_eq!(src.coefficients[2], None);
         let sd = |j: usize| {
-            spread(&x.iter().map(|r| r[j]).collect::<Vec<_>>())
+            Spread::of(&x.iter().map(|r| r[j]).collect::<Vec<_>>())
                 .unwrap()
                 .std
         };
-        let sy = spread(&y).unwrap().std;
+        let sy = Spread::of(&y).unwrap().std;
         assert!((src.coefficients[0].unwrap() - 2.0 * sd(0) / sy).abs() < 1e-12);
         assert!((src.coefficients[1].unwrap() + 5.0 * sd(1) / sy).abs() < 1e-12);
         assert_eq!(standardised_regression(&x[..2], &y[..2]), None);
