@@ -1,7 +1,7 @@
 //! A study of the public iRonCub-Mk3 URDF (copied from ../shared/reference into a temporary
 //! package root, never into the repository) run from the CLI, killed, refused while one of its
 //! mesh files is changed (the message names the file, nothing is written), and resumed to the
-//! end once the file is back.
+//! end once the file is back. The refusal prints its cause once.
 
 use std::path::Path;
 use std::process::Stdio;
@@ -99,6 +99,12 @@ fn urdf_study_is_killed_refused_with_a_changed_mesh_and_resumed() {
     let err = cli.fails(["study", "resume", "1", "--db", db.as_str()]);
     assert!(
         err.contains("sim_icub3_l_elbow_prosup.stl") && err.contains("changed"),
+        "{err}"
+    );
+    // The cause is printed once, not again under "Caused by:".
+    assert_eq!(
+        err.matches("changed since the study was created").count(),
+        1,
         "{err}"
     );
     assert_eq!(evaluations(&db_path), after_kill);

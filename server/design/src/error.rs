@@ -5,11 +5,11 @@ use std::path::PathBuf;
 /// Anything that can go wrong while sampling, clustering, reading or writing designs.
 #[derive(Debug, thiserror::Error)]
 pub enum DesignError {
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}: {cause}")]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        /// In the message, not returned by `source()` (see `jc_model::ModelError::Io`).
+        cause: std::io::Error,
     },
     #[error("cannot write {path}: {message}")]
     Write { path: PathBuf, message: String },

@@ -153,9 +153,9 @@ pub fn read_designs(path: impl AsRef<Path>) -> Result<Vec<Design>, DesignError> 
 /// count, numbers, grid values and id uniqueness; errors name the file, line and field.
 pub fn read_design_set(path: impl AsRef<Path>) -> Result<DesignSet, DesignError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|source| DesignError::Io {
+    let text = std::fs::read_to_string(path).map_err(|cause| DesignError::Io {
         path: path.into(),
-        source,
+        cause,
     })?;
     let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let format = Format::from_extension(path).unwrap_or_else(|| {
@@ -470,9 +470,9 @@ pub fn write_clustering(
 /// Reads a clusters JSON file written by [`write_clustering`].
 pub fn read_clustering(path: impl AsRef<Path>) -> Result<Clustering, DesignError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|source| DesignError::Io {
+    let text = std::fs::read_to_string(path).map_err(|cause| DesignError::Io {
         path: path.into(),
-        source,
+        cause,
     })?;
     let file: ClustersFile = serde_json::from_str(&text).map_err(|e| json_error(path, e))?;
     if file.kind != CLUSTERS_KIND || file.version != VERSION {

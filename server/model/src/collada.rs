@@ -34,9 +34,9 @@ struct Instance {
 /// Reads a COLLADA file into one triangle mesh in metres (the unit applied), coincident
 /// corners welded so that the topology is that of the surface.
 pub fn read_dae(path: &Path) -> Result<TriMesh, ModelError> {
-    let text = std::fs::read(path).map_err(|source| ModelError::Io {
+    let text = std::fs::read(path).map_err(|cause| ModelError::Io {
         path: path.to_path_buf(),
-        source,
+        cause,
     })?;
     let err = |message: String| ModelError::Mesh {
         path: path.to_path_buf(),

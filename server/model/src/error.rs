@@ -5,11 +5,12 @@ use std::path::PathBuf;
 /// Anything that can go wrong while reading, building or varying a robot description.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}: {cause}")]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        /// In the message, not returned by `source()`: the message is whole wherever it is
+        /// shown (API replies, stored errors) and a chain printer shows the cause once.
+        cause: std::io::Error,
     },
     #[error("malformed URDF {path}: {message}")]
     Urdf { path: PathBuf, message: String },

@@ -75,9 +75,9 @@ impl TriMesh {
 
     /// Reads a binary or ASCII STL file; coincident corners are merged into shared vertices.
     pub fn read_stl(path: &Path) -> Result<Self, ModelError> {
-        let file = File::open(path).map_err(|source| ModelError::Io {
+        let file = File::open(path).map_err(|cause| ModelError::Io {
             path: path.to_path_buf(),
-            source,
+            cause,
         })?;
         Self::from_stl_reader(&mut BufReader::new(file), path)
     }

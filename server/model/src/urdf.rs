@@ -22,9 +22,9 @@ pub const IRONCUB_JETS: [&str; 4] = [
 /// relative ones against the URDF's folder. Jets, base frame and soles are filled in when the
 /// iRonCub names are present; otherwise set them on the returned robot.
 pub fn load_urdf(path: &Path, package_root: Option<&Path>) -> Result<Robot, ModelError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+    let text = std::fs::read_to_string(path).map_err(|cause| ModelError::Io {
         path: path.to_path_buf(),
-        source,
+        cause,
     })?;
     let base_dir = path.parent().unwrap_or(Path::new("."));
     parse_urdf(&text, path, base_dir, package_root)

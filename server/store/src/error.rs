@@ -72,22 +72,24 @@ pub enum StoreError {
         reason: String,
     },
     /// The lock file next to the database cannot be opened.
-    #[error("lock file {path}: {source}")]
+    #[error("lock file {path}: {cause}")]
     LockFile {
         path: PathBuf,
-        source: std::io::Error,
+        /// The causes below are in the messages and not returned by `source()`, so a message
+        /// is whole wherever it is shown and a chain printer shows the cause once.
+        cause: std::io::Error,
     },
     /// The database folder cannot be created.
-    #[error("cannot create the database folder {path}: {source}")]
+    #[error("cannot create the database folder {path}: {cause}")]
     Folder {
         path: PathBuf,
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// Any other SQLite failure.
-    #[error("database {path}: {source}")]
+    #[error("database {path}: {cause}")]
     Sqlite {
         path: PathBuf,
-        source: rusqlite::Error,
+        cause: rusqlite::Error,
     },
 }
 
@@ -109,7 +111,10 @@ impl StoreError {
                 path,
                 reason: source.to_string(),
             },
-            _ => Self::Sqlite { path, source },
+            _ => Self::Sqlite {
+                path,
+                cause: source,
+            },
         }
     }
 }

@@ -44,11 +44,11 @@ impl RunnerLock {
                     pid: read_pid(&mut file),
                 });
             }
-            Err(TryLockError::Error(source)) => return Err(StoreError::LockFile { path, source }),
+            Err(TryLockError::Error(cause)) => return Err(StoreError::LockFile { path, cause }),
         }
-        let io = |source| StoreError::LockFile {
+        let io = |cause| StoreError::LockFile {
             path: path.clone(),
-            source,
+            cause,
         };
         file.set_len(0).map_err(io)?;
         file.seek(SeekFrom::Start(0)).map_err(io)?;
@@ -67,7 +67,7 @@ impl RunnerLock {
         match file.try_lock_shared() {
             Ok(()) => Ok(LockHolder::Free),
             Err(TryLockError::WouldBlock) => Ok(LockHolder::Held(read_pid(&mut file))),
-            Err(TryLockError::Error(source)) => Err(StoreError::LockFile { path, source }),
+            Err(TryLockError::Error(cause)) => Err(StoreError::LockFile { path, cause }),
         }
     }
 
@@ -84,9 +84,9 @@ fn open(path: &Path) -> Result<File, StoreError> {
         .create(true)
         .truncate(false)
         .open(path)
-        .map_err(|source| StoreError::LockFile {
+        .map_err(|cause| StoreError::LockFile {
             path: path.to_path_buf(),
-            source,
+            cause,
         })
 }
 

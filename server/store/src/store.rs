@@ -72,9 +72,9 @@ impl Store {
                 path: path.to_path_buf(),
             });
         } else if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|source| StoreError::Folder {
+            std::fs::create_dir_all(dir).map_err(|cause| StoreError::Folder {
                 path: dir.to_path_buf(),
-                source,
+                cause,
             })?;
         }
         let mut flags = OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_NO_MUTEX;

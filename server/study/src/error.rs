@@ -30,11 +30,13 @@ pub enum StudyError {
     #[error(transparent)]
     Model(#[from] jc_model::ModelError),
     /// A study's robot cannot be rebuilt from its record (a file changed or is missing).
-    #[error("study {study}: {source}")]
+    /// The cause is in the message and not returned by `source()`, so a message is whole
+    /// wherever it is shown (API replies, stored errors) and a chain printer (the CLI's)
+    /// shows it once; the same holds for `Json`.
+    #[error("study {study}: {cause}")]
     Robot {
         study: i64,
-        #[source]
-        source: jc_design::RobotError,
+        cause: jc_design::RobotError,
     },
     /// A flight could not be set up.
     #[error(transparent)]
@@ -60,16 +62,16 @@ pub enum StudyError {
     #[error("study {study}: Slurm: {message}")]
     Slurm { study: i64, message: String },
     /// JSON (de)serialisation of a study record failed.
-    #[error("{what}: {source}")]
+    #[error("{what}: {cause}")]
     Json {
         what: String,
-        source: serde_json::Error,
+        cause: serde_json::Error,
     },
 }
 
 impl StudyError {
     pub(crate) fn json(what: impl Into<String>) -> impl FnOnce(serde_json::Error) -> Self {
         let what = what.into();
-        move |source| Self::Json { what, source }
+        move |cause| Self::Json { what, cause }
     }
 }

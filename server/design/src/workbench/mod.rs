@@ -101,10 +101,10 @@ impl RobotSource {
     /// The same source with every path made absolute (so a record works from any folder).
     fn absolute(&self) -> Result<Self, RobotError> {
         let abs = |p: &Path, what: &str| {
-            std::fs::canonicalize(p).map_err(|source| RobotError::Io {
+            std::fs::canonicalize(p).map_err(|cause| RobotError::Io {
                 path: p.to_path_buf(),
                 what: what.to_string(),
-                source,
+                cause,
             })
         };
         let model = match &self.model {
@@ -129,12 +129,13 @@ impl RobotSource {
 /// Why the robot cannot be built or rebuilt; every message names the file or option at fault.
 #[derive(Debug, thiserror::Error)]
 pub enum RobotError {
-    #[error("cannot read {what} {path}: {source}")]
+    #[error("cannot read {what} {path}: {cause}")]
     Io {
         path: PathBuf,
         what: String,
-        #[source]
-        source: std::io::Error,
+        /// In the message, not returned by `source()`: the message is whole wherever it is
+        /// shown (API replies, stored errors) and a chain printer shows the cause once.
+        cause: std::io::Error,
     },
     #[error("{0}")]
     Options(String),
@@ -244,9 +245,9 @@ impl Workbench {
     pub fn from_record(record: &RobotRecord) -> Result<Self, RobotError> {
         let bench = Self::build(&record.source).map_err(|e| match e {
             // The recorded paths are absolute, so a missing one is a file that vanished.
-            RobotError::Io { path, source, .. } => RobotError::Missing {
+            RobotError::Io { path, cause, .. } => RobotError::Missing {
                 path: path.display().to_string(),
-                reason: source.to_string(),
+                reason: cause.to_string(),
             },
             other => other,
         })?;
@@ -304,10 +305,10 @@ impl Workbench {
 }
 
 fn read(path: &Path, what: &str) -> Result<Vec<u8>, RobotError> {
-    std::fs::read(path).map_err(|source| RobotError::Io {
+    std::fs::read(path).map_err(|cause| RobotError::Io {
         path: path.to_path_buf(),
         what: what.to_string(),
-        source,
+        cause,
     })
 }
 

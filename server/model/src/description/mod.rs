@@ -172,9 +172,9 @@ pub fn parse(text: &str, source: &Path) -> Result<Description, ModelError> {
 
 /// Reads and validates a description file into a robot; mesh paths resolve against its folder.
 pub fn load(path: &Path) -> Result<Robot, ModelError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+    let text = std::fs::read_to_string(path).map_err(|cause| ModelError::Io {
         path: path.to_path_buf(),
-        source,
+        cause,
     })?;
     parse(&text, path)?.to_robot(path)
 }

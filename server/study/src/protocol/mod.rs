@@ -76,12 +76,19 @@ pub enum ProtocolError {
         field: String,
         message: String,
     },
-    /// The base robot or variation spec cannot realise designs.
+    /// The base robot or variation spec cannot realise designs (the cause is in the message,
+    /// not returned by `source()`).
     #[error("batch: {0}")]
-    Model(#[from] jc_model::ModelError),
+    Model(jc_model::ModelError),
     /// The thread pool could not be built.
     #[error("batch: thread pool: {0}")]
     Threads(String),
+}
+
+impl From<jc_model::ModelError> for ProtocolError {
+    fn from(e: jc_model::ModelError) -> Self {
+        Self::Model(e)
+    }
 }
 
 fn label_note(label: &Option<String>) -> String {

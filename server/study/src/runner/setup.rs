@@ -54,9 +54,9 @@ pub fn study_robot(study: &StudyRow) -> Result<Workbench, StudyError> {
     };
     let record: RobotRecord = serde_json::from_str(json)
         .map_err(StudyError::json(format!("study {} robot record", study.id)))?;
-    Workbench::from_record(&record).map_err(|source| StudyError::Robot {
+    Workbench::from_record(&record).map_err(|cause| StudyError::Robot {
         study: study.id,
-        source,
+        cause,
     })
 }
 
