@@ -5,10 +5,8 @@
 //! Designs CSV: the header [`DESIGNS_CSV_HEADER`] then one design per line.
 
 use std::collections::HashMap;
-use std::fmt;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 
 use jc_model::{DesignParams, PARAMETERS};
 use serde::de::{self, Deserializer};
@@ -29,43 +27,20 @@ pub const DESIGNS_KIND: &str = "jetcodesign.designs";
 pub const CLUSTERS_KIND: &str = "jetcodesign.clusters";
 const VERSION: u32 = 1;
 
-/// File format of a design or cluster file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Format {
-    #[default]
-    Json,
-    Csv,
+jc_model::named_enum! {
+    /// File format of a design or cluster file; its name is also the file extension.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+    pub enum Format("format") {
+        #[default]
+        Json = "json",
+        Csv = "csv",
+    }
 }
 
 impl Format {
     /// Format implied by a `.json` or `.csv` extension (case-insensitive).
     pub fn from_extension(path: &Path) -> Option<Format> {
-        match path.extension()?.to_str()?.to_ascii_lowercase().as_str() {
-            "json" => Some(Format::Json),
-            "csv" => Some(Format::Csv),
-            _ => None,
-        }
-    }
-}
-
-impl FromStr for Format {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s.to_ascii_lowercase().as_str() {
-            "json" => Ok(Format::Json),
-            "csv" => Ok(Format::Csv),
-            other => Err(format!("unknown format '{other}' (expected json or csv)")),
-        }
-    }
-}
-
-impl fmt::Display for Format {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            Format::Json => "json",
-            Format::Csv => "csv",
-        })
+        Format::from_name(&path.extension()?.to_str()?.to_ascii_lowercase())
     }
 }
 
@@ -178,9 +153,9 @@ pub fn read_designs(path: impl AsRef<Path>) -> Result<Vec<Design>, DesignError> 
 /// count, numbers, grid values and id uniqueness; errors name the file, line and field.
 pub fn read_design_set(path: impl AsRef<Path>) -> Result<DesignSet, DesignError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|source| DesignError::Io {
+    let text = std::fs::read_to_string(path).map_err(|cause| DesignError::Io {
         path: path.into(),
-        source,
+        cause,
     })?;
     let text = text.strip_prefix('\u{feff}').unwrap_or(&text);
     let format = Format::from_extension(path).unwrap_or_else(|| {
@@ -481,6 +456,7 @@ pub fn write_clustering(
             for c in &clustering.clusters {
                 s.push_str(&format!("{},{},{}", c.index, c.representative_id, c.size));
                 for p in &c.spread {
+                    let p = &p.spread;
                     s.push_str(&format!(",{},{},{},{}", p.mean, p.std, p.min, p.max));
                 }
                 s.push('\n');
@@ -494,9 +470,9 @@ pub fn write_clustering(
 /// Reads a clusters JSON file written by [`write_clustering`].
 pub fn read_clustering(path: impl AsRef<Path>) -> Result<Clustering, DesignError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|source| DesignError::Io {
+    let text = std::fs::read_to_string(path).map_err(|cause| DesignError::Io {
         path: path.into(),
-        source,
+        cause,
     })?;
     let file: ClustersFile = serde_json::from_str(&text).map_err(|e| json_error(path, e))?;
     if file.kind != CLUSTERS_KIND || file.version != VERSION {
@@ -821,7 +797,7 @@ mod tests {
         assert_eq!(first.len(), 35);
         assert_eq!(first[1], c.clusters[0].representative_id as f64);
         assert_eq!(first[2], c.clusters[0].size as f64);
-        assert_eq!(first[3], c.clusters[0].spread[0].mean);
-        assert_eq!(first[34], c.clusters[0].spread[7].max);
+        assert_eq!(first[3], c.clusters[0].spread[0].spread.mean);
+        assert_eq!(first[34], c.clusters[0].spread[7].spread.max);
     }
 }

@@ -2,10 +2,12 @@
 //! clustering into representative designs, and the design/cluster file formats.
 
 pub mod cluster;
+pub mod digest;
 pub mod doe;
 pub mod error;
 pub mod io;
 pub mod screening;
+pub mod spread;
 pub mod workbench;
 
 pub use cluster::{
@@ -16,6 +18,7 @@ pub use error::DesignError;
 pub use io::{
     DesignSet, Format, Generation, read_design_set, read_designs, write_design_set, write_designs,
 };
+pub use spread::Spread;
 pub use workbench::{ModelSource, RobotError, RobotRecord, RobotSource, Workbench};
 
 use jc_model::DesignParams;
