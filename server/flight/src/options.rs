@@ -12,43 +12,16 @@ use crate::lab_jet::checkpoint::CheckpointError;
 use crate::lab_jet::net::LabJetNet;
 pub use crate::mpc::model::MpcModel;
 
-/// The jet model the plant integrates.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum JetPlantKind {
-    /// The MPC's own second-order polynomial, its state fed back exactly.
-    #[default]
-    Polynomial,
-    /// The lab's neural network fed its own thrust, with the EKF whose estimate is applied and
-    /// measured (needs [`FlightOptions::jet_nn`]).
-    LabNn,
-}
-
-impl JetPlantKind {
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Polynomial => "polynomial",
-            Self::LabNn => "lab-nn",
-        }
-    }
-}
-
-impl std::fmt::Display for JetPlantKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for JetPlantKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "polynomial" => Ok(Self::Polynomial),
-            "lab-nn" => Ok(Self::LabNn),
-            other => Err(format!(
-                "unknown jet plant '{other}' (expected: polynomial, lab-nn)"
-            )),
-        }
+jc_model::named_enum! {
+    /// The jet model the plant integrates.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+    pub enum JetPlantKind("jet plant") {
+        /// The MPC's own second-order polynomial, its state fed back exactly.
+        #[default]
+        Polynomial = "polynomial",
+        /// The lab's neural network fed its own thrust, with the EKF whose estimate is applied and
+        /// measured (needs [`FlightOptions::jet_nn`]).
+        LabNn = "lab-nn",
     }
 }
 

@@ -9,43 +9,15 @@ use crate::objectives::ObjectiveBound;
 use crate::qp::{ClarabelQp, ClarabelQpSettings};
 use crate::qp_fast::{FastQp, FastQpSettings};
 
-/// Which QP solver the MPC uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum QpBackend {
-    /// The structure-exploiting exact solver (qp_fast): same answers, far faster.
-    #[default]
-    Fast,
-    /// clarabel's interior-point solver on the sparse formulation (the reference backend).
-    Clarabel,
-}
-
-impl QpBackend {
-    /// The name used on the command line and in JSON.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Fast => "fast",
-            Self::Clarabel => "clarabel",
-        }
-    }
-}
-
-impl std::fmt::Display for QpBackend {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for QpBackend {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "fast" => Ok(Self::Fast),
-            "clarabel" => Ok(Self::Clarabel),
-            other => Err(format!(
-                "unknown QP backend '{other}' (expected: fast, clarabel)"
-            )),
-        }
+jc_model::named_enum! {
+    /// Which QP solver the MPC uses (its name on the command line and in JSON).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+    pub enum QpBackend("QP backend") {
+        /// The structure-exploiting exact solver (qp_fast): same answers, far faster.
+        #[default]
+        Fast = "fast",
+        /// clarabel's interior-point solver on the sparse formulation (the reference backend).
+        Clarabel = "clarabel",
     }
 }
 

@@ -7,45 +7,18 @@ use crate::sizes::{NS, NV, NX};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use serde::{Deserialize, Serialize};
 
-/// Which prediction model the MPC uses.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum MpcModel {
-    /// The project's: linearised on the rigid robot at its commanded posture turned to the
-    /// measured locked-body attitude, with the first-order attitude terms in gravity and
-    /// momentum direction (docs/flight.md, "Flight model choices").
-    #[default]
-    Attitude,
-    /// The lab's: chest rotation frozen over the horizon (no attitude terms), linearised at the
-    /// chest's measured pose and angular rate on the measured configuration.
-    Lab,
-}
-
-impl MpcModel {
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Attitude => "attitude",
-            Self::Lab => "lab",
-        }
-    }
-}
-
-impl std::fmt::Display for MpcModel {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for MpcModel {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "attitude" => Ok(Self::Attitude),
-            "lab" => Ok(Self::Lab),
-            other => Err(format!(
-                "unknown MPC model '{other}' (expected: attitude, lab)"
-            )),
-        }
+jc_model::named_enum! {
+    /// Which prediction model the MPC uses.
+    #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+    pub enum MpcModel("MPC model") {
+        /// The project's: linearised on the rigid robot at its commanded posture turned to the
+        /// measured locked-body attitude, with the first-order attitude terms in gravity and
+        /// momentum direction (docs/flight.md, "Flight model choices").
+        #[default]
+        Attitude = "attitude",
+        /// The lab's: chest rotation frozen over the horizon (no attitude terms), linearised at the
+        /// chest's measured pose and angular rate on the measured configuration.
+        Lab = "lab",
     }
 }
 
