@@ -51,7 +51,10 @@ pub mod trajectory;
 pub mod trim;
 
 pub use diagnostics::{Diagnostics, TimedDiagnostics, Timings};
-pub use flight::{FlightError, FlightResult, FlightSettings, QpBackend, fly_with, fly_with_until};
+pub use flight::{
+    FlightError, FlightResult, FlightSettings, QpBackend, TickClass, TickStats, fly_with,
+    fly_with_until,
+};
 pub use lab_jet::net::LabJetNet;
 pub use mpc::grid::Grid;
 pub use mpc::model::MpcModel;

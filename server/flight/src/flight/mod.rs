@@ -2,6 +2,7 @@
 //! objectives, diagnostics and the replay log; `backend` picks the QP backend by name.
 
 mod backend;
+mod tick_stats;
 
 use std::time::Instant;
 
@@ -30,6 +31,7 @@ use crate::qp::{QpSolver, QpStatus};
 use crate::sizes::NS;
 use crate::trajectory::Track;
 pub use backend::{QpBackend, fly_with, fly_with_until};
+pub use tick_stats::{InputGroups, KernelTime, SOLVES_CAP, TickClass, TickStats};
 
 /// CoM error (m) beyond which a flight has failed.
 pub const MAX_COM_ERROR_M: f64 = 2.5;
@@ -79,6 +81,9 @@ pub struct FlightResult {
     pub diagnostics: Diagnostics,
     /// Wall-clock measurements, kept apart since they differ on every run.
     pub timings: Timings,
+    /// Where the MPC ticks went inside the QP backend (counts and times; not stored by studies).
+    #[serde(default)]
+    pub tick: TickStats,
     pub log: Option<FlightLog>,
 }
 
@@ -277,6 +282,7 @@ pub fn fly_until<S: QpSolver>(
     let shifted_phase = objective_every / 2;
     let mut d = Diagnostics::default();
     let mut timings = Timings::default();
+    let mut tick_stats = TickStats::default();
     let mut thrust_sum = 0.0;
     let mut thrust_samples = 0u64;
     let mut failure: Option<String> = None;
@@ -353,6 +359,9 @@ pub fn fly_until<S: QpSolver>(
         let t1 = Instant::now();
         t_lin += (t1 - t0).as_secs_f64();
         let (report, at_limit) = cl.control(&m, &settings.track);
+        if let Some(p) = cl.mpc.solver().profile() {
+            tick_stats.record(report.throttle_tick, report.solve_time_s, p);
+        }
         let t2 = Instant::now();
         t_qp += (t2 - t1).as_secs_f64();
         d.qp_solves += 1;
@@ -423,6 +432,7 @@ pub fn fly_until<S: QpSolver>(
         objectives,
         diagnostics: d,
         timings,
+        tick: tick_stats,
         log,
     })
 }

@@ -287,6 +287,11 @@ impl<S: QpSolver> Mpc<S> {
         &self.z
     }
 
+    /// The QP backend (for what it reports of its last solve).
+    pub fn solver(&self) -> &S {
+        &self.solver
+    }
+
     /// The QP of the last tick.
     pub fn problem(&self) -> &crate::qp::QpProblem {
         &self.qp.problem

@@ -28,7 +28,7 @@ pub use csc::CscMatrix;
 pub use error::QpError;
 pub use kkt::{KktResiduals, kkt_residuals};
 pub use problem::QpProblem;
-pub use solver::{QpSolver, QpStats, QpStatus, QpTermination};
+pub use solver::{QpSolver, QpStats, QpStatus, QpTermination, SolveProfile};
 
 #[cfg(test)]
 mod tests;

@@ -57,6 +57,59 @@ pub struct QpStats {
     pub setups_total: u64,
 }
 
+/// Where one solve of a backend that works by repeated equality-constrained solves went (the fast
+/// backend, `qp_fast`): how many kernel solves, how many symbolic set-ups, their multiply-adds,
+/// the time of each phase, and which input groups reached or left a bound. Counts are
+/// deterministic; the `*_ns` fields are wall-clock times. The group vectors are sized once, when
+/// the backend sets up, so filling this allocates nothing.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SolveProfile {
+    /// Kernel solves: each one a full factorisation of every stage and one forward sweep.
+    pub kernel_solves: u32,
+    /// Of those, the ones in the primal active-set fallback (after block pivoting gave up).
+    pub fallback_solves: u32,
+    /// Symbolic analyses built because the set of fixed inputs was not in the kernel's cache.
+    pub symbolic_builds: u32,
+    /// Multiply-adds (and multiplies) of the kernel solves as their loops run them, the zero
+    /// padding of the 4-wide blocks included.
+    pub multiply_adds: u64,
+    /// The same counted on the live entries only (no padding, lower triangles exactly).
+    pub live_multiply_adds: u64,
+    /// Time building symbolic analyses (ns).
+    pub symbolic_ns: u64,
+    /// Time in the factorisations: the maps' values and the backward elimination (ns).
+    pub factor_ns: u64,
+    /// Time in the forward sweeps (ns).
+    pub sweep_ns: u64,
+    /// Time in the passes over the problem's values around each kernel solve: states, gradients,
+    /// adjoint (ns).
+    pub values_ns: u64,
+    /// Per input group: components that reached a bound in this solve, from the active set it
+    /// was warm-started with (the previous solve's, with this problem's pins lo = hi, which the
+    /// problem fixes and the active set never changes) to the one of its solution.
+    pub entered: Vec<u32>,
+    /// Per input group: components that left a bound in this solve (a switch between the two
+    /// bounds counts as entered and left).
+    pub left: Vec<u32>,
+}
+
+impl SolveProfile {
+    /// Zeroes every count and time, keeping the group vectors' lengths (no allocation).
+    pub fn reset(&mut self) {
+        let (mut entered, mut left) = (
+            std::mem::take(&mut self.entered),
+            std::mem::take(&mut self.left),
+        );
+        entered.fill(0);
+        left.fill(0);
+        *self = Self {
+            entered,
+            left,
+            ..Self::default()
+        };
+    }
+}
+
 /// A QP solver the MPC can own and call every tick.
 pub trait QpSolver {
     /// Solves `problem`; on Solved/Inaccurate writes the minimiser into `z_out` (length n), on
@@ -68,4 +121,8 @@ pub trait QpSolver {
     fn eq_multipliers(&self) -> &[f64];
     /// Bound multipliers w of the last successful solve (length n, sign convention in the module doc).
     fn bound_multipliers(&self) -> &[f64];
+    /// Where the last solve went, for a backend that reports it ([`SolveProfile`]).
+    fn profile(&self) -> Option<&SolveProfile> {
+        None
+    }
 }

@@ -28,7 +28,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::qp::{QpError, QpProblem, QpSolver, QpStats, QpStatus, QpTermination};
+use crate::qp::{QpError, QpProblem, QpSolver, QpStats, QpStatus, QpTermination, SolveProfile};
 use active_set::{Stage, Tolerances};
 use layout::{StageLayout, Structure};
 use riccati::Kernel;
@@ -95,6 +95,10 @@ struct Setup {
     pending: Vec<Option<Bound>>,
     /// Position of each input's diagonal in P (for its curvature), if stored.
     diag_pos: Vec<Option<usize>>,
+    /// The active set this solve started from (to count what entered and left it).
+    start_bound: Vec<Bound>,
+    /// Time in the value passes around the kernel solves of this solve (ns).
+    values_ns: u64,
 }
 
 /// The structure-exploiting QP backend for the MPC (see the module documentation).
@@ -103,6 +107,7 @@ pub struct FastQp {
     layout: StageLayout,
     setup: Option<Setup>,
     stats: QpStats,
+    profile: SolveProfile,
     y_eq: Vec<f64>,
     w_bound: Vec<f64>,
 }
@@ -120,6 +125,7 @@ impl FastQp {
             layout,
             setup: None,
             stats: QpStats::default(),
+            profile: SolveProfile::default(),
             y_eq: Vec::new(),
             w_bound: Vec::new(),
         }
@@ -152,6 +158,8 @@ impl Setup {
             u_cur: vec![0.0; nu],
             pending: vec![None; nu],
             diag_pos,
+            start_bound: vec![Bound::Free; nu],
+            values_ns: 0,
             structure,
         }
     }
@@ -174,11 +182,13 @@ impl Setup {
     fn solve_fixed(&mut self, problem: &QpProblem) -> Result<(), ()> {
         let s = &self.structure;
         let sv = s.sv;
+        let started = Instant::now();
         for u in 0..s.nu {
             self.zbar[sv + u] = if self.fixed[u] { self.value[u] } else { 0.0 };
         }
         simulate(s, problem, &mut self.zbar);
         gradient(problem, &self.zbar, &mut self.grad);
+        self.values_ns += started.elapsed().as_nanos() as u64;
         self.kernel
             .solve(
                 s,
@@ -189,18 +199,35 @@ impl Setup {
                 &mut self.delta,
             )
             .map_err(|_| ())?;
+        let started = Instant::now();
         for ((z, zb), d) in self.z.iter_mut().zip(&self.zbar).zip(&self.delta) {
             *z = zb + d;
         }
         gradient(problem, &self.z, &mut self.grad);
         adjoint(s, problem, &self.grad, &mut self.y, &mut self.mu);
+        self.values_ns += started.elapsed().as_nanos() as u64;
         Ok(())
+    }
+
+    /// Counts into `entered` and `left` (per input group) the components that reached or left
+    /// a bound between the start of this solve and its end (a switch between the two bounds
+    /// counts as both; pinned components never change).
+    fn count_exchanges(&self, entered: &mut [u32], left: &mut [u32]) {
+        let at_bound = |b: Bound| matches!(b, Bound::Lower | Bound::Upper);
+        for (u, (&start, &end)) in self.start_bound.iter().zip(&self.bound).enumerate() {
+            if start != end {
+                let g = self.structure.group_of[u];
+                entered[g] += u32::from(at_bound(end));
+                left[g] += u32::from(at_bound(start));
+            }
+        }
     }
 }
 
 impl FastQp {
-    /// The active-set stages, cheapest first; returns the status and the kernel solves used.
-    fn run(&mut self, problem: &QpProblem) -> (QpStatus, u32) {
+    /// The active-set stages, cheapest first; returns the status, the kernel solves used and how
+    /// many of them the primal fallback took.
+    fn run(&mut self, problem: &QpProblem) -> (QpStatus, u32, u32) {
         let settings = self.settings;
         let setup = self.setup.as_mut().expect("set up before run");
         let sv = setup.structure.sv;
@@ -223,6 +250,8 @@ impl FastQp {
                 curvature = curvature.max(problem.p_upper.nzval[k].abs());
             }
         }
+        // The warm start: the previous solve's active set with this problem's pins.
+        setup.start_bound.copy_from_slice(&setup.bound);
         let tol = Tolerances {
             primal: settings.primal_tol,
             dual: settings.dual_tol * curvature.max(1.0),
@@ -244,16 +273,22 @@ impl FastQp {
             budget,
         );
         if let Some(s) = status(first) {
-            return (s, solves);
+            return (s, solves, 0);
         }
         // 2. The primal active-set method, which always terminates.
+        let pivoting = solves;
         let last = setup.primal_active_set(problem, tol, &mut solves, budget);
-        (status(last).unwrap_or(QpStatus::Failed), solves)
+        (
+            status(last).unwrap_or(QpStatus::Failed),
+            solves,
+            solves - pivoting,
+        )
     }
 }
 
 impl QpSolver for FastQp {
     fn solve(&mut self, problem: &QpProblem, z_out: &mut [f64]) -> Result<QpStatus, QpError> {
+        self.profile.reset();
         let known = matches!(&self.setup, Some(s) if s.structure.matches(problem));
         if known {
             // The pattern is the one validated at setup: only the values need checking.
@@ -276,13 +311,30 @@ impl QpSolver for FastQp {
             self.stats.setups_total += 1;
             self.y_eq = vec![0.0; problem.num_eq()];
             self.w_bound = vec![0.0; n];
+            let groups = self.layout.groups.len();
+            self.profile.entered = vec![0; groups];
+            self.profile.left = vec![0; groups];
         }
-        let setup = self.setup.as_ref().expect("set up above");
+        let setup = self.setup.as_mut().expect("set up above");
         check_values(&setup.structure, problem)?;
+        setup.kernel.counters = Default::default();
+        setup.values_ns = 0;
         let started = Instant::now();
-        let (status, solves) = self.run(problem);
+        let (status, solves, fallback) = self.run(problem);
         let solve_time_s = started.elapsed().as_secs_f64();
-        let setup = self.setup.as_ref().expect("set up above");
+        let setup = self.setup.as_mut().expect("set up above");
+        let profile = &mut self.profile;
+        setup.count_exchanges(&mut profile.entered, &mut profile.left);
+        let k = setup.kernel.counters;
+        profile.kernel_solves = solves;
+        profile.fallback_solves = fallback;
+        profile.symbolic_builds = k.symbolic_builds;
+        profile.multiply_adds = k.multiply_adds;
+        profile.live_multiply_adds = k.live_multiply_adds;
+        profile.symbolic_ns = k.symbolic_ns;
+        profile.factor_ns = k.factor_ns;
+        profile.sweep_ns = k.sweep_ns;
+        profile.values_ns = setup.values_ns;
         let ok = status == QpStatus::Solved && setup.z.iter().all(|v| v.is_finite());
         let status = if ok { status } else { QpStatus::Failed };
         let termination = match (ok, solves >= self.settings.max_iterations) {
@@ -325,6 +377,10 @@ impl QpSolver for FastQp {
 
     fn bound_multipliers(&self) -> &[f64] {
         &self.w_bound
+    }
+
+    fn profile(&self) -> Option<&SolveProfile> {
+        Some(&self.profile)
     }
 }
 

@@ -20,6 +20,8 @@
 // The dense kernels index several arrays in lockstep; index loops read clearer there.
 #![allow(clippy::needless_range_loop)]
 
+use std::time::Instant;
+
 use super::layout::Structure;
 use crate::qp::lru::Lru;
 
@@ -61,6 +63,19 @@ struct Symbolic {
     alive: Vec<Vec<u16>>,
     born: Vec<Vec<u16>>,
     maps: Vec<StageMap>,
+    /// Multiply-adds of one numeric solve on this analysis ([`Symbolic::multiply_adds`]).
+    cost: [u64; 2],
+}
+
+/// What the kernel did since its counters were last reset (reported in `qp::SolveProfile`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub(crate) struct KernelCounters {
+    pub symbolic_builds: u32,
+    pub multiply_adds: u64,
+    pub live_multiply_adds: u64,
+    pub symbolic_ns: u64,
+    pub factor_ns: u64,
+    pub sweep_ns: u64,
 }
 
 /// Preallocated buffers of the kernel; sized once from the all-free structure (the largest).
@@ -90,6 +105,8 @@ pub(crate) struct Kernel {
     xnext: Vec<f64>,
     /// Use the AVX2 build when the processor has it.
     allow_avx2: bool,
+    /// Counts and times of the solves since the owner last reset them.
+    pub(crate) counters: KernelCounters,
 }
 
 /// Reasons the kernel cannot produce a solution.
@@ -122,6 +139,7 @@ impl Symbolic {
             alive: vec![Vec::with_capacity(nu); stages + 1],
             born: vec![Vec::with_capacity(nu); stages + 1],
             maps,
+            cost: [0; 2],
         }
     }
 
@@ -226,6 +244,47 @@ impl Symbolic {
             }
             map.colptr.push(map.terms.len() as u32);
         }
+        self.cost = self.multiply_adds(s);
+    }
+
+    /// Multiply-adds (and plain multiplies) of one numeric solve on this analysis, read off the
+    /// loops of `Kernel::numeric` and `eliminate`: [as the loops run them, over whole 4-blocks
+    /// with their zero padding; on the live entries only]. Square roots and divisions (one of
+    /// each per eliminated variable) are not counted.
+    fn multiply_adds(&self, s: &Structure) -> [u64; 2] {
+        let (mut run, mut live) = (0usize, 0usize);
+        for i in 0..s.stages {
+            let (n1, n, m) = (self.live(i + 1), self.live(i), self.born[i].len());
+            let (ld1, ld) = (pad4(n1), pad4(n));
+            let ny = n + m;
+            let ldy = pad4(ny);
+            let map = &self.maps[i];
+            for c in 0..ny {
+                let terms = (map.colptr[c + 1] - map.colptr[c]) as usize;
+                // Column c of X = P T, of the lower triangle of M = Tᵀ X (from c's 4-block), of m.
+                run += terms * (ld1 + (ldy - (c & !3)) + 1);
+                live += terms * (n1 + (ny - c) + 1);
+            }
+            let mut both = 0;
+            for j in 0..m {
+                // Cholesky column j; KT column j's scaling; kk_j; then the forward sweep's w_j
+                // and its back substitution.
+                both += j * (m - j) + n + (j + 1) + n + (m - j);
+                // KT column j: j earlier columns combined.
+                run += j * ld;
+                live += j * n;
+            }
+            for c in 0..n {
+                // Schur complement column c (from its 4-block; live: rows c…n).
+                run += m * (ld - (c & !3));
+                live += m * (n - c);
+            }
+            // Its linear term, and the forward sweep's dynamics.
+            both += m * n + s.a[i].len() + s.b[i].len();
+            run += both;
+            live += both;
+        }
+        [run as u64, live as u64]
     }
 }
 
@@ -267,6 +326,7 @@ impl Kernel {
             terms: Vec::with_capacity(mmax),
             xnext: vec![0.0; nx],
             allow_avx2,
+            counters: KernelCounters::default(),
         };
         for i in 0..=stages {
             let ld = pad4(all.live(i));
@@ -292,6 +352,7 @@ impl Kernel {
         if let Some(i) = self.symbolic.find(|sym| sym.fixed == fixed) {
             return i;
         }
+        let started = Instant::now();
         let oldest = self
             .symbolic
             .reuse_oldest()
@@ -299,6 +360,8 @@ impl Kernel {
         self.symbolic
             .get_mut(oldest)
             .build(s, fixed, &mut self.scratch);
+        self.counters.symbolic_builds += 1;
+        self.counters.symbolic_ns += started.elapsed().as_nanos() as u64;
         oldest
     }
 
@@ -314,6 +377,7 @@ impl Kernel {
         delta: &mut [f64],
     ) -> Result<(), KernelFailure> {
         let idx = self.analysis(s, fixed);
+        let started = Instant::now();
         let mut sym = std::mem::replace(self.symbolic.get_mut(idx), Symbolic::empty());
         for map in &mut sym.maps {
             for (t, &src) in map.terms.iter_mut().zip(&map.source) {
@@ -324,11 +388,16 @@ impl Kernel {
                 };
             }
         }
-        let result = self.numeric_dispatch(&sym, s, p_nz, a_nz, grad, delta);
+        let result = self.numeric_dispatch(&sym, s, p_nz, a_nz, grad, delta, started);
+        if result.is_ok() {
+            self.counters.multiply_adds += sym.cost[0];
+            self.counters.live_multiply_adds += sym.cost[1];
+        }
         *self.symbolic.get_mut(idx) = sym;
         result
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn numeric_dispatch(
         &mut self,
         sym: &Symbolic,
@@ -337,17 +406,19 @@ impl Kernel {
         a_nz: &[f64],
         grad: &[f64],
         delta: &mut [f64],
+        started: Instant,
     ) -> Result<(), KernelFailure> {
         #[cfg(target_arch = "x86_64")]
         if self.allow_avx2 && std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor supports AVX2 (checked just above).
-            return unsafe { self.numeric_avx2(sym, s, p_nz, a_nz, grad, delta) };
+            return unsafe { self.numeric_avx2(sym, s, p_nz, a_nz, grad, delta, started) };
         }
-        self.numeric::<false>(sym, s, p_nz, a_nz, grad, delta)
+        self.numeric::<false>(sym, s, p_nz, a_nz, grad, delta, started)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
     fn numeric_avx2(
         &mut self,
         sym: &Symbolic,
@@ -356,13 +427,16 @@ impl Kernel {
         a_nz: &[f64],
         grad: &[f64],
         delta: &mut [f64],
+        started: Instant,
     ) -> Result<(), KernelFailure> {
-        self.numeric::<true>(sym, s, p_nz, a_nz, grad, delta)
+        self.numeric::<true>(sym, s, p_nz, a_nz, grad, delta, started)
     }
 
     /// Backward elimination and forward sweep with the maps' values in place; AVX only from
-    /// [`Self::numeric_avx2`] (explicit 4-wide arithmetic in the term accumulations).
+    /// [`Self::numeric_avx2`] (explicit 4-wide arithmetic in the term accumulations). The
+    /// factorisation's time counts from `started` (the maps' values were set from there).
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn numeric<const AVX: bool>(
         &mut self,
         sym: &Symbolic,
@@ -371,6 +445,7 @@ impl Kernel {
         a_nz: &[f64],
         grad: &[f64],
         delta: &mut [f64],
+        started: Instant,
     ) -> Result<(), KernelFailure> {
         let (nx, sv, nu) = (self.nx, s.sv, self.nu);
         let big_n = self.stages;
@@ -476,6 +551,9 @@ impl Kernel {
             )?;
         }
 
+        let factored = Instant::now();
+        self.counters.factor_ns += (factored - started).as_nanos() as u64;
+
         // Forward sweep.
         delta.fill(0.0);
         for i in 0..big_n {
@@ -521,6 +599,7 @@ impl Kernel {
             }
             delta[(i + 1) * nx..(i + 2) * nx].copy_from_slice(next);
         }
+        self.counters.sweep_ns += factored.elapsed().as_nanos() as u64;
         Ok(())
     }
 }
@@ -537,6 +616,7 @@ impl Symbolic {
             alive: Vec::new(),
             born: Vec::new(),
             maps: Vec::new(),
+            cost: [0; 2],
         }
     }
 }
@@ -896,4 +976,90 @@ fn eliminate<const AVX: bool>(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::qp::{CscMatrix, QpProblem};
+    use crate::qp_fast::layout::{InputGroup, StageLayout};
+
+    /// Two states, two stages: a 2-input group decided at stage 0, a 1-input group at stage 1,
+    /// dense A and B.
+    fn problem() -> (Structure, QpProblem) {
+        let layout = StageLayout {
+            nx: 2,
+            stages: 2,
+            groups: vec![
+                InputGroup { column: 6, size: 2 },
+                InputGroup { column: 8, size: 1 },
+            ],
+            stage_groups: vec![vec![0], vec![1]],
+        };
+        let mut a = vec![(0, 0, 1.0), (1, 1, 1.0)];
+        for k in 0..2 {
+            let row = 2 * (k + 1);
+            for r in 0..2 {
+                a.push((row + r, row + r, 1.0));
+                for c in 0..2 {
+                    a.push((row + r, 2 * k + c, -0.5));
+                }
+                for u in if k == 0 { 6..8 } else { 8..9 } {
+                    a.push((row + r, u, -1.0));
+                }
+            }
+        }
+        let p: Vec<_> = (2..9).map(|i| (i, i, 1.0)).collect();
+        let problem = QpProblem::new(
+            CscMatrix::from_triplets(9, 9, &p).unwrap(),
+            CscMatrix::from_triplets(6, 9, &a).unwrap(),
+        );
+        (Structure::recognise(&layout, &problem).unwrap(), problem)
+    }
+
+    fn cost(s: &Structure, fixed: &[bool]) -> [u64; 2] {
+        let mut sym = Symbolic::with_capacity(s);
+        sym.build(s, fixed, &mut Vec::new());
+        sym.cost
+    }
+
+    #[test]
+    fn multiply_adds_are_counted_from_the_stage_sizes() {
+        let (s, _) = problem();
+        // Counted by hand from the loops. Stage 1 (2 live states, 1 input decided): X = P T
+        // 3 columns × 2 terms × 4 rows, M 3 × 2 × 4, m 6; Cholesky 0, KT scaling 2, kk 1,
+        // Schur complement 2 × 4, linear term 2; sweep: w 2, back substitution 1, dynamics
+        // 4 + 2 — 76 as run. Stage 0 (nothing live, 2 inputs decided): X 2 × 2 × 4, M 2 × 2 × 4,
+        // m 4; Cholesky 1, kk 3, back substitution 3, dynamics 4 + 4 — 51. Live entries only:
+        // X 12, M 2·3 + 2·2 + 2·1 = 12, Schur complement 2 + 1 (stage 1); X 8, M 6 (stage 0).
+        assert_eq!(cost(&s, &[false; 3]), [76 + 51, 47 + 33]);
+        // All inputs fixed: only the sweep's dynamics (4 + 4 and 4 + 2 entries) remain.
+        assert_eq!(cost(&s, &[true; 3]), [14, 14]);
+    }
+
+    #[test]
+    fn the_counters_add_up_solves_and_symbolic_builds() {
+        let (s, problem) = problem();
+        let mut kernel = Kernel::new(&s, true);
+        let grad = vec![1.0; 9];
+        let mut delta = vec![0.0; 9];
+        let p_nz = &problem.p_upper.nzval;
+        let a_nz = &problem.a_eq.nzval;
+        let mut solve = |k: &mut Kernel, fixed: &[bool]| {
+            k.solve(&s, fixed, p_nz, a_nz, &grad, &mut delta).unwrap();
+        };
+        // The all-free analysis is built with the kernel: no symbolic build counted.
+        solve(&mut kernel, &[false; 3]);
+        assert_eq!(kernel.counters.symbolic_builds, 0);
+        assert_eq!(kernel.counters.multiply_adds, 127);
+        assert_eq!(kernel.counters.live_multiply_adds, 80);
+        let one_fixed = [false, false, true];
+        solve(&mut kernel, &one_fixed);
+        solve(&mut kernel, &one_fixed);
+        assert_eq!(kernel.counters.symbolic_builds, 1, "the second is cached");
+        let [run, live] = cost(&s, &one_fixed);
+        assert_eq!(kernel.counters.multiply_adds, 127 + 2 * run);
+        assert_eq!(kernel.counters.live_multiply_adds, 80 + 2 * live);
+        assert!(run < 127 && live < 80, "fixing an input removes work");
+    }
 }
