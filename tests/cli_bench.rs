@@ -55,6 +55,7 @@ fn bench_flight_prints_our_flight_and_physics_beside_mujoco() {
     ));
     // The closed loop does the physics and more, so it takes longer in CPU time.
     assert!(f("flight_cpu_median_s") > f("physics_cpu_median_s"), "{s}");
+    check_tick_figures(&v["tick"], duration);
 
     let required = std::env::var("CI").is_ok_and(|v| v == "true");
     if !mujoco_installed() {
@@ -92,6 +93,57 @@ fn bench_flight_prints_our_flight_and_physics_beside_mujoco() {
     ));
     // From the settled trim with the servos holding home, no joint limit becomes active.
     assert_eq!(s["mujoco_constrained_chunks"], 0, "{s}");
+}
+
+/// The `tick` key: per class of tick, a histogram of kernel solves that counts every tick.
+fn check_tick_figures(tick: &Value, duration_s: f64) {
+    let ticks = (duration_s / 0.005).round() as u64;
+    let count = |class: &str, key: &str| {
+        tick[class][key]
+            .as_u64()
+            .unwrap_or_else(|| panic!("tick.{class}.{key} missing: {tick}"))
+    };
+    for class in ["throttle", "other", "all"] {
+        let histogram: u64 = tick[class]["solves_per_tick"]
+            .as_array()
+            .unwrap_or_else(|| panic!("tick.{class}.solves_per_tick missing: {tick}"))
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .sum();
+        assert_eq!(histogram, count(class, "ticks"), "{class}: {tick}");
+        assert!(count(class, "kernel_solves") >= count(class, "ticks"));
+        assert!(tick[class]["multiply_adds_per_ns"].as_f64().unwrap() > 0.0);
+    }
+    assert_eq!(count("all", "ticks"), ticks);
+    // The throttle inputs are re-decided every 20th tick (0.1 s), from the first.
+    assert_eq!(count("throttle", "ticks"), ticks.div_ceil(20));
+    assert_eq!(
+        count("throttle", "ticks") + count("other", "ticks"),
+        count("all", "ticks")
+    );
+}
+
+#[test]
+fn bench_flight_prints_where_the_tick_goes_without_mujoco() {
+    let out = cli().ok([
+        "bench",
+        "flight",
+        "--track",
+        "short",
+        "--reps",
+        "1",
+        "--no-clarabel",
+        "--no-batch",
+        "--no-mujoco",
+    ]);
+    assert!(out.contains("where the MPC tick goes"), "{out}");
+    for row in ["throttle", "other", "all"] {
+        assert!(
+            out.lines().any(|l| l.trim_start().starts_with(row)),
+            "no {row} row: {out}"
+        );
+    }
+    assert!(out.contains("multiply-adds"), "{out}");
 }
 
 #[test]

@@ -4,6 +4,7 @@
 //! design (`side_by_side`), and the 100 cluster representatives × default weights on all cores.
 
 mod side_by_side;
+mod tick;
 
 use std::time::Instant;
 
@@ -108,6 +109,8 @@ struct Report {
     mse_total_rel_diff: Option<f64>,
     energy_rel_diff: Option<f64>,
     side_by_side: Option<side_by_side::SideBySideFigures>,
+    /// Where the median fast flight's MPC ticks went inside the QP backend.
+    tick: tick::TickFigures,
     batch: Option<BatchFigures>,
 }
 
@@ -228,6 +231,7 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
     };
     let best = &fast[0];
     let median = &fast[fast.len() / 2];
+    let tick_figures = tick::TickFigures::new(&median.1.tick);
     let rel = |x: Option<f64>, y: Option<f64>| match (x, y) {
         (Some(x), Some(y)) if y != 0.0 => Some((x - y).abs() / y.abs()),
         _ => None,
@@ -257,6 +261,7 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
             m.linearisation_s / ticks * 1e6,
             m.physics_s / steps * 1e6
         );
+        tick::print(&tick_figures);
         if let (Some(s), Some((c, _))) = (speedup, &clarabel) {
             println!(
                 "clarabel / fast (median) wall time: {s:.1}× ({:.2} s / {:.2} s)",
@@ -339,6 +344,7 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
             mse_total_rel_diff: mse_diff,
             energy_rel_diff: e_diff,
             side_by_side: side,
+            tick: tick_figures,
             batch,
         };
         println!("{}", serde_json::to_string_pretty(&report)?);
