@@ -115,6 +115,8 @@ fn check_tick_figures(tick: &Value, duration_s: f64) {
         assert!(tick[class]["multiply_adds_per_ns"].as_f64().unwrap() > 0.0);
     }
     assert_eq!(count("all", "ticks"), ticks);
+    let share = tick["cpu_share"].as_f64().unwrap();
+    assert!(share > 0.0 && share <= 1.05, "CPU share {share}");
     // The throttle inputs are re-decided every 20th tick (0.1 s), from the first.
     assert_eq!(count("throttle", "ticks"), ticks.div_ceil(20));
     assert_eq!(

@@ -76,6 +76,8 @@ struct FlightBenchArgs {
 struct FlightFigures {
     backend: String,
     wall_s: f64,
+    /// CPU time of the flight's thread (fast flights only).
+    cpu_s: Option<f64>,
     realtime_factor: f64,
     flown_s: f64,
     physics_s: f64,
@@ -127,6 +129,7 @@ fn figures(backend: QpBackend, r: &FlightResult) -> FlightFigures {
     FlightFigures {
         backend: backend.to_string(),
         wall_s: t.wall_s,
+        cpu_s: None,
         realtime_factor: t.realtime_factor,
         flown_s: d.flown_s,
         physics_s: t.physics_s,
@@ -203,7 +206,8 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
         let (t, r) = side_by_side::timed(|| fly_with(&robot, &settings, QpBackend::Fast));
         let r = r?;
         flight_cpus.push(t.cpu_s);
-        let f = figures(QpBackend::Fast, &r);
+        let mut f = figures(QpBackend::Fast, &r);
+        f.cpu_s = Some(t.cpu_s);
         if !a.json {
             print_flight(&f);
         }
@@ -231,7 +235,10 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
     };
     let best = &fast[0];
     let median = &fast[fast.len() / 2];
-    let tick_figures = tick::TickFigures::new(&median.1.tick);
+    let tick_figures = tick::TickFigures::new(
+        &median.1.tick,
+        median.0.cpu_s.unwrap_or(f64::NAN) / median.0.wall_s,
+    );
     let rel = |x: Option<f64>, y: Option<f64>| match (x, y) {
         (Some(x), Some(y)) if y != 0.0 => Some((x - y).abs() / y.abs()),
         _ => None,

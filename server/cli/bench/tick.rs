@@ -21,6 +21,9 @@ pub struct TickClassFigures {
     pub multiply_adds_per_solve: f64,
     pub live_multiply_adds_per_solve: f64,
     pub multiply_adds_per_ns: f64,
+    /// The same per ns of CPU time, if the flight's thread ran all along at its whole flight's
+    /// CPU share.
+    pub multiply_adds_per_cpu_ns: f64,
     /// Share of the backend's solve time spent in factorisations and sweeps.
     pub kernel_share: f64,
 }
@@ -28,6 +31,9 @@ pub struct TickClassFigures {
 /// The `tick` key of `bench flight --json`.
 #[derive(Serialize)]
 pub struct TickFigures {
+    /// The flight's CPU time over its wall time: the times below are wall times, so on a loaded
+    /// machine they include the time the thread waited for a core.
+    pub cpu_share: f64,
     pub throttle: TickClassFigures,
     pub other: TickClassFigures,
     pub all: TickClassFigures,
@@ -37,7 +43,7 @@ fn per(a: u64, b: u64) -> f64 {
     if b > 0 { a as f64 / b as f64 } else { f64::NAN }
 }
 
-fn class(c: TickClass) -> TickClassFigures {
+fn class(c: TickClass, cpu_share: f64) -> TickClassFigures {
     let t = c.time;
     TickClassFigures {
         mean_solves: c.mean_solves(),
@@ -49,17 +55,20 @@ fn class(c: TickClass) -> TickClassFigures {
         multiply_adds_per_solve: c.multiply_adds_per_solve(),
         live_multiply_adds_per_solve: per(c.live_multiply_adds, c.kernel_solves),
         multiply_adds_per_ns: c.multiply_adds_per_ns(),
+        multiply_adds_per_cpu_ns: c.multiply_adds_per_ns() / cpu_share,
         kernel_share: per(t.factor_ns + t.sweep_ns, t.solve_ns),
         sums: c,
     }
 }
 
 impl TickFigures {
-    pub fn new(s: &TickStats) -> Self {
+    /// The figures of `s`, of a flight that had `cpu_share` of a core.
+    pub fn new(s: &TickStats, cpu_share: f64) -> Self {
         Self {
-            throttle: class(s.throttle.clone()),
-            other: class(s.other.clone()),
-            all: class(s.all()),
+            cpu_share,
+            throttle: class(s.throttle.clone(), cpu_share),
+            other: class(s.other.clone(), cpu_share),
+            all: class(s.all(), cpu_share),
         }
     }
 }
@@ -119,7 +128,7 @@ pub fn print(f: &TickFigures) {
         ("all", &f.all),
     ] {
         println!(
-            "  {name:<9} QP solve {:.1} µs/tick; per kernel solve: factorisation {:.2} µs, sweep {:.2} µs, value passes {:.2} µs; {:.0} multiply-adds ({:.0} live), {:.2} per ns; kernel {:.0} % of the solve",
+            "  {name:<9} QP solve {:.1} µs/tick; per kernel solve: factorisation {:.2} µs, sweep {:.2} µs, value passes {:.2} µs; {:.0} multiply-adds ({:.0} live), {:.2} per ns ({:.2} per CPU ns); kernel {:.0} % of the solve",
             c.solve_us_per_tick,
             c.factor_ns_per_solve * 1e-3,
             c.sweep_ns_per_solve * 1e-3,
@@ -127,7 +136,12 @@ pub fn print(f: &TickFigures) {
             c.multiply_adds_per_solve,
             c.live_multiply_adds_per_solve,
             c.multiply_adds_per_ns,
+            c.multiply_adds_per_cpu_ns,
             100.0 * c.kernel_share,
         );
     }
+    println!(
+        "  (wall times; the flight's thread ran {:.0} % of its wall time, so \"per CPU ns\" divides by that share)",
+        100.0 * f.cpu_share
+    );
 }
