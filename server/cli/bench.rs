@@ -4,6 +4,7 @@
 //! design (`side_by_side`), and the 100 cluster representatives × default weights on all cores.
 
 mod side_by_side;
+mod tick;
 
 use std::time::Instant;
 
@@ -75,6 +76,8 @@ struct FlightBenchArgs {
 struct FlightFigures {
     backend: String,
     wall_s: f64,
+    /// CPU time of the flight's thread (fast flights only).
+    cpu_s: Option<f64>,
     realtime_factor: f64,
     flown_s: f64,
     physics_s: f64,
@@ -108,6 +111,8 @@ struct Report {
     mse_total_rel_diff: Option<f64>,
     energy_rel_diff: Option<f64>,
     side_by_side: Option<side_by_side::SideBySideFigures>,
+    /// Where the median fast flight's MPC ticks went inside the QP backend.
+    tick: tick::TickFigures,
     batch: Option<BatchFigures>,
 }
 
@@ -124,6 +129,7 @@ fn figures(backend: QpBackend, r: &FlightResult) -> FlightFigures {
     FlightFigures {
         backend: backend.to_string(),
         wall_s: t.wall_s,
+        cpu_s: None,
         realtime_factor: t.realtime_factor,
         flown_s: d.flown_s,
         physics_s: t.physics_s,
@@ -200,7 +206,8 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
         let (t, r) = side_by_side::timed(|| fly_with(&robot, &settings, QpBackend::Fast));
         let r = r?;
         flight_cpus.push(t.cpu_s);
-        let f = figures(QpBackend::Fast, &r);
+        let mut f = figures(QpBackend::Fast, &r);
+        f.cpu_s = Some(t.cpu_s);
         if !a.json {
             print_flight(&f);
         }
@@ -228,6 +235,10 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
     };
     let best = &fast[0];
     let median = &fast[fast.len() / 2];
+    let tick_figures = tick::TickFigures::new(
+        &median.1.tick,
+        median.0.cpu_s.unwrap_or(f64::NAN) / median.0.wall_s,
+    );
     let rel = |x: Option<f64>, y: Option<f64>| match (x, y) {
         (Some(x), Some(y)) if y != 0.0 => Some((x - y).abs() / y.abs()),
         _ => None,
@@ -257,6 +268,7 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
             m.linearisation_s / ticks * 1e6,
             m.physics_s / steps * 1e6
         );
+        tick::print(&tick_figures);
         if let (Some(s), Some((c, _))) = (speedup, &clarabel) {
             println!(
                 "clarabel / fast (median) wall time: {s:.1}× ({:.2} s / {:.2} s)",
@@ -339,6 +351,7 @@ fn flight(a: &FlightBenchArgs) -> anyhow::Result<()> {
             mse_total_rel_diff: mse_diff,
             energy_rel_diff: e_diff,
             side_by_side: side,
+            tick: tick_figures,
             batch,
         };
         println!("{}", serde_json::to_string_pretty(&report)?);
