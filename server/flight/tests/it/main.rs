@@ -19,6 +19,8 @@ mod plant_open_loop;
 mod prediction;
 mod push;
 mod qp_fast_equivalence;
+mod qp_fixture;
 mod sim_mujoco;
 mod stages;
+mod tick_stats;
 mod trim;

@@ -9,9 +9,6 @@ use jc_flight::qp_fast::FastQp;
 use jc_flight::trajectory::Track;
 use jc_flight::{FlightResult, QpBackend, TickClass, TickStats, fly_with};
 
-#[path = "common/counting_alloc.rs"]
-mod counting_alloc;
-
 fn settings(weights: &str, duration_s: f64) -> FlightSettings {
     FlightSettings {
         track: Track::builtin("short").unwrap(),
@@ -149,7 +146,7 @@ fn recording_a_tick_allocates_nothing_and_sorts_groups_by_kind() {
     profile.entered[12] = 1;
     profile.left[17] = 4;
     let mut stats = TickStats::default();
-    let allocations = counting_alloc::allocations_in(|| {
+    let allocations = jc_testkit::allocations_in(|| {
         for k in 0..100 {
             stats.record(k % 20 == 0, 1e-4, &profile);
         }

@@ -11,8 +11,8 @@
 //!
 //! Each QP carries the active set of its solution (per input component: free, at its lower or
 //! upper bound, pinned by lo = hi), its objective, and the kernel solves it took in the flight
-//! (warm-started from the tick before). Re-recording is opt-in only: it runs the ignored test
-//! `record_the_fixture` with `JETCODESIGN_RECORD_QP_FIXTURE=1` set, and says why in its commit.
+//! (warm-started from the tick before). Re-recording is opt-in only: the tests call
+//! `record_the_fixture` first when `JETCODESIGN_RECORD_QP_FIXTURE=1` is set (a change that does so says why in its commit).
 //!
 //! Format, little-endian: `JCQPFX01`; u32 n, m, sv (first input column), count; the sparsity
 //! pattern shared by all QPs (P's upper triangle, then A_eq: colptr as n + 1 u32, then the row
@@ -212,6 +212,10 @@ fn write_fixture(qps: &[Recorded]) -> Vec<u8> {
 }
 
 fn read_fixture() -> Vec<Recorded> {
+    if std::env::var(RECORD_ENV).is_ok_and(|v| v == "1") {
+        static RECORD: std::sync::Once = std::sync::Once::new();
+        RECORD.call_once(record_the_fixture);
+    }
     let path = fixture_path();
     let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut r = Reader {
@@ -529,13 +533,9 @@ fn record_flight(
     tape.take()
 }
 
-#[test]
-#[ignore = "re-records tests/fixtures/mpc_qps.bin: run with --ignored and JETCODESIGN_RECORD_QP_FIXTURE=1"]
+/// Re-records tests/fixtures/mpc_qps.bin; called by [`read_fixture`] only when
+/// `JETCODESIGN_RECORD_QP_FIXTURE=1` is set (never by default: the fixture is the fixed reference).
 fn record_the_fixture() {
-    assert!(
-        std::env::var(RECORD_ENV).is_ok_and(|v| v == "1"),
-        "refusing to overwrite the fixture without {RECORD_ENV}=1"
-    );
     const SPREAD: [u32; 12] = [
         0, 1, 311, 600, 907, 1200, 1513, 1800, 2111, 2400, 2719, 2999,
     ];
