@@ -1,7 +1,5 @@
 //! Choosing the QP backend of a flight by name (command line, JSON, study settings).
 
-use serde::{Deserialize, Serialize};
-
 use jc_model::Robot;
 
 use crate::flight::{FlightError, FlightResult, FlightSettings, fly_until};

@@ -5,7 +5,6 @@
 use crate::jets::JetLinearisation;
 use crate::sizes::{NS, NV, NX};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
-use serde::{Deserialize, Serialize};
 
 jc_model::named_enum! {
     /// Which prediction model the MPC uses.
