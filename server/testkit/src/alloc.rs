@@ -1,14 +1,19 @@
 //! A counting global allocator for the allocation-free tests. A test binary installs it once,
-//! in its `main.rs`:
+//! in its `main.rs`, and [`allocations_in`] then counts what a closure allocates:
 //!
-//! ```ignore
+//! ```
 //! #[global_allocator]
 //! static ALLOC: jc_testkit::CountingAlloc = jc_testkit::CountingAlloc;
+//!
+//! # fn main() {
+//! let boxed = jc_testkit::allocations_in(|| drop(std::hint::black_box(Box::new(1u64))));
+//! assert_eq!(boxed, 1);
+//! # }
 //! ```
 //!
-//! and [`allocations_in`] then counts what a closure allocates. The count is kept per thread, so
-//! the other tests of the binary, running on their own threads meanwhile, do not add to it (a
-//! closure that hands work to other threads is not counted there).
+//! The count is kept per thread, so the other tests of the binary, running on their own threads
+//! meanwhile, do not add to it (a closure that hands work to other threads is not counted
+//! there).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
