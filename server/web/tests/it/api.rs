@@ -90,7 +90,6 @@ async fn study(app: &Router, id: i64) -> Value {
     r.json()
 }
 
-/// Polls a study until `done` holds (or panics after `limit`).
 fn state_is(s: &Value, state: &str) -> bool {
     s["state"] == state
 }
