@@ -76,7 +76,7 @@ mod tests {
 
     #[test]
     fn counts_what_this_thread_allocates() {
-        assert_eq!(allocations_in(|| drop(black_box(1u64 + 1))), 0);
+        assert_eq!(allocations_in(|| _ = black_box(1u64 + 1)), 0);
         assert_eq!(allocations_in(|| drop(black_box(vec![1u8; 16]))), 1);
         assert_eq!(allocations_in(|| drop(black_box(vec![0u8; 16]))), 1);
         let mut v: Vec<u8> = Vec::with_capacity(1);
