@@ -9,6 +9,7 @@
 //! - [`tracks`]: writes the small track files the tests fly.
 //! - [`collada`]: writes small COLLADA documents for the DAE mesh tests.
 //! - [`alloc`]: the per-thread counting allocator of the allocation-free tests.
+//! - [`layout`]: checks that every test file is a module of the crate's one test binary.
 //! - `robots` (features `model`, `design`): the public iRonCub-Mk3 as a `Robot`, as its URDF
 //!   describes it or posed and servoed like the built-in model.
 //! - `web` (feature `web`): requests sent through an axum router in process, their replies,
@@ -21,6 +22,7 @@
 pub mod alloc;
 pub mod cli;
 pub mod collada;
+pub mod layout;
 pub mod python;
 pub mod reference;
 #[cfg(feature = "model")]
@@ -32,6 +34,7 @@ pub mod web;
 pub use alloc::{CountingAlloc, allocations_in};
 pub use cli::{Cli, assert_no_panic};
 pub use collada::dae_document;
+pub use layout::assert_one_test_binary;
 pub use python::Python;
 pub use reference::{
     copy_reference_model, reference_dir, reference_file, reference_root, reference_urdf,

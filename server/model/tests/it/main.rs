@@ -6,3 +6,10 @@ mod builtin_model;
 mod export_tools;
 mod reference_urdf;
 mod variation;
+
+/// Cargo compiles no other file under tests/ (autotests = false): one left outside tests/it/, or
+/// not declared above, would never run.
+#[test]
+fn every_test_file_is_a_module_of_this_binary() {
+    jc_testkit::assert_one_test_binary(env!("CARGO_MANIFEST_DIR"));
+}
