@@ -118,3 +118,24 @@ impl StoreError {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::error::Error;
+
+    use crate::{Store, StoreError};
+
+    #[test]
+    fn a_store_error_names_its_cause_once() {
+        // A database under a regular file: its folder cannot be created.
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("plain");
+        std::fs::write(&file, "").unwrap();
+        let e = Store::open(file.join("sub").join("s.db")).unwrap_err();
+        assert!(matches!(e, StoreError::Folder { .. }), "{e:?}");
+        let message = e.to_string();
+        assert!(message.contains("Not a directory"), "{message}");
+        // Nothing under "Caused by:" repeats it.
+        assert!(e.source().is_none(), "{message}");
+    }
+}

@@ -75,3 +75,53 @@ impl StudyError {
         move |cause| Self::Json { what, cause }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::error::Error;
+    use std::path::Path;
+
+    use super::*;
+    use crate::protocol::ProtocolError;
+
+    /// The messages of `e` and its sources, outermost first (what a chain printer shows).
+    fn chain(e: &(dyn Error + 'static)) -> Vec<String> {
+        std::iter::successors(Some(e), |&e| e.source())
+            .map(|e| e.to_string())
+            .collect()
+    }
+
+    #[test]
+    fn every_cause_is_printed_once() {
+        let missing = Path::new("/nonexistent/robot.urdf");
+        let model = jc_model::urdf::load_urdf(missing, None).unwrap_err();
+        let robot = jc_design::Workbench::build(
+            &jc_design::RobotSource::from_options("/nonexistent/robot.urdf", None, None).unwrap(),
+        )
+        .unwrap_err();
+        let json = serde_json::from_str::<u32>("x").unwrap_err();
+        let errors: Vec<Box<dyn Error>> = vec![
+            Box::new(StudyError::Model(model)),
+            Box::new(StudyError::Robot {
+                study: 3,
+                cause: robot,
+            }),
+            Box::new(StudyError::json("study 3 configuration")(json)),
+            Box::new(ProtocolError::from(
+                jc_model::urdf::load_urdf(missing, None).unwrap_err(),
+            )),
+        ];
+        for e in &errors {
+            let messages = chain(e.as_ref());
+            let text = messages.join("\nCaused by: ");
+            // The OS's reason (or serde's) is in the message, and only once in the chain.
+            let reason = if text.contains("expected value") {
+                "expected value"
+            } else {
+                "No such file or directory"
+            };
+            assert_eq!(text.matches(reason).count(), 1, "{text}");
+            assert!(messages[0].contains(reason), "{text}");
+        }
+    }
+}
