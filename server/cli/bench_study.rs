@@ -24,8 +24,8 @@ const PAPER_WALL_S: f64 = 26.0 * 3600.0;
 #[derive(Args)]
 pub struct StudyBenchArgs {
     /// The preset measured (its generations are only used for the projection).
-    #[arg(long, default_value = "paper-100")]
-    preset: String,
+    #[arg(long, default_value_t = Preset::Paper100)]
+    preset: Preset,
     /// Generations of offspring flown after the initial population.
     #[arg(long, default_value_t = 1)]
     generations: usize,
@@ -111,7 +111,7 @@ struct Figures {
 
 /// Runs `bench study`.
 pub fn run(a: &StudyBenchArgs) -> anyhow::Result<()> {
-    let preset: Preset = a.preset.parse()?;
+    let preset = a.preset;
     let config = StudyConfig::from_preset(
         preset,
         &Overrides {

@@ -32,18 +32,18 @@ pub struct FlyArgs {
     #[arg(long, default_value_t = 5.0)]
     mpc_period_ms: f64,
     /// QP backend of the MPC: `fast` (structure-exploiting) or `clarabel` (reference).
-    #[arg(long, default_value = "fast")]
+    #[arg(long, default_value_t)]
     qp: QpBackend,
     /// Plant jet: `polynomial` (the MPC's own model, exact feedback) or `lab-nn` (the lab's
     /// network with its EKF; needs --jet-nn).
-    #[arg(long, default_value = "polynomial")]
+    #[arg(long, default_value_t)]
     jet_plant: JetPlantKind,
     /// The lab's jet network checkpoint (PyTorch zip, e.g. model_7.pth) for `--jet-plant lab-nn`.
     #[arg(long)]
     jet_nn: Option<PathBuf>,
     /// MPC prediction model: `attitude` (ours) or `lab` (frozen chest rotation, chest pose and
     /// rate as measured).
-    #[arg(long, default_value = "attitude")]
+    #[arg(long, default_value_t)]
     mpc_model: MpcModel,
     /// Write the replay log (JSON, 50 Hz) to this file.
     #[arg(long)]
