@@ -431,8 +431,9 @@ pub fn fly_until<S: QpSolver>(
         }
         if err > MAX_COM_ERROR_M {
             failure = Some(format!(
-                "CoM error {:.2} m above {MAX_COM_ERROR_M} m at t = {:.2} s",
-                err, m.time_s
+                "CoM error {} m above {MAX_COM_ERROR_M} m at t = {:.2} s",
+                digits_above(err, MAX_COM_ERROR_M),
+                m.time_s
             ));
             break;
         }
@@ -564,4 +565,25 @@ pub fn fly_until<S: QpSolver>(
         tick: tick_stats,
         log,
     })
+}
+
+/// `value` (> `limit`) printed with the fewest decimals (2 to 6) that still show it above
+/// `limit`, so a failure reason never reads "2.50 m above 2.5 m".
+fn digits_above(value: f64, limit: f64) -> String {
+    (2..=6)
+        .map(|d| format!("{value:.d$}"))
+        .find(|s| s.parse::<f64>().is_ok_and(|shown| shown > limit))
+        .unwrap_or_else(|| value.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::digits_above;
+
+    #[test]
+    fn an_excess_is_printed_with_the_digits_that_show_it() {
+        assert_eq!(digits_above(2.6049, 2.5), "2.60");
+        assert_eq!(digits_above(2.5004, 2.5), "2.5004");
+        assert_eq!(digits_above(2.500_000_01, 2.5), "2.50000001");
+    }
 }
