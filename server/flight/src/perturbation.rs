@@ -15,6 +15,8 @@ use crate::jets::NUM_JETS;
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MeasurementNoise {
+    /// Base position (m, each world axis).
+    pub base_position_m: f64,
     /// Base attitude (rad, a rotation vector about the world axes).
     pub base_attitude_rad: f64,
     /// Base angular rate (rad/s).
@@ -161,6 +163,7 @@ impl Perturbation {
         relative(self.inertia_scale, "inertia_scale")?;
         relative(self.servo_gain, "servo_gain")?;
         let n = &self.noise;
+        non_negative(n.base_position_m, "noise.base_position_m")?;
         non_negative(n.base_attitude_rad, "noise.base_attitude_rad")?;
         non_negative(n.base_rate_rad_s, "noise.base_rate_rad_s")?;
         non_negative(n.base_velocity_m_s, "noise.base_velocity_m_s")?;
@@ -275,6 +278,7 @@ pub mod stream {
     pub const THRUST: u64 = 4;
     /// Gusts: this and the next two, one per world axis.
     pub const GUST: u64 = 5;
+    pub const BASE_POSITION: u64 = 8;
 }
 
 impl NoiseStream {

@@ -1,6 +1,6 @@
 //! What the controller's sensors make of the plant in a scenario: the plant's measurement
-//! delayed by whole physics steps and with white Gaussian noise on the base attitude, rate and
-//! velocity, the joints and the thrusts (`docs/flight.md`, "How a scenario perturbs the
+//! delayed by whole physics steps and with white Gaussian noise on the base position, attitude,
+//! rate and velocity, the joints and the thrusts (`docs/flight.md`, "How a scenario perturbs the
 //! plant"). The delay line is a ring of readings sized at construction; reading and recording
 //! allocate nothing.
 
@@ -48,7 +48,7 @@ pub struct Sensors {
     latest: usize,
     /// The reading handed to the controller (delayed copy plus noise).
     out: Reading,
-    streams: [NoiseStream; 5],
+    streams: [NoiseStream; 6],
 }
 
 impl Sensors {
@@ -69,6 +69,7 @@ impl Sensors {
                 stream::BASE_VELOCITY,
                 stream::JOINTS,
                 stream::THRUST,
+                stream::BASE_POSITION,
             ]
             .map(|k| NoiseStream::new(seed, k)),
         }
@@ -116,9 +117,14 @@ impl Sensors {
     /// nothing from its stream).
     fn add_noise(&mut self) {
         let n = self.noise;
-        let [att, rate, vel, joints, thrust] = &mut self.streams;
+        let [att, rate, vel, joints, thrust, pos] = &mut self.streams;
         let q = &mut self.out.q;
         let v = &mut self.out.v;
+        if n.base_position_m > 0.0 {
+            for k in 0..3 {
+                q[k] += n.base_position_m * pos.normal();
+            }
+        }
         if n.base_attitude_rad > 0.0 {
             let e = n.base_attitude_rad * Vector3::new(att.normal(), att.normal(), att.normal());
             let r =

@@ -105,6 +105,7 @@ fn closed_loop_tick_under_every_kind_of_perturbation_allocates_nothing() {
         inertia_scale: 0.05,
         servo_gain: -0.05,
         noise: MeasurementNoise {
+            base_position_m: 0.002,
             base_attitude_rad: 0.001,
             base_rate_rad_s: 0.005,
             base_velocity_m_s: 0.002,

@@ -415,6 +415,7 @@ fn noise_and_gusts_are_seeded_streams() {
     let robot = robot();
     let noisy = |seed| Perturbation {
         noise: MeasurementNoise {
+            base_position_m: 0.003,
             base_attitude_rad: 0.002,
             base_rate_rad_s: 0.01,
             base_velocity_m_s: 0.005,
@@ -435,6 +436,16 @@ fn noise_and_gusts_are_seeded_streams() {
     assert_eq!(bits(&a), bits(&again));
     assert_ne!(bits(&a), bits(&other));
     assert_ne!(bits(&a), bits(&nominal));
+    // Each channel acts on its own: position noise alone changes the flight.
+    let position_only = Perturbation {
+        noise: MeasurementNoise {
+            base_position_m: 0.015,
+            ..Default::default()
+        },
+        seed: 1,
+        ..Default::default()
+    };
+    assert_ne!(bits(&fly_short(&robot, position_only, 1.0)), bits(&nominal));
     // The stream: standard normal draws.
     let mut s = NoiseStream::new(7, 3);
     let n = 200_000;

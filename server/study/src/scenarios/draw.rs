@@ -90,6 +90,7 @@ impl Scenario {
             inertia_scale: one("inertia_scale"),
             servo_gain: one("servo_gain"),
             noise: MeasurementNoise {
+                base_position_m: one("noise_base_position_m"),
                 base_attitude_rad: one("noise_base_attitude_rad"),
                 base_rate_rad_s: one("noise_base_rate_radps"),
                 base_velocity_m_s: one("noise_base_velocity_mps"),

@@ -127,6 +127,12 @@ pub const UNCERTAINTIES: &[UncertaintyKind] = &[
         "relative error of every joint servo's position gain (kp × (1 + x))",
     ),
     kind(
+        "noise_base_position_m",
+        Shape::One,
+        Domain::NonNegative,
+        "σ of white noise on the measured base position (m, each world axis)",
+    ),
+    kind(
         "noise_base_attitude_rad",
         Shape::One,
         Domain::NonNegative,
