@@ -64,9 +64,14 @@ pub enum StudyError {
     /// The hand-off bundle of an evaluation cannot be written.
     #[error("bundle of evaluation {evaluation}: {reason}")]
     Bundle { evaluation: i64, reason: String },
-    /// An evaluation the hand-off bundle does not cover (a robust study's).
-    #[error("bundle of evaluation {evaluation}: {reason}")]
-    NotBundled { evaluation: i64, reason: String },
+    /// A robust study's scenario set file cannot be read again as the study hashed it (the
+    /// hand-off bundle copies it).
+    #[error("study {study}: scenario set {file}: {reason}")]
+    ScenarioSet {
+        study: i64,
+        file: String,
+        reason: String,
+    },
     /// JSON (de)serialisation of a study record failed.
     #[error("{what}: {cause}")]
     Json {

@@ -107,8 +107,8 @@ impl From<StudyError> for ApiError {
             StudyError::Robot { .. } => {
                 Self::new(StatusCode::CONFLICT, e.to_string()).field("robot")
             }
-            // An evaluation the bundle does not cover (a robust study's).
-            StudyError::NotBundled { .. } => Self::conflict(e.to_string()).field("evaluation_id"),
+            // A robust study's set file changed or vanished since the study was created.
+            StudyError::ScenarioSet { .. } => Self::conflict(e.to_string()).field("scenarios"),
             // The study's database is this crate's SQLite store: map its errors as the store's.
             StudyError::Store(p) => match p.downcast::<StoreError>() {
                 Ok(s) => s.into(),

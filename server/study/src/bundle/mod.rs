@@ -13,11 +13,14 @@
 //!
 //! - [`refly`]: the command line and what it is expected to print.
 //! - [`readme`]: the bundle's README.
+//! - [`robust`]: a robust study's scenario set, its stored per-scenario outcomes and the
+//!   per-scenario re-flies.
 //! - [`archive`]: the tar writer (fixed modes and times: the same evaluation gives the same bytes).
 
 pub mod archive;
 pub mod readme;
 pub mod refly;
+pub mod robust;
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -273,22 +276,17 @@ fn pretty(value: &impl Serialize, what: &str) -> Result<Vec<u8>, StudyError> {
 /// start has none, and its README says so. Infeasible and pruned evaluations bundle too.
 pub fn bundle(store: &dyn StudyStore, study: i64, evaluation: i64) -> Result<Bundle, StudyError> {
     let s = read(store, study, evaluation)?;
-    if let Some(r) = &s.config.robust {
-        // A robust evaluation's objectives are a statistic over its scenarios; the bundle's one
-        // `fly` command re-flies the nominal flight, which would not reproduce them.
-        return Err(StudyError::NotBundled {
-            evaluation,
-            reason: format!(
-                "study {study} is robust (its objectives are the {} over {} scenarios of set {}): \
-                 bundles re-fly one nominal flight and are made only for nominal studies",
-                r.statistic, r.scenario_count, r.scenarios
-            ),
-        });
-    }
     let folder = format!("study-{study}-evaluation-{evaluation}");
     let weights = WeightMultipliers(s.row.weights);
     let options = options(&s.config, evaluation)?;
-    let refly = Refly::new(&s.record.source, &s.design, &weights, &options, &s.row);
+    let mut refly = Refly::new(&s.record.source, &s.design, &weights, &options, &s.row);
+    // A robust evaluation's objectives are a statistic over its scenarios: the bundle adds the
+    // set, the stored outcomes and one re-fly per scenario.
+    let robust = match &s.config.robust {
+        Some(r) => Some(robust::members(study, r, &s.config, &s.row, &refly)?),
+        None => None,
+    };
+    refly.robust = robust.as_ref().map(|r| r.refly.clone());
     let (log, log_flown, no_log) = match flight_log(store, study, evaluation) {
         Ok((data, fresh)) => (Some(data), fresh, None),
         // A flight that cannot even start (no trim for the design) has no log to give.
@@ -329,6 +327,10 @@ pub fn bundle(store: &dyn StudyStore, study: i64, evaluation: i64) -> Result<Bun
             variation_text(&s.record, evaluation)?,
         ),
     ];
+    if let Some(r) = &robust {
+        files.push((robust::SCENARIOS_FILE.into(), r.set_text.clone()));
+        files.push((robust::ROBUST_FILE.into(), pretty(&r.file, "robust.json")?));
+    }
     if let Some(log) = log {
         files.push(("log.json".into(), log));
     }
@@ -343,6 +345,7 @@ pub fn bundle(store: &dyn StudyStore, study: i64, evaluation: i64) -> Result<Bun
         refly: &refly,
         no_log: no_log.as_deref(),
         members: &files.iter().map(|(p, _)| p.as_str()).collect::<Vec<_>>(),
+        robust: robust.as_ref(),
     });
     files.insert(0, ("README.md".into(), readme.into_bytes()));
     let bytes = archive::tar(&folder, &files)

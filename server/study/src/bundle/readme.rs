@@ -9,6 +9,7 @@ use jc_flight::mpc::weights::Weights;
 
 use super::BundleOptions;
 use super::refly::{DESIGNS_FILE, REFLY_FILE, Refly, TRACK_FILE, WEIGHTS_FILE};
+use super::robust::Robust;
 use crate::config::StudyConfig;
 use crate::records::StudyRow;
 use crate::report::EvaluationView;
@@ -26,6 +27,8 @@ pub struct Facts<'a> {
     pub no_log: Option<&'a str>,
     /// The other members, to describe.
     pub members: &'a [&'a str],
+    /// A robust study's evaluation: its scenario members and re-flies.
+    pub robust: Option<&'a Robust>,
 }
 
 /// Each weight group's field in the MPC's absolute weights ([`Weights`]).
@@ -54,7 +57,7 @@ fn describe(member: &str) -> String {
         "log.json" => "the replay log (50 Hz) of this flight, as the dashboard's replay plays it".into(),
         "model/robot.urdf" => "the design's robot as URDF (meshes in model/meshes/), for CAD and simulators".into(),
         "model/robot.xml" => "the design's robot as MJCF (MuJoCo), sharing the meshes".into(),
-        _ => String::new(),
+        _ => super::robust::describe(member).unwrap_or_default().into(),
     }
 }
 
@@ -65,6 +68,9 @@ fn status(f: &Facts<'_>) -> String {
             "The flight could not start ({reason}): the study stores no objectives, the bundle has \
              no replay log, and the re-fly stops with the same error."
         );
+    }
+    if let Some(r) = f.robust {
+        return super::robust::status(r, v.on_front);
     }
     if let Some(p) = &v.pruned {
         return format!(
@@ -91,6 +97,18 @@ fn status(f: &Facts<'_>) -> String {
     } else {
         "A feasible flight, not on the study's Pareto front.".into()
     }
+}
+
+/// What a re-fly command is made of (and what it does not fly).
+fn built_from(subject: &str, design: &Design) -> String {
+    format!(
+        "{subject} is built from the study's own inputs: the robot its record names \
+         (`robot-record.json`), the design file `{DESIGNS_FILE}` holding exactly design {}, the \
+         weights in shortest round-trip form, the stored track (`{TRACK_FILE}`) and the flight \
+         options (`options.json`). It does not fly `model/robot.urdf`: that export rounds joint \
+         origins, so a flight of it need not match to the bit.",
+        design.id
+    )
 }
 
 /// The README text.
@@ -127,30 +145,41 @@ pub fn text(f: &Facts<'_>) -> String {
                 "Shortest round-trip form: these decimal texts read back to the stored doubles \
                  exactly.\n"
             );
+            if let Some(r) = f.robust {
+                let _ = writeln!(
+                    s,
+                    "They are the {} of each objective over the scenarios that flew (see \
+                     \"Robust objectives\").\n",
+                    r.file.statistic
+                );
+            }
         }
         _ => {
             let _ = writeln!(s, "None (see above).\n");
         }
     }
-    let _ = writeln!(s, "## Re-fly\n");
-    let _ = writeln!(
-        s,
-        "In this folder (the one holding this README), with `jetcodesign` on the PATH:\n\n\
-         ```sh\n{}\n```\n",
-        f.refly.command_line
-    );
-    let _ = writeln!(
-        s,
-        "`fly --json` prints `feasible`, `mse_total_m2` and `energy_j`; for a feasible flight \
-         they are the stored objectives above, bit for bit. `{REFLY_FILE}` holds the same \
-         command as an argument list and the stored values. The command is built from the \
-         study's own inputs: the robot its record names (`robot-record.json`), the design file \
-         `{DESIGNS_FILE}` holding exactly design {}, the weights in shortest round-trip form, \
-         the stored track (`{TRACK_FILE}`) and the flight options (`options.json`). It does not \
-         fly `model/robot.urdf`: that export rounds joint origins, so a flight of it need not \
-         match to the bit.\n",
-        f.design.id
-    );
+    match f.robust {
+        Some(r) => {
+            s.push_str(&super::robust::readme(r, f.refly));
+            let _ = writeln!(s, "{}\n", built_from("Every command here", f.design));
+        }
+        None => {
+            let _ = writeln!(s, "## Re-fly\n");
+            let _ = writeln!(
+                s,
+                "In this folder (the one holding this README), with `jetcodesign` on the PATH:\n\n\
+                 ```sh\n{}\n```\n",
+                f.refly.command_line
+            );
+            let _ = writeln!(
+                s,
+                "`fly --json` prints `feasible`, `mse_total_m2` and `energy_j`; for a feasible \
+                 flight they are the stored objectives above, bit for bit. `{REFLY_FILE}` holds \
+                 the same command as an argument list and the stored values. {}\n",
+                built_from("The command", f.design)
+            );
+        }
+    }
     if let Some(nn) = &f.options.jet_nn {
         let _ = writeln!(
             s,
@@ -275,6 +304,7 @@ mod tests {
             refly: &refly,
             no_log,
             members: &["refly.json", "model/meshes/a_0.stl", "model/meshes/b_0.stl"],
+            robust: None,
         })
     }
 

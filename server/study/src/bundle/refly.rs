@@ -25,8 +25,13 @@ pub struct Refly {
     pub args: Vec<String>,
     /// The same command for a POSIX shell, as the README shows it.
     pub command_line: String,
-    /// `fly --json` prints `feasible`, `mse_total_m2` and `energy_j`; a re-fly gives these.
+    /// `fly --json` prints `feasible`, `mse_total_m2` and `energy_j`; a re-fly of a nominal
+    /// study's evaluation gives these.
     pub expected: Expected,
+    /// A robust study's evaluation: the command above flies its design in the ideal world, and
+    /// these are the per-scenario re-flies whose statistic `expected` is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robust: Option<super::robust::RobustRefly>,
 }
 
 /// What the study stored for the evaluation. Numbers are in shortest round-trip form, and
@@ -47,6 +52,37 @@ pub struct Expected {
 
 fn bits(v: f64) -> String {
     format!("{:#018x}", v.to_bits())
+}
+
+impl Expected {
+    /// Stored values in shortest round-trip form, with their bit patterns.
+    pub fn new(
+        feasible: bool,
+        objectives: Option<[f64; 2]>,
+        violation: f64,
+        failure_reason: Option<String>,
+        pruned: Option<PrunedBound>,
+    ) -> Self {
+        Self {
+            feasible,
+            mse_total_m2: objectives.map(|o| o[0]),
+            energy_j: objectives.map(|o| o[1]),
+            mse_total_m2_bits: objectives.map(|o| bits(o[0])),
+            energy_j_bits: objectives.map(|o| bits(o[1])),
+            violation,
+            failure_reason,
+            pruned,
+        }
+    }
+}
+
+/// `program args…` for a POSIX shell.
+pub fn command_line(program: &str, args: &[String]) -> String {
+    std::iter::once(program)
+        .chain(args.iter().map(String::as_str))
+        .map(sh_word)
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// The `--mpc-period-ms` value whose `/ 1000` (what `fly` does) is exactly `period_s`.
@@ -135,29 +171,22 @@ impl Refly {
         }
         args.extend(["--mpc-model", &options.mpc_model, "--json"].map(String::from));
         let program = "jetcodesign".to_string();
-        let command_line = std::iter::once(program.as_str())
-            .chain(args.iter().map(String::as_str))
-            .map(sh_word)
-            .collect::<Vec<_>>()
-            .join(" ");
+        let command_line = command_line(&program, &args);
         let failure_reason = serde_json::from_str::<serde_json::Value>(&row.diagnostics_json)
             .ok()
             .and_then(|d| d.get("failure_reason")?.as_str().map(str::to_string));
-        let objectives = row.objectives;
         Self {
             program,
             args,
             command_line,
-            expected: Expected {
-                feasible: row.feasible,
-                mse_total_m2: objectives.map(|o| o[0]),
-                energy_j: objectives.map(|o| o[1]),
-                mse_total_m2_bits: objectives.map(|o| bits(o[0])),
-                energy_j_bits: objectives.map(|o| bits(o[1])),
-                violation: row.violation,
+            expected: Expected::new(
+                row.feasible,
+                row.objectives,
+                row.violation,
                 failure_reason,
-                pruned: row.pruned,
-            },
+                row.pruned,
+            ),
+            robust: None,
         }
     }
 }

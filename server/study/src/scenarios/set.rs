@@ -327,8 +327,14 @@ struct RangeFile {
 impl ScenarioSet {
     /// The built-in set `name`, or `None`.
     pub fn builtin(name: &str) -> Option<Result<Self, ScenarioError>> {
+        let (text, file) = Self::builtin_text(name)?;
+        Some(Self::parse(text, file))
+    }
+
+    /// The text of the built-in set `name` and the repository file it is (or `None`).
+    pub fn builtin_text(name: &str) -> Option<(&'static str, &'static str)> {
         match name {
-            "lab" => Some(Self::parse(LAB_TOML, "models/scenarios/lab.toml")),
+            "lab" => Some((LAB_TOML, "models/scenarios/lab.toml")),
             _ => None,
         }
     }
