@@ -5,7 +5,9 @@
 //! bit. The archive holds the URDF with every mesh it names, the MJCF, the weights (multipliers
 //! and the absolute MPC weights they give), the track, the options, the replay log (the one
 //! `study log` gives), the robot record as stored and the README; an infeasible evaluation
-//! bundles too and re-flies to the same failure; bad ids are errors naming them.
+//! bundles too and re-flies to the same failure; bad ids are errors naming them. A robust
+//! study's evaluation bundles with its scenario set and stored per-scenario outcomes, and every
+//! scenario's re-fly prints its stored outcome bit for bit.
 
 use std::collections::BTreeSet;
 use std::io::Read;
@@ -306,5 +308,232 @@ fn a_bundle_re_flies_to_the_stored_objectives_exactly() {
         db,
     ]);
     assert!(e.contains("no study with id 7"), "{e}");
+    assert!(!cli.dir().join("none.tar").exists());
+}
+
+/// The stored objectives of an exported evaluation (`None` when infeasible).
+fn objectives(e: &Value) -> Option<[f64; 2]> {
+    Some([e["mse_total_m2"].as_f64()?, e["energy_j"].as_f64()?])
+}
+
+/// A robust study (the same tiny study on 2 scenarios of the lab's set, read from a user's
+/// annotated copy of it, half of them allowed to fail): every feasible evaluation bundles with
+/// the set byte for byte and its stored outcomes; each scenario's command from `refly.json`,
+/// run inside the unpacked folder, prints its stored outcome bit for bit, and the study's own
+/// statistic (`jc_study::robust::reduce`) of the printed outcomes is the stored objectives bit
+/// for bit. Bundling again gives the same bytes; a set file changed or gone since the study was
+/// created is an error naming it.
+#[test]
+fn a_robust_bundle_re_flies_every_scenario_exactly() {
+    use jc_study::robust::{ScenarioRecord, Statistic, reduce};
+    let cli = Cli::new(BIN).threads(2);
+    let db = cli.dir().join("robust.db");
+    let db = db.to_str().unwrap();
+    let set_path = cli.dir().join("my-lab.toml");
+    let set_text = format!(
+        "# the lab's set, annotated by its user\n{}",
+        jc_study::scenarios::set::LAB_TOML
+    );
+    std::fs::write(&set_path, &set_text).unwrap();
+    let set_arg = set_path.display().to_string();
+    cli.ok([
+        "study",
+        "run",
+        "--preset",
+        "paper-50",
+        "--k",
+        "3",
+        "--population",
+        "4",
+        "--generations",
+        "1",
+        "--design-count",
+        "50",
+        "--track",
+        "short",
+        "--seed",
+        "3",
+        "--scenarios",
+        &set_arg,
+        "--scenario-count",
+        "2",
+        "--scenario-seed",
+        "7",
+        "--robust",
+        "mean",
+        "--max-failure",
+        "0.5",
+        "--db",
+        db,
+    ]);
+    let conn = Connection::open_with_flags(db, OpenFlags::SQLITE_OPEN_READ_ONLY).unwrap();
+    let config: String = conn
+        .query_row("SELECT config_json FROM studies WHERE id = 1", [], |r| {
+            r.get(0)
+        })
+        .unwrap();
+    let set_sha256 = json(&config)["robust"]["set_sha256"].clone();
+    assert_eq!(set_sha256.as_str().map(str::len), Some(64), "{config}");
+    let stored = json(&cli.ok(["study", "export", "1", "--format", "json", "--db", db]));
+    let feasible: Vec<&Value> = stored
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e["feasible"] == true)
+        .collect();
+    assert!(!feasible.is_empty(), "no feasible robust evaluation");
+    for e in &feasible {
+        let eid = e["evaluation_id"].as_i64().unwrap().to_string();
+        let tar = format!("robust-{eid}.tar");
+        cli.ok([
+            "study",
+            "bundle",
+            "1",
+            "--evaluation",
+            &eid,
+            "--out",
+            &tar,
+            "--db",
+            db,
+        ]);
+        let unpacked = cli.dir().join(format!("robust-{eid}"));
+        let names = unpack(&cli.dir().join(&tar), &unpacked);
+        let folder = unpacked.join(format!("study-1-evaluation-{eid}"));
+        for name in ["scenarios.toml", "robust.json", "refly.json", "log.json"] {
+            let path = format!("study-1-evaluation-{eid}/{name}");
+            assert!(names.contains(&path), "{name} missing from {names:?}");
+        }
+        // The set as the user wrote it, comment and all.
+        assert!(std::fs::read(folder.join("scenarios.toml")).unwrap() == set_text.as_bytes());
+        let robust = json(&std::fs::read_to_string(folder.join("robust.json")).unwrap());
+        assert_eq!(robust["scenarios"], set_arg.as_str());
+        assert_eq!(robust["set"], "lab");
+        assert_eq!(robust["set_sha256"], set_sha256);
+        assert_eq!(robust["scenario_count"], 2);
+        assert_eq!(robust["scenario_seed"], 7);
+        assert_eq!(robust["statistic"], "mean");
+        assert_eq!(robust["max_failure"], 0.5);
+        assert_eq!(robust["outcomes"], e["scenarios"]);
+        assert_eq!(robust["violation"], 0.0);
+        for (k, key) in ["mse_total_m2", "energy_j"].iter().enumerate() {
+            assert_eq!(bits(&robust["objectives"][k]), bits(&e[key]), "{key}");
+        }
+
+        // Every scenario's re-fly, exactly as refly.json gives it.
+        let refly = json(&std::fs::read_to_string(folder.join("refly.json")).unwrap());
+        let readme = std::fs::read_to_string(folder.join("README.md")).unwrap();
+        let scenarios = refly["robust"]["scenarios"].as_array().unwrap();
+        assert_eq!(scenarios.len(), 2);
+        let mut flown = Vec::new();
+        for (k, sc) in scenarios.iter().enumerate() {
+            assert_eq!(sc["scenario"], k);
+            let args: Vec<String> = sc["args"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|a| a.as_str().unwrap().to_string())
+                .collect();
+            let line = sc["command_line"].as_str().unwrap();
+            assert_eq!(line, format!("jetcodesign {}", args.join(" ")));
+            assert!(readme.contains(&format!("```sh\n{line}\n```")), "{readme}");
+            let out = json(&Cli::new(BIN).in_dir(&folder).threads(2).ok(&args));
+            let want = &e["scenarios"][k];
+            assert_eq!(out["scenario"]["index"], k);
+            assert_eq!(out["scenario"]["set_hash"], set_sha256);
+            assert_eq!(out["feasible"], want["feasible"], "scenario {k}: {out}");
+            assert_eq!(sc["expected"]["feasible"], want["feasible"]);
+            let printed = objectives(&out);
+            match want["objectives"].as_array() {
+                Some(o) => {
+                    let p = printed.unwrap_or_else(|| panic!("scenario {k}: {out}"));
+                    for i in 0..2 {
+                        assert_eq!(p[i].to_bits(), bits(&o[i]), "scenario {k} objective {i}");
+                    }
+                    assert_eq!(bits(&sc["expected"]["mse_total_m2"]), bits(&o[0]));
+                }
+                None => assert_eq!(out["failure_reason"], want["failure_reason"], "{out}"),
+            }
+            flown.push(ScenarioRecord {
+                scenario: k,
+                feasible: out["feasible"] == true,
+                objectives: printed.filter(|_| out["feasible"] == true),
+                violation: out["diagnostics"]["violation"].as_f64().unwrap(),
+                failure_reason: out["failure_reason"].as_str().map(str::to_string),
+            });
+        }
+        // The study's statistic of the re-flown outcomes is the stored objectives, bit for bit.
+        let statistic = Statistic::parse(robust["statistic"].as_str().unwrap()).unwrap();
+        let (got, violation, _) = reduce(statistic, 0.5, &flown);
+        let got = got.expect("the re-flown scenarios give a feasible evaluation");
+        let want = objectives(e).unwrap();
+        assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "{e}");
+        assert_eq!(violation, 0.0);
+        assert_eq!(bits(&refly["expected"]["mse_total_m2"]), want[0].to_bits());
+        // The nominal re-fly is kept, labelled as the ideal world, and runs.
+        assert!(
+            readme.contains("### Nominal re-fly (the ideal world)"),
+            "{readme}"
+        );
+        assert!(
+            refly["robust"]["nominal"]
+                .as_str()
+                .unwrap()
+                .contains("ideal world")
+        );
+        let (_, nominal) = run_refly(&folder);
+        assert!(nominal["scenario"].is_null() && nominal["feasible"].is_boolean());
+        assert!(
+            readme.contains("their mean: the sum of the n values in scenario order"),
+            "{readme}"
+        );
+
+        // The same bytes again.
+        cli.ok([
+            "study",
+            "bundle",
+            "1",
+            "--evaluation",
+            &eid,
+            "--out",
+            "again.tar",
+            "--db",
+            db,
+        ]);
+        assert!(
+            std::fs::read(cli.dir().join(&tar)).unwrap()
+                == std::fs::read(cli.dir().join("again.tar")).unwrap(),
+            "evaluation {eid} bundled twice differs"
+        );
+    }
+
+    // The set file changed since the study: an error naming it, and nothing written.
+    let eid = feasible[0]["evaluation_id"].as_i64().unwrap().to_string();
+    let bundle = [
+        "study",
+        "bundle",
+        "1",
+        "--evaluation",
+        &eid,
+        "--out",
+        "none.tar",
+        "--db",
+        db,
+    ];
+    let changed = set_text.replacen("\nmax = 0.03\n", "\nmax = 0.0123\n", 1);
+    assert_ne!(changed, set_text);
+    std::fs::write(&set_path, changed).unwrap();
+    let err = cli.fails(bundle);
+    assert!(
+        err.contains(&format!(
+            "scenario set {set_arg}: changed since the study was created"
+        )),
+        "{err}"
+    );
+    std::fs::remove_file(&set_path).unwrap();
+    let err = cli.fails(bundle);
+    assert!(
+        err.contains(&format!("scenario set {set_arg}: cannot read it again")),
+        "{err}"
+    );
     assert!(!cli.dir().join("none.tar").exists());
 }

@@ -174,11 +174,11 @@ fn a_robust_study_stores_its_scenarios_and_their_mean() {
         csv.lines().nth(1).unwrap().split(',').count(),
         header.split(',').count()
     );
-    // A bundle re-flies one nominal flight, which would not give a robust statistic: refused,
-    // and no file is written.
+    // A robust evaluation bundles, with the stored outcome of each of its scenarios
+    // (tests/it/cli_study_bundle.rs re-flies them).
     let tar = dir.path().join("robust.tar");
     let tar_arg = tar.display().to_string();
-    let err = Cli::new(BIN).threads(2).fails(&[
+    Cli::new(BIN).threads(2).ok(&[
         "study",
         "bundle",
         "1",
@@ -189,11 +189,19 @@ fn a_robust_study_stores_its_scenarios_and_their_mean() {
         "--db",
         &db,
     ]);
-    assert!(
-        err.contains("study 1 is robust (its objectives are the mean over 3 scenarios of set lab)"),
-        "{err}"
-    );
-    assert!(!tar.exists());
+    let bytes = std::fs::read(&tar).unwrap();
+    let mut archive = tar::Archive::new(bytes.as_slice());
+    let robust: Value = archive
+        .entries()
+        .unwrap()
+        .map(Result::unwrap)
+        .find(|e| e.path().unwrap().ends_with("robust.json"))
+        .map(|e| serde_json::from_reader(e).unwrap())
+        .expect("robust.json in the bundle");
+    let first = rows.iter().find(|e| e["evaluation_id"] == 1).unwrap();
+    assert_eq!(robust["outcomes"], first["scenarios"]);
+    assert_eq!(robust["statistic"], "mean");
+    assert_eq!(robust["scenario_count"], 3);
 }
 
 #[test]

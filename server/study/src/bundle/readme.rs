@@ -57,7 +57,7 @@ fn describe(member: &str) -> String {
         "log.json" => "the replay log (50 Hz) of this flight, as the dashboard's replay plays it".into(),
         "model/robot.urdf" => "the design's robot as URDF (meshes in model/meshes/), for CAD and simulators".into(),
         "model/robot.xml" => "the design's robot as MJCF (MuJoCo), sharing the meshes".into(),
-        _ => super::robust::describe(member).unwrap_or_default().into(),
+        _ => String::new(),
     }
 }
 
@@ -221,7 +221,12 @@ pub fn text(f: &Facts<'_>) -> String {
         .filter(|m| m.starts_with("model/meshes/"))
         .count();
     for m in f.members.iter().filter(|m| !m.starts_with("model/meshes/")) {
-        let _ = writeln!(s, "| {m} | {} |", describe(m));
+        // A robust bundle says what its own members hold, and what the shared ones mean there.
+        let what = f
+            .robust
+            .and_then(|_| super::robust::describe(m))
+            .map_or_else(|| describe(m), String::from);
+        let _ = writeln!(s, "| {m} | {what} |");
     }
     if meshes > 0 {
         let _ = writeln!(

@@ -231,9 +231,19 @@ pub fn members(
     })
 }
 
-/// What a robust member holds, for the README's file table.
+/// What a member of a robust bundle holds, for the README's file table (`None`: as in any
+/// bundle).
 pub fn describe(member: &str) -> Option<&'static str> {
     match member {
+        super::refly::REFLY_FILE => Some(
+            "the nominal re-fly as an argument list, the per-scenario re-flies (`robust.scenarios`) \
+             with each scenario's stored outcome, and the stored objectives (with their IEEE-754 \
+             bits)",
+        ),
+        "log.json" => Some(
+            "the replay log (50 Hz) of the nominal flight (no scenario), as the dashboard's replay \
+             plays it",
+        ),
         SCENARIOS_FILE => Some(
             "the study's scenario set, byte for byte as the study read and hashed it \
              (`--scenarios scenarios.toml`)",
@@ -385,4 +395,63 @@ pub fn readme(r: &Robust, nominal: &Refly) -> String {
         super::refly::REFLY_FILE
     );
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenarios::set::LAB_TOML;
+
+    fn settings(source: &str) -> RobustSettings {
+        let set = ScenarioSet::load(source).unwrap();
+        RobustSettings::new(source, set, 3, 7, Statistic::Cvar(0.5), Some(0.25)).unwrap()
+    }
+
+    #[test]
+    fn the_set_is_copied_as_hashed_and_a_changed_file_is_named() {
+        assert_eq!(set_text(1, &settings("lab")).unwrap(), LAB_TOML.as_bytes());
+        // A user's file: its bytes exactly, comments and all (the hash is of the content).
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("my set.toml");
+        let text = format!("# the lab's set, annotated\n{LAB_TOML}");
+        std::fs::write(&path, &text).unwrap();
+        let source = path.display().to_string();
+        let r = settings(&source);
+        assert_eq!(set_text(1, &r).unwrap(), text.as_bytes());
+        // The same content laid out otherwise still hashes the same.
+        std::fs::write(&path, format!("{LAB_TOML}\n# moved\n")).unwrap();
+        assert!(set_text(1, &r).is_ok());
+        // A changed range: named, with the study's hash.
+        let changed = LAB_TOML.replacen("\nmax = 0.03\n", "\nmax = 0.0123\n", 1);
+        assert_ne!(changed, LAB_TOML);
+        std::fs::write(&path, changed).unwrap();
+        let e = set_text(1, &r).unwrap_err().to_string();
+        assert!(
+            e.starts_with(&format!("study 1: scenario set {source}: changed since")),
+            "{e}"
+        );
+        assert!(e.contains(&r.set_sha256), "{e}");
+        std::fs::remove_file(&path).unwrap();
+        let e = set_text(1, &r).unwrap_err().to_string();
+        assert!(
+            e.contains(&format!("scenario set {source}: cannot read it again")),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn each_scenario_flies_the_nominal_command_with_its_index() {
+        let r = settings("lab");
+        let head: Vec<String> = ["fly", "--track", "track.json"].map(String::from).to_vec();
+        let mut args = head.clone();
+        args.extend(scenario_args(&r, 2));
+        assert_eq!(
+            command_line("jetcodesign", &args),
+            "jetcodesign fly --track track.json --scenarios scenarios.toml --scenario-count 3 \
+             --scenario-seed 7 --scenario 2"
+        );
+        assert!(rule(Statistic::Cvar(0.5)).contains("the ⌈0.5·n⌉ largest"));
+        assert!(rule(Statistic::Mean).contains("in scenario order, divided by n"));
+        assert!(rule(Statistic::Worst).contains("the largest"));
+    }
 }
