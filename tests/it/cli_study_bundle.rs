@@ -385,7 +385,7 @@ fn a_robust_bundle_re_flies_every_scenario_exactly() {
     for e in &feasible {
         let eid = e["evaluation_id"].as_i64().unwrap().to_string();
         let tar = format!("robust-{eid}.tar");
-        cli.ok([
+        let out = cli.ok([
             "study",
             "bundle",
             "1",
@@ -396,6 +396,10 @@ fn a_robust_bundle_re_flies_every_scenario_exactly() {
             "--db",
             db,
         ]);
+        assert!(
+            out.contains("re-fly its 2 scenarios inside") && out.contains("in the ideal world"),
+            "{out}"
+        );
         let unpacked = cli.dir().join(format!("robust-{eid}"));
         let names = unpack(&cli.dir().join(&tar), &unpacked);
         let folder = unpacked.join(format!("study-1-evaluation-{eid}"));

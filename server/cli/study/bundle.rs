@@ -47,9 +47,29 @@ pub(super) fn run(a: BundleArgs) -> anyhow::Result<()> {
             ""
         }
     );
-    println!(
-        "re-fly it inside {}/: {}",
-        bundle.folder, bundle.refly.command_line
-    );
+    match &bundle.refly.robust {
+        // A robust evaluation's objectives are a statistic of its scenarios' flights.
+        Some(r) => {
+            println!(
+                "re-fly its {} scenarios inside {}/ with the commands of its README (the {} of \
+                 them is the stored objectives){}",
+                r.scenarios.len(),
+                bundle.folder,
+                r.statistic,
+                r.scenarios
+                    .first()
+                    .map(|s| format!("; scenario 0: {}", s.command_line))
+                    .unwrap_or_default()
+            );
+            println!(
+                "the design in the ideal world (no scenario): {}",
+                bundle.refly.command_line
+            );
+        }
+        None => println!(
+            "re-fly it inside {}/: {}",
+            bundle.folder, bundle.refly.command_line
+        ),
+    }
     Ok(())
 }

@@ -9,7 +9,9 @@
 //! The re-fly is built from the study's own inputs, never from the exported URDF, whose joint
 //! origins are rounded: `jetcodesign fly` with the recorded robot source, `--designs
 //! designs.json --design ID`, `--weights` and the stored track, so its objectives are the
-//! stored ones bit for bit.
+//! stored ones bit for bit. A robust study's evaluation adds its scenario set and stored
+//! per-scenario outcomes, and one re-fly per scenario ([`robust`]); its top-level command then
+//! flies the design in the ideal world.
 //!
 //! - [`refly`]: the command line and what it is expected to print.
 //! - [`readme`]: the bundle's README.
@@ -273,7 +275,8 @@ fn pretty(value: &impl Serialize, what: &str) -> Result<Vec<u8>, StudyError> {
 
 /// The bundle of evaluation `evaluation` of study `study`. The replay log is the stored one,
 /// or flown now and stored (as `report::flight_log` does); an evaluation whose flight could not
-/// start has none, and its README says so. Infeasible and pruned evaluations bundle too.
+/// start has none, and its README says so. Infeasible and pruned evaluations bundle too, and so
+/// do a robust study's (an error names its scenario set file if that changed since).
 pub fn bundle(store: &dyn StudyStore, study: i64, evaluation: i64) -> Result<Bundle, StudyError> {
     let s = read(store, study, evaluation)?;
     let folder = format!("study-{study}-evaluation-{evaluation}");

@@ -389,7 +389,7 @@ pub fn readme(r: &Robust, nominal: &Refly) -> String {
     let _ = writeln!(s, "```sh\n{}\n```\n", nominal.command_line);
     let _ = writeln!(
         s,
-        "flies the design once on the nominal plant, without any scenario. The study neither \
+        "This command flies the design once on the nominal plant, without any scenario. The study neither \
          flew nor stored this flight: it prints the ideal world's objectives, not the stored \
          ones. `log.json` is its replay log. It is `{}`'s top-level command.\n",
         super::refly::REFLY_FILE
