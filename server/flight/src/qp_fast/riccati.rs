@@ -270,16 +270,18 @@ impl Symbolic {
     fn multiply_adds(&self, s: &Structure) -> [u64; 2] {
         let (mut run, mut live) = (0usize, 0usize);
         for i in 0..s.stages {
-            let (n1, n, m) = (self.live(i + 1), self.live(i), self.born[i].len());
-            let (ld1, ld) = (pad4(n1), pad4(n));
+            let (n, m) = (self.live(i), self.born[i].len());
+            let ld = pad4(n);
             let ny = n + m;
             let ldy = pad4(ny);
             let map = &self.maps[i];
             for c in 0..ny {
                 let terms = (map.colptr[c + 1] - map.colptr[c]) as usize;
-                // Column c of X = P T, of the lower triangle of M = Tᵀ X (from c's 4-block), of m.
-                run += terms * (ld1 + (ldy - (c & !3)) + 1);
-                live += terms * (n1 + (ny - c) + 1);
+                // Column c of X = P T (the rows Tᵀ X reads, in the needed 4-blocks as run), of the
+                // lower triangle of M = Tᵀ X (from c's 4-block), of m.
+                let x_rows = 4 * map.needed()[c / 4].count_ones() as usize;
+                run += terms * (x_rows + (ldy - (c & !3)) + 1);
+                live += terms * (map.needed_rows(c) + (ny - c) + 1);
             }
             let mut both = 0;
             for j in 0..m {
@@ -489,12 +491,13 @@ impl Kernel {
             let pv1 = &pv_next[0][..ld1];
             let map = &sym.maps[i];
 
-            // X = P T (ld1 × ldy, columns past ny zero), XT = Xᵀ.
+            // X = P T (ld1 × ldy, columns past ny zero), XT = Xᵀ: both only in the 4 × 4 tiles
+            // Tᵀ X reads (the others keep what an earlier stage left there, never read).
             let x = &mut self.x[..ld1 * ldy];
             map.times_p::<AVX>(p1, x);
             x[ny * ld1..].fill(0.0);
             let xt = &mut self.xt[..ldy * ld1];
-            transpose::<AVX>(x, ld1, ldy, xt);
+            transpose::<AVX>(x, ld1, ldy, map.needed(), xt);
 
             // M = Tᵀ X (lower triangle, from each column's 4-block) and m = Tᵀ p.
             let mm = &mut self.mm[..ldy * ldy];
@@ -764,9 +767,12 @@ mod avx2 {
 
     /// [`super::transpose4`] by 4 × 4 register transposes.
     #[target_feature(enable = "avx2")]
-    pub(super) fn transpose4(x: &[f64], rows: usize, cols: usize, xt: &mut [f64]) {
+    pub(super) fn transpose4(x: &[f64], rows: usize, cols: usize, tiles: &[u64], xt: &mut [f64]) {
         for cb in 0..cols / 4 {
-            for rb in 0..rows / 4 {
+            let mut blocks = tiles[cb] & super::row_blocks(rows);
+            while blocks != 0 {
+                let rb = blocks.trailing_zeros() as usize;
+                blocks &= blocks - 1;
                 let tile = load_tile!(x, rows, 4 * rb, 4 * cb);
                 store_tile_transposed!(xt, cols, 4 * cb, 4 * rb, tile);
             }
@@ -928,14 +934,23 @@ fn add_term<const B: usize>(
 
 /// `transpose4`, in AVX2 shuffles when AVX (data movement only: the same values either way).
 #[inline(always)]
-fn transpose<const AVX: bool>(x: &[f64], rows: usize, cols: usize, xt: &mut [f64]) {
+fn transpose<const AVX: bool>(x: &[f64], rows: usize, cols: usize, tiles: &[u64], xt: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     if AVX {
         // SAFETY: AVX is true only inside `Kernel::numeric_avx2` (see `blocks`).
-        unsafe { avx2::transpose4(x, rows, cols, xt) };
+        unsafe { avx2::transpose4(x, rows, cols, tiles, xt) };
         return;
     }
-    transpose4(x, rows, cols, xt)
+    transpose4(x, rows, cols, tiles, xt)
+}
+
+/// The mask of the 4-blocks of `rows` rows (bit b for rows 4b … 4b + 3).
+#[inline(always)]
+fn row_blocks(rows: usize) -> u64 {
+    match rows / 4 {
+        64.. => u64::MAX,
+        b => (1u64 << b) - 1,
+    }
 }
 
 /// `mirror_lower`, in AVX2 shuffles when AVX (data movement only).
@@ -1008,11 +1023,15 @@ fn sub_products(acc: &mut [[f64; 4]; 4], kt_row: &[f64], c0: usize, r0: usize) {
     }
 }
 
-/// xt (cols × rows, both multiples of 4) = xᵀ for x rows × cols, in 4×4 tiles.
+/// xt (cols × rows, both multiples of 4) = xᵀ for x rows × cols, in 4×4 tiles: per 4-block
+/// cb of columns of x, the tiles of the row blocks set in tiles[cb] (the others left as they are).
 #[inline(always)]
-fn transpose4(x: &[f64], rows: usize, cols: usize, xt: &mut [f64]) {
+fn transpose4(x: &[f64], rows: usize, cols: usize, tiles: &[u64], xt: &mut [f64]) {
     for cb in 0..cols / 4 {
-        for rb in 0..rows / 4 {
+        let mut blocks = tiles[cb] & row_blocks(rows);
+        while blocks != 0 {
+            let rb = blocks.trailing_zeros() as usize;
+            blocks &= blocks - 1;
             let tile = load_tile(x, rows, 4 * rb, 4 * cb);
             store_tile_transposed(xt, cols, 4 * cb, 4 * rb, &tile);
         }
@@ -1297,7 +1316,7 @@ mod tests {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
         let avx = cfg!(target_arch = "x86_64") && std::arch::is_x86_feature_detected!("avx2");
-        for (n1, ny) in [
+        let cases = [
             (1, 1),
             (3, 5),
             (4, 8),
@@ -1305,16 +1324,20 @@ mod tests {
             (27, 39),
             (40, 44),
             (13, 3),
-        ] {
+        ];
+        // Rows anywhere, or banded as the MPC's maps (column c reaching rows below c + 3 only,
+        // so that the early columns of X need few rows).
+        for ((n1, ny), banded) in cases.into_iter().flat_map(|c| [(c, false), (c, true)]) {
             let (ld1, ldy) = (pad4(n1), pad4(ny));
             let a_nz = values(&mut rng, 50);
             let mut map = StageMap::with_capacity(8 * ny, ny);
             let mut rows: Vec<u32> = Vec::new();
-            for _ in 0..ny {
+            for c in 0..ny {
                 // A third of the columns repeat the previous one's rows (runs of two).
                 if rng.random_range(0..3) != 0 {
                     let len = rng.random_range(0..=8);
-                    rows = (0..len).map(|_| rng.random_range(0..n1 as u32)).collect();
+                    let below = if banded { n1.min(c + 3) } else { n1 } as u32;
+                    rows = (0..len).map(|_| rng.random_range(0..below)).collect();
                 }
                 map.start_column();
                 for &r in &rows {
@@ -1351,12 +1374,39 @@ mod tests {
                     .flat_map(|c| (c & !3..ldy).map(move |r| m[c * ldy + r].to_bits()))
                     .collect::<Vec<_>>()
             };
+            // The entries of X that Tᵀ X reads: column a at the rows of every column of T in a
+            // 4-block up to a's.
+            let read_x = |x: &[f64]| {
+                let mut read = Vec::new();
+                for a in 0..ny {
+                    let mut rows: Vec<usize> = (0..(a | 3).min(ny - 1) + 1)
+                        .flat_map(|c| {
+                            map.rows[map.colptr[c] as usize..map.colptr[c + 1] as usize].iter()
+                        })
+                        .map(|&r| r as usize)
+                        .collect();
+                    rows.sort_unstable();
+                    rows.dedup();
+                    assert_eq!(rows.len(), map.needed_rows(a), "rows read in column {a}");
+                    read.extend(rows.into_iter().map(|r| x[a * ld1 + r].to_bits()));
+                }
+                read
+            };
+            // Tᵀ X from the whole of X (every tile transposed) as the reference of the chain.
+            let mut full_xt = vec![0.0; ldy * ld1];
+            let mut padded = want_x.clone();
+            padded[ny * ld1..].fill(0.0);
+            transpose4(&padded, ld1, ldy, &vec![u64::MAX; ldy / 4], &mut full_xt);
+            let mut want_chain = vec![f64::NAN; ldy * ldy];
+            map.transpose_times::<false>(&full_xt, &mut want_chain);
             for simd in [false, true] {
                 if simd && !avx {
                     continue;
                 }
                 let mut x = vec![f64::NAN; ld1 * ldy];
                 let mut m = vec![f64::NAN; ldy * ldy];
+                let mut chain_xt = vec![f64::NAN; ldy * ld1];
+                let mut chain = vec![f64::NAN; ldy * ldy];
                 if simd {
                     map.times_p::<true>(&p1, &mut x);
                     map.transpose_times::<true>(&xt, &mut m);
@@ -1364,9 +1414,32 @@ mod tests {
                     map.times_p::<false>(&p1, &mut x);
                     map.transpose_times::<false>(&xt, &mut m);
                 }
-                let what = format!("n1 {n1}, ny {ny}, AVX2 {simd}");
-                assert_eq!(bits(&x[..ld1 * ny]), bits(&want_x[..ld1 * ny]), "X, {what}");
+                let what = format!("n1 {n1}, ny {ny}, banded {banded}, AVX2 {simd}");
+                assert_eq!(read_x(&x), read_x(&want_x), "X, {what}");
                 assert_eq!(written(&m), written(&want_m), "M, {what}");
+                // The chain as `numeric` runs it: X only in the needed tiles (NaN elsewhere), its
+                // transpose only there, then Tᵀ X — which must read no NaN.
+                x[ny * ld1..].fill(0.0);
+                if simd {
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: the processor has AVX2 (checked above).
+                    unsafe {
+                        avx2::transpose4(&x, ld1, ldy, map.needed(), &mut chain_xt)
+                    };
+                    map.transpose_times::<true>(&chain_xt, &mut chain);
+                } else {
+                    transpose4(&x, ld1, ldy, map.needed(), &mut chain_xt);
+                    map.transpose_times::<false>(&chain_xt, &mut chain);
+                }
+                assert_eq!(written(&chain), written(&want_chain), "Tᵀ X, {what}");
+            }
+            if banded && ny >= 26 {
+                let computed: u32 = map.needed().iter().map(|b| b.count_ones()).sum();
+                assert!(
+                    (computed as usize) < (ld1 / 4) * (ldy / 4),
+                    "a banded map needs fewer tiles of X than all ({what})",
+                    what = format!("n1 {n1}, ny {ny}")
+                );
             }
         }
     }
@@ -1413,7 +1486,8 @@ mod tests {
         for (rows, cols) in [(4, 4), (8, 12), (40, 44), (28, 8)] {
             let x = values(&mut rng, rows * cols);
             let mut xt = vec![0.0; rows * cols];
-            transpose4(&x, rows, cols, &mut xt);
+            let all = vec![u64::MAX; cols / 4];
+            transpose4(&x, rows, cols, &all, &mut xt);
             for r in 0..rows {
                 for c in 0..cols {
                     assert_eq!(xt[r * cols + c].to_bits(), x[c * rows + r].to_bits());
@@ -1423,7 +1497,7 @@ mod tests {
             if avx {
                 let mut simd = vec![0.0; rows * cols];
                 // SAFETY: the processor has AVX2 (checked above).
-                unsafe { avx2::transpose4(&x, rows, cols, &mut simd) };
+                unsafe { avx2::transpose4(&x, rows, cols, &all, &mut simd) };
                 assert_eq!(bits(&simd), bits(&xt), "AVX2 transpose {rows} × {cols}");
             }
         }

@@ -7,6 +7,12 @@
 //! odd-numbered terms in two partial sums added at the end — whatever the run, the block width
 //! or the build (portable or AVX2, no fused multiply-add), so all of them give the same bits.
 //!
+//! X is needed only where Tᵀ X reads it: column a of X only at the rows of the columns of T up to
+//! a's 4-block (the lower triangle of Tᵀ X). The stage maps are sparse (a state of x_k reaches few
+//! states of x_{k+1}), so the earlier columns of X need few rows: per 4-block of columns the map
+//! keeps which 4-blocks of rows are needed ([`StageMap::needed`]), and X = P T and its transpose
+//! compute and move only those.
+//!
 //! The offsets into the dense factors (row · leading dimension) are computed and checked once per
 //! analysis ([`StageMap::finish`]); the products check the factors' lengths once per call and then
 //! read without bounds checks.
@@ -39,6 +45,10 @@ pub(super) struct StageMap {
     off_p: Vec<u32>,
     off_xt: Vec<u32>,
     runs: Vec<Run>,
+    /// Per 4-block of columns of y_k: the 4-blocks of rows of X that Tᵀ X reads in those columns
+    /// (bit b for rows 4b … 4b + 3), and the number of distinct rows read.
+    needed: Vec<u64>,
+    needed_rows: Vec<u32>,
     /// Sizes the offsets were made for: live variables of stage k+1 and variables of stage k.
     n1: usize,
     ny: usize,
@@ -60,6 +70,8 @@ impl StageMap {
             off_p: Vec::with_capacity(entries),
             off_xt: Vec::with_capacity(entries),
             runs: Vec::with_capacity(cols),
+            needed: Vec::with_capacity(cols.div_ceil(4)),
+            needed_rows: Vec::with_capacity(cols.div_ceil(4)),
             n1: 0,
             ny: 0,
         }
@@ -74,6 +86,8 @@ impl StageMap {
         self.off_p.clear();
         self.off_xt.clear();
         self.runs.clear();
+        self.needed.clear();
+        self.needed_rows.clear();
     }
 
     /// Starts the next column.
@@ -99,6 +113,7 @@ impl StageMap {
             "map row out of range"
         );
         let (ld1, ldy) = (pad4(n1), pad4(ny));
+        assert!(ld1 / 4 <= 64, "row blocks of X fit a u64 mask");
         self.n1 = n1;
         self.ny = ny;
         self.off_p.extend(self.rows.iter().map(|&r| r * ld1 as u32));
@@ -123,6 +138,32 @@ impl StageMap {
             });
             c += cols;
         }
+        // Column a of X is read by Tᵀ X at the rows of every column of T in a 4-block up to a's
+        // (the lower triangle from each column's 4-block): a union growing block by block.
+        // Rows below ld1 ≤ 256 (asserted above): a 256-bit set of the rows read.
+        let (mut blocks, mut rows) = (0u64, [0u64; 4]);
+        for cb in 0..ldy / 4 {
+            for c in 4 * cb..(4 * cb + 4).min(ny) {
+                for &r in &self.rows[col(c)] {
+                    blocks |= 1 << (r / 4);
+                    rows[r as usize / 64] |= 1 << (r % 64);
+                }
+            }
+            self.needed.push(blocks);
+            self.needed_rows
+                .push(rows.iter().map(|w| w.count_ones()).sum());
+        }
+    }
+
+    /// Per 4-block of columns of X: which 4-blocks of its rows are computed (bit b: rows 4b …
+    /// 4b + 3); every row Tᵀ X reads in those columns is in them.
+    pub fn needed(&self) -> &[u64] {
+        &self.needed
+    }
+
+    /// The distinct rows of X that Tᵀ X reads in column c.
+    pub fn needed_rows(&self, c: usize) -> usize {
+        self.needed_rows[c / 4] as usize
     }
 
     /// The entries' values from the problem's A_eq values (stored negated) for this solve.
@@ -137,15 +178,25 @@ impl StageMap {
     }
 
     /// Columns 0 … ny − 1 of X = P T (ld1 × ny, leading dimension ld1 = pad4(n1)), for P of
-    /// stage k+1 (ld1 × ld1, full symmetric, padding zero).
+    /// stage k+1 (ld1 × ld1, full symmetric, padding zero), in the 4-blocks of rows
+    /// [`Self::needed`] names for each column's 4-block (the other entries are left as they are).
     #[inline(always)]
     pub fn times_p<const AVX: bool>(&self, p1: &[f64], x: &mut [f64]) {
         let ld1 = pad4(self.n1);
         assert!(p1.len() >= ld1 * ld1 && x.len() >= ld1 * self.ny);
         for run in &self.runs {
-            // SAFETY: every offset is row · ld1 with row < n1 (`finish`), so the ld1 values from
-            // it lie in p1; the destination columns are below ny.
-            unsafe { self.run::<AVX>(run, &self.off_p, p1, x, ld1, 0) };
+            let mut blocks = self.needed[run.col as usize / 4];
+            while blocks != 0 {
+                // The next stretch of consecutive needed 4-blocks.
+                let first = blocks.trailing_zeros() as usize;
+                let stretch = (!(blocks >> first)).trailing_zeros() as usize;
+                blocks &= !(((1u64 << stretch) - 1) << first);
+                let (start, end) = (4 * first, 4 * (first + stretch));
+                // SAFETY: every offset is row · ld1 with row < n1 (`finish`) and end ≤ ld1 (the
+                // mask has only blocks below ld1 / 4), so the values from offset + start to
+                // offset + end lie in p1; the destination columns are below ny.
+                unsafe { self.run::<AVX>(run, &self.off_p, p1, x, ld1, start, end) };
+            }
         }
     }
 
@@ -159,15 +210,16 @@ impl StageMap {
             let start = run.col as usize & !3;
             // SAFETY: every offset is row · ldy with row < n1 ≤ ld1, so the ldy − start values
             // from offset + start lie in xt; the destination columns are below ny ≤ ldy.
-            unsafe { self.run::<AVX>(run, &self.off_xt, xt, mm, ldy, start) };
+            unsafe { self.run::<AVX>(run, &self.off_xt, xt, mm, ldy, start, ldy) };
         }
     }
 
-    /// dst[(col + g)·ld + start + i] = Σ_t value_{g,t} · src[off_t + start + i] for i < ld − start.
+    /// dst[(col + g)·ld + start + i] = Σ_t value_{g,t} · src[off_t + start + i] for i < end − start
+    /// (start and end multiples of 4).
     ///
     /// # Safety
-    /// For every offset of the run's terms, off + ld ≤ src.len(); (col + cols)·ld ≤ dst.len(); AVX
-    /// only where the processor has AVX2.
+    /// For every offset of the run's terms, off + end ≤ src.len(); end ≤ ld; (col + cols)·ld ≤
+    /// dst.len(); AVX only where the processor has AVX2.
     #[inline(always)]
     unsafe fn run<const AVX: bool>(
         &self,
@@ -177,11 +229,12 @@ impl StageMap {
         dst: &mut [f64],
         ld: usize,
         start: usize,
+        end: usize,
     ) {
         // SAFETY (every call): the caller's contract; each call covers whole 4-blocks of the
-        // ld − start rows left.
+        // end − start rows left.
         let (t0, len, col) = (run.t0 as usize, run.len as usize, run.col as usize);
-        let rows = ld - start;
+        let rows = end - start;
         let mut done = 0;
         match run.cols {
             1 => {
