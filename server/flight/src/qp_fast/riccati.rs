@@ -705,22 +705,26 @@ mod avx2 {
     use std::arch::x86_64::{_mm256_set1_pd, _mm256_setzero_pd, _mm256_storeu_pd};
     use std::arch::x86_64::{_mm256_unpackhi_pd, _mm256_unpacklo_pd};
 
-    /// The 4 values of `a` from `at` (bounds-checked).
+    /// The 4 values of `a` from `at`, unchecked: each function using it asserts once, up front,
+    /// that all its accesses lie in its slices (a check per access was half of the transposes'
+    /// instructions).
     macro_rules! load4 {
         ($a:expr, $at:expr) => {{
-            let s = &$a[$at..$at + 4];
-            // SAFETY: s holds 4 values.
-            unsafe { _mm256_loadu_pd(s.as_ptr()) }
+            let (a, at): (&[f64], usize) = (&$a, $at);
+            debug_assert!(at + 4 <= a.len());
+            // SAFETY: at + 4 ≤ a.len() (the calling function's up-front assertion).
+            unsafe { _mm256_loadu_pd(a.as_ptr().add(at)) }
         }};
     }
 
-    /// Stores 4 values into `a` from `at` (bounds-checked).
+    /// Stores 4 values into `a` from `at`, unchecked as [`load4`].
     macro_rules! store4 {
         ($a:expr, $at:expr, $v:expr) => {{
             let v: __m256d = $v;
-            let s = &mut $a[$at..$at + 4];
-            // SAFETY: s holds 4 values.
-            unsafe { _mm256_storeu_pd(s.as_mut_ptr(), v) }
+            let (a, at): (&mut [f64], usize) = (&mut *$a, $at);
+            debug_assert!(at + 4 <= a.len());
+            // SAFETY: at + 4 ≤ a.len() (the calling function's up-front assertion).
+            unsafe { _mm256_storeu_pd(a.as_mut_ptr().add(at), v) }
         }};
     }
 
@@ -768,6 +772,9 @@ mod avx2 {
     /// [`super::transpose4`] by 4 × 4 register transposes.
     #[target_feature(enable = "avx2")]
     pub(super) fn transpose4(x: &[f64], rows: usize, cols: usize, tiles: &[u64], xt: &mut [f64]) {
+        // Every tile (row block below rows / 4, column block below cols / 4) lies in x and xt.
+        assert!(rows % 4 == 0 && cols % 4 == 0 && tiles.len() >= cols / 4);
+        assert!(x.len() >= rows * cols && xt.len() >= rows * cols);
         for cb in 0..cols / 4 {
             let mut blocks = tiles[cb] & super::row_blocks(rows);
             while blocks != 0 {
@@ -784,6 +791,8 @@ mod avx2 {
     #[target_feature(enable = "avx2")]
     pub(super) fn mirror_lower(p: &mut [f64], n: usize, ld: usize) {
         let tiles = n.div_ceil(4);
+        // Every tile of the first 4·tiles rows and columns lies in p.
+        assert!(4 * tiles <= ld && p.len() >= 4 * tiles * ld);
         for cb in 0..tiles {
             let c0 = 4 * cb;
             let d = load_tile!(p, ld, c0, c0);
@@ -803,8 +812,10 @@ mod avx2 {
         ($acc:expr, $kt:expr, $row:expr, $c0:expr, $r0:expr) => {{
             let row: usize = $row;
             let s = load4!($kt, row + $r0);
-            let k = &$kt[row + $c0..row + $c0 + 4];
-            for (a, &kq) in $acc.iter_mut().zip(k) {
+            for (q, a) in $acc.iter_mut().enumerate() {
+                debug_assert!(row + $c0 + q < $kt.len());
+                // SAFETY: row + c0 + 4 ≤ kt.len() (`schur_tiles`' up-front assertion).
+                let kq = unsafe { *$kt.get_unchecked(row + $c0 + q) };
                 *a = _mm256_sub_pd(*a, _mm256_mul_pd(_mm256_set1_pd(kq), s));
             }
         }};
@@ -822,6 +833,10 @@ mod avx2 {
         p: &mut [f64],
     ) {
         let ld = super::pad4(n);
+        // KT's m columns of ld rows, M's full 4-blocks of rows below n in the ld columns, and
+        // P's ld × ld lie in their slices.
+        assert!(kt.len() >= m * ld && p.len() >= ld * ld);
+        assert!(ld == 0 || mm.len() >= (ld - 1) * ldm + n);
         for cb in 0..ld / 4 {
             let c0 = 4 * cb;
             for rb in cb..ld / 4 {
