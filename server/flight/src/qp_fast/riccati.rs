@@ -773,7 +773,7 @@ mod avx2 {
     #[target_feature(enable = "avx2")]
     pub(super) fn transpose4(x: &[f64], rows: usize, cols: usize, tiles: &[u64], xt: &mut [f64]) {
         // Every tile (row block below rows / 4, column block below cols / 4) lies in x and xt.
-        assert!(rows % 4 == 0 && cols % 4 == 0 && tiles.len() >= cols / 4);
+        assert!(rows.is_multiple_of(4) && cols.is_multiple_of(4) && tiles.len() >= cols / 4);
         assert!(x.len() >= rows * cols && xt.len() >= rows * cols);
         for cb in 0..cols / 4 {
             let mut blocks = tiles[cb] & super::row_blocks(rows);
@@ -1452,8 +1452,7 @@ mod tests {
                 let computed: u32 = map.needed().iter().map(|b| b.count_ones()).sum();
                 assert!(
                     (computed as usize) < (ld1 / 4) * (ldy / 4),
-                    "a banded map needs fewer tiles of X than all ({what})",
-                    what = format!("n1 {n1}, ny {ny}")
+                    "a banded map needs fewer tiles of X than all (n1 {n1}, ny {ny})"
                 );
             }
         }

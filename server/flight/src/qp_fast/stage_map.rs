@@ -221,6 +221,7 @@ impl StageMap {
     /// For every offset of the run's terms, off + end ≤ src.len(); end ≤ ld; (col + cols)·ld ≤
     /// dst.len(); AVX only where the processor has AVX2.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     unsafe fn run<const AVX: bool>(
         &self,
         run: &Run,
@@ -231,96 +232,74 @@ impl StageMap {
         start: usize,
         end: usize,
     ) {
-        // SAFETY (every call): the caller's contract; each call covers whole 4-blocks of the
-        // end − start rows left.
         let (t0, len, col) = (run.t0 as usize, run.len as usize, run.col as usize);
+        debug_assert!(t0 + run.cols as usize * len <= self.values.len() && end <= ld);
+        // SAFETY (every unchecked access and call): a run's columns are consecutive with `len`
+        // terms each from t0 (`finish`), so its terms lie in `offs` and `values` (one entry per
+        // term); the destination columns lie in dst by the caller's contract, and every call
+        // covers whole 4-blocks of the end − start rows from start.
+        let offs = unsafe { offs.get_unchecked(t0..t0 + len) };
+        let values = &self.values;
+        let dst = dst.as_mut_ptr();
         let rows = end - start;
-        let mut done = 0;
+        macro_rules! strip {
+            ($g:literal, $b:literal, $done:expr) => {{
+                let vals: [&[f64]; $g] = std::array::from_fn(|g| unsafe {
+                    values.get_unchecked(t0 + g * len..t0 + (g + 1) * len)
+                });
+                let cols: [*mut f64; $g] =
+                    std::array::from_fn(|g| unsafe { dst.add((col + g) * ld + start) });
+                unsafe { strip::<AVX, $g, $b>(vals, offs, src, cols, start, rows, $done) }
+            }};
+        }
         match run.cols {
             1 => {
-                done = unsafe {
-                    self.strip::<AVX, 1, 4>(t0, len, offs, src, dst, col, ld, start, rows, done)
-                };
+                let done = strip!(1, 4, 0);
                 match (rows - done) / 4 {
-                    3 => unsafe {
-                        self.strip::<AVX, 1, 3>(t0, len, offs, src, dst, col, ld, start, rows, done)
-                    },
-                    2 => unsafe {
-                        self.strip::<AVX, 1, 2>(t0, len, offs, src, dst, col, ld, start, rows, done)
-                    },
-                    1 => unsafe {
-                        self.strip::<AVX, 1, 1>(t0, len, offs, src, dst, col, ld, start, rows, done)
-                    },
+                    3 => strip!(1, 3, done),
+                    2 => strip!(1, 2, done),
+                    1 => strip!(1, 1, done),
                     _ => done,
                 };
             }
             2 => {
-                done = unsafe {
-                    self.strip::<AVX, 2, 2>(t0, len, offs, src, dst, col, ld, start, rows, done)
-                };
-                unsafe {
-                    self.strip::<AVX, 2, 1>(t0, len, offs, src, dst, col, ld, start, rows, done)
-                };
+                let done = strip!(2, 2, 0);
+                strip!(2, 1, done);
             }
             3 => {
-                unsafe {
-                    self.strip::<AVX, 3, 1>(t0, len, offs, src, dst, col, ld, start, rows, done)
-                };
+                strip!(3, 1, 0);
             }
             _ => {
-                unsafe {
-                    self.strip::<AVX, 4, 1>(t0, len, offs, src, dst, col, ld, start, rows, done)
-                };
+                strip!(4, 1, 0);
             }
         }
-    }
-
-    /// [`Self::run`] for G columns, B 4-blocks at a time from row start + done while whole
-    /// B-blocks remain; returns the rows done.
-    ///
-    /// # Safety
-    /// As [`Self::run`]'s.
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn strip<const AVX: bool, const G: usize, const B: usize>(
-        &self,
-        t0: usize,
-        len: usize,
-        offs: &[u32],
-        src: &[f64],
-        dst: &mut [f64],
-        col: usize,
-        ld: usize,
-        start: usize,
-        rows: usize,
-        mut done: usize,
-    ) -> usize {
-        let offs = &offs[t0..t0 + len];
-        let vals: [&[f64]; G] =
-            std::array::from_fn(|g| &self.values[t0 + g * len..t0 + (g + 1) * len]);
-        while rows - done >= 4 * B {
-            let out = dst_ptrs::<G>(dst, col, ld, start + done, 4 * B);
-            // SAFETY: the caller's contract.
-            unsafe { kernel::<AVX, G, B>(vals, offs, src, start + done, out) };
-            done += 4 * B;
-        }
-        done
     }
 }
 
-/// Pointers to `width` values of dst at row `at` of columns col … col + G − 1 (bounds-checked).
+/// [`StageMap::run`] for G columns (each from its pointer at row `start`), B 4-blocks at a time
+/// from row start + done while whole B-blocks remain; returns the rows done.
+///
+/// # Safety
+/// For every offset, off + start + rows ≤ src.len(); each column pointer is valid for `rows`
+/// writes; AVX only where the processor has AVX2.
 #[inline(always)]
-fn dst_ptrs<const G: usize>(
-    dst: &mut [f64],
-    col: usize,
-    ld: usize,
-    at: usize,
-    width: usize,
-) -> [*mut f64; G] {
-    std::array::from_fn(|g| {
-        let from = (col + g) * ld + at;
-        dst[from..from + width].as_mut_ptr()
-    })
+unsafe fn strip<const AVX: bool, const G: usize, const B: usize>(
+    vals: [&[f64]; G],
+    offs: &[u32],
+    src: &[f64],
+    cols: [*mut f64; G],
+    start: usize,
+    rows: usize,
+    mut done: usize,
+) -> usize {
+    while rows - done >= 4 * B {
+        // SAFETY: done + 4·B ≤ rows, within each column's `rows` values.
+        let out = cols.map(|c| unsafe { c.add(done) });
+        // SAFETY: the caller's contract.
+        unsafe { kernel::<AVX, G, B>(vals, offs, src, start + done, out) };
+        done += 4 * B;
+    }
+    done
 }
 
 /// B 4-blocks from row `at` of G columns sharing the term offsets `offs`, column g's values in
@@ -372,6 +351,7 @@ unsafe fn kernel<const AVX: bool, const G: usize, const B: usize>(
 /// # Safety
 /// j < offs.len() = vals[g].len(); off + at + 4·B ≤ src.len() for every offset.
 #[inline(always)]
+#[allow(clippy::needless_range_loop)] // acc and vals indexed in lockstep
 unsafe fn add_term<const G: usize, const B: usize>(
     acc: &mut [[[f64; 4]; B]; G],
     vals: [&[f64]; G],
