@@ -310,6 +310,11 @@ impl Structure {
             && problem.a_eq.rowval == self.a_rowval
     }
 
+    /// Number of stored entries of A_eq (the length its `nzval` has).
+    pub fn a_entries(&self) -> usize {
+        self.a_rowval.len()
+    }
+
     /// True when input component `u` is still needed at stage k after being decided earlier.
     pub fn alive(&self, u: usize, k: usize) -> bool {
         let g = self.group_of[u];

@@ -463,6 +463,8 @@ impl Kernel {
     ) -> Result<(), KernelFailure> {
         let (nx, sv, nu) = (self.nx, s.sv, self.nu);
         let big_n = self.stages;
+        // The forward sweep reads both without bounds checks.
+        assert!(a_nz.len() == s.a_entries() && delta.len() == s.n);
 
         // Terminal cost-to-go: the cost of x_N over its live states.
         {
@@ -584,7 +586,16 @@ impl Kernel {
             for r in 0..nx {
                 let mut acc = 0.0;
                 for &(pos, z) in &terms[rowptr[r] as usize..rowptr[r + 1] as usize] {
-                    acc -= a_nz[pos as usize] * delta[z as usize];
+                    // SAFETY: pos is a position in A_eq's pattern and z a variable (`recognise`);
+                    // a_nz has the pattern's length and delta one value per variable (asserted
+                    // at the top of this function).
+                    let (a, d) = unsafe {
+                        (
+                            *a_nz.get_unchecked(pos as usize),
+                            *delta.get_unchecked(z as usize),
+                        )
+                    };
+                    acc -= a * d;
                 }
                 delta[(i + 1) * nx + r] = acc;
             }

@@ -37,8 +37,9 @@ pub(super) struct StageMap {
     pub colptr: Vec<u32>,
     /// Row in the live variables of stage k+1 per entry.
     pub rows: Vec<u32>,
-    /// Where each entry's value comes from: a position in `a_eq.nzval` (negated) or IDENTITY.
-    source: Vec<u32>,
+    /// The entries whose value comes from `a_eq.nzval` (negated): (entry, position in nzval). The
+    /// others are identities, whose value 1 is set once, when they are pushed.
+    source: Vec<(u32, u32)>,
     /// The entries' values of the current solve ([`StageMap::set_values`]).
     pub values: Vec<f64>,
     /// row · ld1 (into P of stage k+1) and row · ldy (into Xᵀ) per entry.
@@ -97,9 +98,13 @@ impl StageMap {
 
     /// Appends an entry to the current column.
     pub fn push(&mut self, row: u32, source: u32) {
+        if source == IDENTITY {
+            self.values.push(1.0);
+        } else {
+            self.source.push((self.rows.len() as u32, source));
+            self.values.push(0.0);
+        }
         self.rows.push(row);
-        self.source.push(source);
-        self.values.push(0.0);
     }
 
     /// Closes the last column and prepares the products for n1 live variables at stage k+1 and
@@ -168,12 +173,8 @@ impl StageMap {
 
     /// The entries' values from the problem's A_eq values (stored negated) for this solve.
     pub fn set_values(&mut self, a_nz: &[f64]) {
-        for (v, &src) in self.values.iter_mut().zip(&self.source) {
-            *v = if src == IDENTITY {
-                1.0
-            } else {
-                -a_nz[src as usize]
-            };
+        for &(entry, src) in &self.source {
+            self.values[entry as usize] = -a_nz[src as usize];
         }
     }
 
