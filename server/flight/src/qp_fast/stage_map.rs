@@ -7,6 +7,12 @@
 //! odd-numbered terms in two partial sums added at the end — whatever the run, the block width
 //! or the build (portable or AVX2, no fused multiply-add), so all of them give the same bits.
 //!
+//! X is needed only where Tᵀ X reads it: column a of X only at the rows of the columns of T up to
+//! a's 4-block (the lower triangle of Tᵀ X). The stage maps are sparse (a state of x_k reaches few
+//! states of x_{k+1}), so the earlier columns of X need few rows: per 4-block of columns the map
+//! keeps which 4-blocks of rows are needed ([`StageMap::needed`]), and X = P T and its transpose
+//! compute and move only those.
+//!
 //! The offsets into the dense factors (row · leading dimension) are computed and checked once per
 //! analysis ([`StageMap::finish`]); the products check the factors' lengths once per call and then
 //! read without bounds checks.
@@ -31,14 +37,19 @@ pub(super) struct StageMap {
     pub colptr: Vec<u32>,
     /// Row in the live variables of stage k+1 per entry.
     pub rows: Vec<u32>,
-    /// Where each entry's value comes from: a position in `a_eq.nzval` (negated) or IDENTITY.
-    source: Vec<u32>,
+    /// The entries whose value comes from `a_eq.nzval` (negated): (entry, position in nzval). The
+    /// others are identities, whose value 1 is set once, when they are pushed.
+    source: Vec<(u32, u32)>,
     /// The entries' values of the current solve ([`StageMap::set_values`]).
     pub values: Vec<f64>,
     /// row · ld1 (into P of stage k+1) and row · ldy (into Xᵀ) per entry.
     off_p: Vec<u32>,
     off_xt: Vec<u32>,
     runs: Vec<Run>,
+    /// Per 4-block of columns of y_k: the 4-blocks of rows of X that Tᵀ X reads in those columns
+    /// (bit b for rows 4b … 4b + 3), and the number of distinct rows read.
+    needed: Vec<u64>,
+    needed_rows: Vec<u32>,
     /// Sizes the offsets were made for: live variables of stage k+1 and variables of stage k.
     n1: usize,
     ny: usize,
@@ -60,6 +71,8 @@ impl StageMap {
             off_p: Vec::with_capacity(entries),
             off_xt: Vec::with_capacity(entries),
             runs: Vec::with_capacity(cols),
+            needed: Vec::with_capacity(cols.div_ceil(4)),
+            needed_rows: Vec::with_capacity(cols.div_ceil(4)),
             n1: 0,
             ny: 0,
         }
@@ -74,6 +87,8 @@ impl StageMap {
         self.off_p.clear();
         self.off_xt.clear();
         self.runs.clear();
+        self.needed.clear();
+        self.needed_rows.clear();
     }
 
     /// Starts the next column.
@@ -83,9 +98,13 @@ impl StageMap {
 
     /// Appends an entry to the current column.
     pub fn push(&mut self, row: u32, source: u32) {
+        if source == IDENTITY {
+            self.values.push(1.0);
+        } else {
+            self.source.push((self.rows.len() as u32, source));
+            self.values.push(0.0);
+        }
         self.rows.push(row);
-        self.source.push(source);
-        self.values.push(0.0);
     }
 
     /// Closes the last column and prepares the products for n1 live variables at stage k+1 and
@@ -99,6 +118,7 @@ impl StageMap {
             "map row out of range"
         );
         let (ld1, ldy) = (pad4(n1), pad4(ny));
+        assert!(ld1 / 4 <= 64, "row blocks of X fit a u64 mask");
         self.n1 = n1;
         self.ny = ny;
         self.off_p.extend(self.rows.iter().map(|&r| r * ld1 as u32));
@@ -123,29 +143,61 @@ impl StageMap {
             });
             c += cols;
         }
+        // Column a of X is read by Tᵀ X at the rows of every column of T in a 4-block up to a's
+        // (the lower triangle from each column's 4-block): a union growing block by block.
+        // Rows below ld1 ≤ 256 (asserted above): a 256-bit set of the rows read.
+        let (mut blocks, mut rows) = (0u64, [0u64; 4]);
+        for cb in 0..ldy / 4 {
+            for c in 4 * cb..(4 * cb + 4).min(ny) {
+                for &r in &self.rows[col(c)] {
+                    blocks |= 1 << (r / 4);
+                    rows[r as usize / 64] |= 1 << (r % 64);
+                }
+            }
+            self.needed.push(blocks);
+            self.needed_rows
+                .push(rows.iter().map(|w| w.count_ones()).sum());
+        }
+    }
+
+    /// Per 4-block of columns of X: which 4-blocks of its rows are computed (bit b: rows 4b …
+    /// 4b + 3); every row Tᵀ X reads in those columns is in them.
+    pub fn needed(&self) -> &[u64] {
+        &self.needed
+    }
+
+    /// The distinct rows of X that Tᵀ X reads in column c.
+    pub fn needed_rows(&self, c: usize) -> usize {
+        self.needed_rows[c / 4] as usize
     }
 
     /// The entries' values from the problem's A_eq values (stored negated) for this solve.
     pub fn set_values(&mut self, a_nz: &[f64]) {
-        for (v, &src) in self.values.iter_mut().zip(&self.source) {
-            *v = if src == IDENTITY {
-                1.0
-            } else {
-                -a_nz[src as usize]
-            };
+        for &(entry, src) in &self.source {
+            self.values[entry as usize] = -a_nz[src as usize];
         }
     }
 
     /// Columns 0 … ny − 1 of X = P T (ld1 × ny, leading dimension ld1 = pad4(n1)), for P of
-    /// stage k+1 (ld1 × ld1, full symmetric, padding zero).
+    /// stage k+1 (ld1 × ld1, full symmetric, padding zero), in the 4-blocks of rows
+    /// [`Self::needed`] names for each column's 4-block (the other entries are left as they are).
     #[inline(always)]
     pub fn times_p<const AVX: bool>(&self, p1: &[f64], x: &mut [f64]) {
         let ld1 = pad4(self.n1);
         assert!(p1.len() >= ld1 * ld1 && x.len() >= ld1 * self.ny);
         for run in &self.runs {
-            // SAFETY: every offset is row · ld1 with row < n1 (`finish`), so the ld1 values from
-            // it lie in p1; the destination columns are below ny.
-            unsafe { self.run::<AVX>(run, &self.off_p, p1, x, ld1, 0) };
+            let mut blocks = self.needed[run.col as usize / 4];
+            while blocks != 0 {
+                // The next stretch of consecutive needed 4-blocks.
+                let first = blocks.trailing_zeros() as usize;
+                let stretch = (!(blocks >> first)).trailing_zeros() as usize;
+                blocks &= !(((1u64 << stretch) - 1) << first);
+                let (start, end) = (4 * first, 4 * (first + stretch));
+                // SAFETY: every offset is row · ld1 with row < n1 (`finish`) and end ≤ ld1 (the
+                // mask has only blocks below ld1 / 4), so the values from offset + start to
+                // offset + end lie in p1; the destination columns are below ny.
+                unsafe { self.run::<AVX>(run, &self.off_p, p1, x, ld1, start, end) };
+            }
         }
     }
 
@@ -159,16 +211,18 @@ impl StageMap {
             let start = run.col as usize & !3;
             // SAFETY: every offset is row · ldy with row < n1 ≤ ld1, so the ldy − start values
             // from offset + start lie in xt; the destination columns are below ny ≤ ldy.
-            unsafe { self.run::<AVX>(run, &self.off_xt, xt, mm, ldy, start) };
+            unsafe { self.run::<AVX>(run, &self.off_xt, xt, mm, ldy, start, ldy) };
         }
     }
 
-    /// dst[(col + g)·ld + start + i] = Σ_t value_{g,t} · src[off_t + start + i] for i < ld − start.
+    /// dst[(col + g)·ld + start + i] = Σ_t value_{g,t} · src[off_t + start + i] for i < end − start
+    /// (start and end multiples of 4).
     ///
     /// # Safety
-    /// For every offset of the run's terms, off + ld ≤ src.len(); (col + cols)·ld ≤ dst.len(); AVX
-    /// only where the processor has AVX2.
+    /// For every offset of the run's terms, off + end ≤ src.len(); end ≤ ld; (col + cols)·ld ≤
+    /// dst.len(); AVX only where the processor has AVX2.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     unsafe fn run<const AVX: bool>(
         &self,
         run: &Run,
@@ -177,97 +231,76 @@ impl StageMap {
         dst: &mut [f64],
         ld: usize,
         start: usize,
+        end: usize,
     ) {
-        // SAFETY (every call): the caller's contract; each call covers whole 4-blocks of the
-        // ld − start rows left.
         let (t0, len, col) = (run.t0 as usize, run.len as usize, run.col as usize);
-        let rows = ld - start;
-        let mut done = 0;
+        debug_assert!(t0 + run.cols as usize * len <= self.values.len() && end <= ld);
+        // SAFETY (every unchecked access and call): a run's columns are consecutive with `len`
+        // terms each from t0 (`finish`), so its terms lie in `offs` and `values` (one entry per
+        // term); the destination columns lie in dst by the caller's contract, and every call
+        // covers whole 4-blocks of the end − start rows from start.
+        let offs = unsafe { offs.get_unchecked(t0..t0 + len) };
+        let values = &self.values;
+        let dst = dst.as_mut_ptr();
+        let rows = end - start;
+        macro_rules! strip {
+            ($g:literal, $b:literal, $done:expr) => {{
+                let vals: [&[f64]; $g] = std::array::from_fn(|g| unsafe {
+                    values.get_unchecked(t0 + g * len..t0 + (g + 1) * len)
+                });
+                let cols: [*mut f64; $g] =
+                    std::array::from_fn(|g| unsafe { dst.add((col + g) * ld + start) });
+                unsafe { strip::<AVX, $g, $b>(vals, offs, src, cols, start, rows, $done) }
+            }};
+        }
         match run.cols {
             1 => {
-                done = unsafe {
-                    self.strip::<AVX, 1, 4>(t0, len, offs, src, dst, col, ld, start, rows, done)
-                };
+                let done = strip!(1, 4, 0);
                 match (rows - done) / 4 {
-                    3 => unsafe {
-                        self.strip::<AVX, 1, 3>(t0, len, offs, src, dst, col, ld, start, rows, done)
-                    },
-                    2 => unsafe {
-                        self.strip::<AVX, 1, 2>(t0, len, offs, src, dst, col, ld, start, rows, done)
-                    },
-                    1 => unsafe {
-                        self.strip::<AVX, 1, 1>(t0, len, offs, src, dst, col, ld, start, rows, done)
-                    },
+                    3 => strip!(1, 3, done),
+                    2 => strip!(1, 2, done),
+                    1 => strip!(1, 1, done),
                     _ => done,
                 };
             }
             2 => {
-                done = unsafe {
-                    self.strip::<AVX, 2, 2>(t0, len, offs, src, dst, col, ld, start, rows, done)
-                };
-                unsafe {
-                    self.strip::<AVX, 2, 1>(t0, len, offs, src, dst, col, ld, start, rows, done)
-                };
+                let done = strip!(2, 2, 0);
+                strip!(2, 1, done);
             }
             3 => {
-                unsafe {
-                    self.strip::<AVX, 3, 1>(t0, len, offs, src, dst, col, ld, start, rows, done)
-                };
+                strip!(3, 1, 0);
             }
             _ => {
-                unsafe {
-                    self.strip::<AVX, 4, 1>(t0, len, offs, src, dst, col, ld, start, rows, done)
-                };
+                strip!(4, 1, 0);
             }
         }
-    }
-
-    /// [`Self::run`] for G columns, B 4-blocks at a time from row start + done while whole
-    /// B-blocks remain; returns the rows done.
-    ///
-    /// # Safety
-    /// As [`Self::run`]'s.
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    unsafe fn strip<const AVX: bool, const G: usize, const B: usize>(
-        &self,
-        t0: usize,
-        len: usize,
-        offs: &[u32],
-        src: &[f64],
-        dst: &mut [f64],
-        col: usize,
-        ld: usize,
-        start: usize,
-        rows: usize,
-        mut done: usize,
-    ) -> usize {
-        let offs = &offs[t0..t0 + len];
-        let vals: [&[f64]; G] =
-            std::array::from_fn(|g| &self.values[t0 + g * len..t0 + (g + 1) * len]);
-        while rows - done >= 4 * B {
-            let out = dst_ptrs::<G>(dst, col, ld, start + done, 4 * B);
-            // SAFETY: the caller's contract.
-            unsafe { kernel::<AVX, G, B>(vals, offs, src, start + done, out) };
-            done += 4 * B;
-        }
-        done
     }
 }
 
-/// Pointers to `width` values of dst at row `at` of columns col … col + G − 1 (bounds-checked).
+/// [`StageMap::run`] for G columns (each from its pointer at row `start`), B 4-blocks at a time
+/// from row start + done while whole B-blocks remain; returns the rows done.
+///
+/// # Safety
+/// For every offset, off + start + rows ≤ src.len(); each column pointer is valid for `rows`
+/// writes; AVX only where the processor has AVX2.
 #[inline(always)]
-fn dst_ptrs<const G: usize>(
-    dst: &mut [f64],
-    col: usize,
-    ld: usize,
-    at: usize,
-    width: usize,
-) -> [*mut f64; G] {
-    std::array::from_fn(|g| {
-        let from = (col + g) * ld + at;
-        dst[from..from + width].as_mut_ptr()
-    })
+unsafe fn strip<const AVX: bool, const G: usize, const B: usize>(
+    vals: [&[f64]; G],
+    offs: &[u32],
+    src: &[f64],
+    cols: [*mut f64; G],
+    start: usize,
+    rows: usize,
+    mut done: usize,
+) -> usize {
+    while rows - done >= 4 * B {
+        // SAFETY: done + 4·B ≤ rows, within each column's `rows` values.
+        let out = cols.map(|c| unsafe { c.add(done) });
+        // SAFETY: the caller's contract.
+        unsafe { kernel::<AVX, G, B>(vals, offs, src, start + done, out) };
+        done += 4 * B;
+    }
+    done
 }
 
 /// B 4-blocks from row `at` of G columns sharing the term offsets `offs`, column g's values in
@@ -319,6 +352,7 @@ unsafe fn kernel<const AVX: bool, const G: usize, const B: usize>(
 /// # Safety
 /// j < offs.len() = vals[g].len(); off + at + 4·B ≤ src.len() for every offset.
 #[inline(always)]
+#[allow(clippy::needless_range_loop)] // acc and vals indexed in lockstep
 unsafe fn add_term<const G: usize, const B: usize>(
     acc: &mut [[[f64; 4]; B]; G],
     vals: [&[f64]; G],
