@@ -3,6 +3,7 @@
 
 use nalgebra::{Vector3, Vector6};
 
+use crate::com::com_jacobian_from_kinematics;
 use crate::data::Data;
 use crate::error::DynamicsError;
 use crate::kinematics::{update_bodies, update_inertias, update_velocities};
@@ -25,6 +26,14 @@ pub fn centroidal_momentum_matrix(
 ) -> Result<(), DynamicsError> {
     update_bodies(model, data, q)?;
     update_inertias(model, data);
+    composite_matrix(model, data);
+    data.com = data.base_position + data.inertia[0].com();
+    Ok(())
+}
+
+/// A_G and the locked inertia from the body inertias in `data.inertia` (current at the
+/// kinematics), which it turns into composite inertias; sets `data.mass_kg` to their sum.
+fn composite_matrix(model: &Model, data: &mut Data) {
     // Composite inertias, children before parents.
     for i in (1..model.n_bodies()).rev() {
         let child = data.inertia[i];
@@ -33,7 +42,6 @@ pub fn centroidal_momentum_matrix(
     let total: SpatialInertia = data.inertia[0];
     let rc = total.com();
     data.mass_kg = total.mass;
-    data.com = data.base_position + rc;
     data.centroidal_inertia = total.rotational_about_com();
     let r0 = data.body_placements[0].rotation;
     for k in 0..6 {
@@ -52,6 +60,35 @@ pub fn centroidal_momentum_matrix(
             .column_mut(JOINT_V_OFFSET + i - 1)
             .copy_from(&h);
     }
+}
+
+/// [`centroidal_momentum`] and [`centroidal_momentum_matrix`] at one `(q, v)` from one pass of
+/// the kinematics and the body inertias: `data.com`, `data.mass_kg` and
+/// `data.centroidal_momentum` as `centroidal_momentum` leaves them, `data.centroidal_matrix`
+/// and `data.centroidal_inertia` as `centroidal_momentum_matrix` does (bit for bit: the same
+/// operations on the same inputs); also leaves the body velocities current.
+pub fn centroidal_momentum_and_matrix(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: &[f64],
+) -> Result<(), DynamicsError> {
+    centroidal_momentum(model, data, q, v)?;
+    composite_matrix(model, data);
+    data.mass_kg = model.total_mass_kg;
+    Ok(())
+}
+
+/// [`centroidal_momentum_matrix`] then [`com_jacobian`](crate::com::com_jacobian) at one `q`
+/// from one pass of the kinematics: `data` ends as after the two calls in that order, bit for bit
+/// (`data.com` and `data.mass_kg` are then the CoM Jacobian's).
+pub fn centroidal_matrix_and_com_jacobian(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+) -> Result<(), DynamicsError> {
+    centroidal_momentum_matrix(model, data, q)?;
+    com_jacobian_from_kinematics(model, data);
     Ok(())
 }
 

@@ -40,6 +40,12 @@ pub fn center_of_mass(model: &Model, data: &mut Data, q: &[f64]) -> Result<(), D
 /// CoM and CoM Jacobian at `q` (`data.com`, `data.com_jacobian`, 3 × nv, world axes: ċ = J v).
 pub fn com_jacobian(model: &Model, data: &mut Data, q: &[f64]) -> Result<(), DynamicsError> {
     update_bodies(model, data, q)?;
+    com_jacobian_from_kinematics(model, data);
+    Ok(())
+}
+
+/// [`com_jacobian`] for the body placements already in `data`.
+pub(crate) fn com_jacobian_from_kinematics(model: &Model, data: &mut Data) {
     subtree_moments(model, data);
     let m = model.total_mass_kg;
     let rc = data.subtree_moment[0] / m;
@@ -65,5 +71,4 @@ pub fn com_jacobian(model: &Model, data: &mut Data, q: &[f64]) -> Result<(), Dyn
         }
     }
     data.com_jacobian_current = true;
-    Ok(())
 }

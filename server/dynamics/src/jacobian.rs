@@ -160,6 +160,71 @@ pub fn frame_com_offset_jacobian(
     Ok(())
 }
 
+/// The angular rows of [`relative_frame_jacobian`] and the columns of
+/// [`frame_com_offset_jacobian`] for the joints `joints` only (joint indices, so column
+/// `JOINT_V_OFFSET + k` of each), bit for bit the entries those functions write: what a caller
+/// that needs a few joint columns reads without filling two matrices of nv columns.
+/// `rel_angular` and `com_offset` must hold one vector per joint. Needs `com_jacobian` at the
+/// current configuration.
+pub fn frame_joint_columns(
+    model: &Model,
+    data: &Data,
+    frame: usize,
+    reference_frame: usize,
+    joints: &[usize],
+    rel_angular: &mut [Vector3<f64>],
+    com_offset: &mut [Vector3<f64>],
+) -> Result<(), DynamicsError> {
+    check_frame(model, frame)?;
+    check_frame(model, reference_frame)?;
+    if !data.com_jacobian_current {
+        return Err(DynamicsError::Stale {
+            what: "CoM Jacobian",
+            call: "com_jacobian",
+        });
+    }
+    if rel_angular.len() != joints.len() || com_offset.len() != joints.len() {
+        return Err(DynamicsError::Shape {
+            what: "frame joint columns",
+            rows: rel_angular.len().min(com_offset.len()),
+            cols: 1,
+            expected_rows: joints.len(),
+            expected_cols: 1,
+        });
+    }
+    let (_, r) = frame_rel(model, data, frame);
+    let (ref_rot, _) = frame_rel(model, data, reference_frame);
+    let rot_t = ref_rot.transpose();
+    let (fb, rb) = (model.frames[frame].body, model.frames[reference_frame].body);
+    for ((&k, ang), off) in joints.iter().zip(rel_angular).zip(com_offset) {
+        if k >= model.n_joints {
+            return Err(DynamicsError::Index {
+                kind: "joint",
+                index: k,
+                count: model.n_joints,
+            });
+        }
+        let i = k + 1;
+        let col = JOINT_V_OFFSET + k;
+        let (on_frame, on_reference) = (supports(model, fb, i), supports(model, rb, i));
+        let (l, a) = joint_column(&data.subspace[i], &r);
+        // As `put` scales them: the sign of the branch the joint moves alone.
+        *ang = match (on_frame, on_reference) {
+            (true, false) => rot_t * a * 1.0,
+            (false, true) => rot_t * a * -1.0,
+            _ => Vector3::zeros(),
+        };
+        let j = &data.com_jacobian;
+        let neg = Vector3::new(-j[(0, col)], -j[(1, col)], -j[(2, col)]);
+        *off = if on_frame {
+            Vector3::new(neg[0] + l[0], neg[1] + l[1], neg[2] + l[2])
+        } else {
+            neg
+        };
+    }
+    Ok(())
+}
+
 /// Whether joint body `joint` lies on the path from `body` to the root (moves `body`).
 #[inline]
 fn supports(model: &Model, mut body: usize, joint: usize) -> bool {

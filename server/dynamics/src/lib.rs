@@ -26,13 +26,18 @@ pub mod rnea;
 pub mod spatial;
 
 pub use aba::{aba, aba_with_armature};
-pub use centroidal::{centroidal_momentum, centroidal_momentum_matrix};
+pub use centroidal::{
+    centroidal_matrix_and_com_jacobian, centroidal_momentum, centroidal_momentum_and_matrix,
+    centroidal_momentum_matrix,
+};
 pub use com::{center_of_mass, com_jacobian};
 pub use crba::crba;
 pub use data::Data;
 pub use error::DynamicsError;
 pub use forces::ExternalForces;
-pub use jacobian::{frame_com_offset_jacobian, frame_jacobian, relative_frame_jacobian};
+pub use jacobian::{
+    frame_com_offset_jacobian, frame_jacobian, frame_joint_columns, relative_frame_jacobian,
+};
 pub use kinematics::{ReferenceFrame, forward_kinematics, frame_placement, frame_velocity};
 pub use model::{Frame, JOINT_Q_OFFSET, JOINT_V_OFFSET, Model, base_pose, set_base_pose};
 pub use rnea::rnea;

@@ -14,6 +14,7 @@ mod builtin_model;
 mod invariants;
 mod jacobians;
 mod model_build;
+mod one_pass;
 mod pinocchio;
 
 /// Cargo compiles no other file under tests/ (autotests = false): one left outside tests/it/, or

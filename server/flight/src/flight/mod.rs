@@ -121,6 +121,10 @@ pub struct ClosedLoop<S: QpSolver> {
     /// The plant's true CoM at the settled start, before any initial-state offset: where the
     /// track starts in the world.
     com_origin: Vector3<f64>,
+    /// Whether the controller's measured CoM is the plant's true one bit for bit: the plant is
+    /// the controller's own robot (the same dynamics model) read without sensor errors, so both
+    /// come from the same computation on the same state.
+    measured_com_is_true: bool,
 }
 
 impl<S: QpSolver> ClosedLoop<S> {
@@ -256,6 +260,7 @@ impl<S: QpSolver> ClosedLoop<S> {
             wind_n,
             gust,
             com_origin,
+            measured_com_is_true: perturbation.keeps_robot() && perturbation.keeps_measurement(),
         };
         cl.update_wind();
         Ok(cl)
@@ -277,6 +282,17 @@ impl<S: QpSolver> ClosedLoop<S> {
     /// The plant's true CoM now (its own robot's, not the controller's model's).
     pub fn true_com_m(&mut self) -> Result<Vector3<f64>, PlantError> {
         self.plant.com_m()
+    }
+
+    /// [`Self::true_com_m`] given `m`, this closed loop's measurement of the plant as it is now
+    /// ([`Self::measure`], no step since): its CoM where that is the true one bit for bit, so the
+    /// kinematics are not evaluated a second time at the same state.
+    pub fn true_com_given(&mut self, m: &Measurement) -> Result<Vector3<f64>, PlantError> {
+        if self.measured_com_is_true {
+            Ok(m.com_m)
+        } else {
+            self.plant.com_m()
+        }
     }
 
     /// Reads the plant's measurement and hands it to the controller, which evaluates its
@@ -421,7 +437,7 @@ pub fn fly_until<S: QpSolver>(
         let m = cl.measure()?;
         // The objectives and the failure check measure the plant's true CoM against the track
         // (under a nominal perturbation these are the controller's own, bit for bit).
-        let com = cl.true_com_m()?;
+        let com = cl.true_com_given(&m)?;
         let com_ref = cl.com_reference(&settings.track, m.time_s);
         let err = (com - com_ref).norm();
         d.max_com_error_m = d.max_com_error_m.max(err);

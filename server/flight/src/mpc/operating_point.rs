@@ -6,9 +6,9 @@
 use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
 
 use jc_dynamics::{
-    Data, JOINT_Q_OFFSET, JOINT_V_OFFSET, Model, ReferenceFrame, centroidal_momentum,
-    centroidal_momentum_matrix, com_jacobian, forward_kinematics, frame_com_offset_jacobian,
-    frame_jacobian, frame_placement, frame_velocity, relative_frame_jacobian,
+    Data, JOINT_Q_OFFSET, JOINT_V_OFFSET, Model, ReferenceFrame,
+    centroidal_matrix_and_com_jacobian, centroidal_momentum_and_matrix, frame_jacobian,
+    frame_joint_columns, frame_placement, frame_velocity,
 };
 use jc_model::Robot;
 
@@ -46,8 +46,10 @@ pub struct NominalModel {
     /// the posture measured at the start.
     posture_ref: DVector<f64>,
     q_lin: DVector<f64>,
-    jac_rel: DMatrix<f64>,
-    jac_base: DMatrix<f64>,
+    /// Per arm joint: the jet's angular-rate column relative to the chest (chest axes) and its
+    /// CoM-offset column (world axes), of the jet being linearised.
+    jet_rate_columns: [Vector3<f64>; NS],
+    jet_offset_columns: [Vector3<f64>; NS],
     jac_chest: DMatrix<f64>,
 }
 
@@ -87,8 +89,8 @@ impl NominalModel {
             upper,
             posture_ref: DVector::from_column_slice(&start.q[JOINT_Q_OFFSET..]),
             q_lin: DVector::from_column_slice(start.q),
-            jac_rel: DMatrix::zeros(6, nv),
-            jac_base: DMatrix::zeros(3, nv),
+            jet_rate_columns: [Vector3::zeros(); NS],
+            jet_offset_columns: [Vector3::zeros(); NS],
             jac_chest: DMatrix::zeros(6, nv),
             model,
         })
@@ -177,10 +179,14 @@ impl NominalModel {
         Self::check(&self.model, m)?;
         let lab = kind == MpcModel::Lab;
         let (q, v) = (m.q, m.v);
+        // One pass of the kinematics at the measured state gives the momentum, the body
+        // velocities the gyro reads and the centroidal matrix of the locked-body attitude.
+        centroidal_momentum_and_matrix(&self.model, &mut self.data, q, v)?;
+        let measured_com = self.data.com;
+        let h = self.data.centroidal_momentum;
         let mut chest_omega_body = Vector3::zeros();
         if lab {
             // The gyro: the chest's angular velocity in its own axes.
-            forward_kinematics(&self.model, &mut self.data, q, Some(v))?;
             let twist = frame_velocity(
                 &self.model,
                 &self.data,
@@ -189,11 +195,7 @@ impl NominalModel {
             )?;
             chest_omega_body = twist.fixed_rows::<3>(3).into_owned();
         }
-        centroidal_momentum(&self.model, &mut self.data, q, v)?;
-        let measured_com = self.data.com;
-        let h = self.data.centroidal_momentum;
         // Locked-body attitude of the measured configuration.
-        centroidal_momentum_matrix(&self.model, &mut self.data, q)?;
         let chest_rot = frame_placement(&self.model, &self.data, self.base_frame)?.rotation;
         let locked_rot = if lab {
             chest_rot
@@ -213,9 +215,7 @@ impl NominalModel {
             }
         }
         let q = self.q_lin.as_slice();
-        // Each algorithm refreshes the kinematics and marks other results stale: keep this order.
-        centroidal_momentum_matrix(&self.model, &mut self.data, q)?;
-        com_jacobian(&self.model, &mut self.data, q)?;
+        centroidal_matrix_and_com_jacobian(&self.model, &mut self.data, q)?;
         let lin_chest_rot = frame_placement(&self.model, &self.data, self.base_frame)?.rotation;
         let rot = if lab {
             lin_chest_rot
@@ -247,30 +247,23 @@ impl NominalModel {
             thrust_map
                 .fixed_view_mut::<3, 1>(3, i)
                 .copy_from(&r.cross(&a));
-            // Λ = ∂(A_B(s) T₀)/∂s: d a = −S(a) J_ω ds, d r = (J_p − J_G) ds, both in chest axes.
-            relative_frame_jacobian(
+            // Λ = ∂(A_B(s) T₀)/∂s: d a = −S(a) J_ω ds, d r = (J_p − J_G) ds, both in chest axes
+            // (J_ω: the jet's angular rate relative to the chest, J_p − J_G: the jet's offset
+            // from the CoM; only the arm joints' columns).
+            frame_joint_columns(
                 &self.model,
                 &self.data,
                 f,
                 self.base_frame,
-                &mut self.jac_rel,
+                &self.arm_joints,
+                &mut self.jet_rate_columns,
+                &mut self.jet_offset_columns,
             )?;
-            frame_com_offset_jacobian(&self.model, &self.data, f, &mut self.jac_base)?;
             let s_a = jc_dynamics::spatial::skew(&a);
             let t0 = thrust_for_lambda[i];
-            for (c, &k) in self.arm_joints.iter().enumerate() {
-                let col = JOINT_V_OFFSET + k;
-                let jw = Vector3::new(
-                    self.jac_rel[(3, col)],
-                    self.jac_rel[(4, col)],
-                    self.jac_rel[(5, col)],
-                );
-                let jp = lrt
-                    * Vector3::new(
-                        self.jac_base[(0, col)],
-                        self.jac_base[(1, col)],
-                        self.jac_base[(2, col)],
-                    );
+            for c in 0..NS {
+                let jw = self.jet_rate_columns[c];
+                let jp = lrt * self.jet_offset_columns[c];
                 let da = -s_a * jw;
                 let dr = jp;
                 let lin = da * t0;

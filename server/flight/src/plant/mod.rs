@@ -15,8 +15,8 @@ use nalgebra::{DVector, Isometry3, Matrix3, Vector3};
 
 use jc_dynamics::{
     Data, DynamicsError, ExternalForces, JOINT_Q_OFFSET, JOINT_V_OFFSET, Model, ReferenceFrame,
-    aba_with_armature, centroidal_momentum, forward_kinematics, frame_placement, frame_velocity,
-    rnea,
+    aba_with_armature, center_of_mass, centroidal_momentum, forward_kinematics, frame_placement,
+    frame_velocity, rnea,
 };
 use jc_model::Robot;
 
@@ -534,15 +534,12 @@ impl Plant {
         &self.kp
     }
 
-    /// The CoM (world) of the plant's own robot now, computed as the controller's model computes
-    /// its measured CoM (refreshes kinematics, CoM and momentum in `data`).
+    /// The CoM (world) of the plant's own robot now (refreshes kinematics and CoM in `data`):
+    /// the same bits as the controller's model gets for its measured CoM from the centroidal
+    /// momentum, whose CoM sums the same first moments (r + R c)·m in the same order, without
+    /// the velocities and inertias that needs.
     pub fn com_m(&mut self) -> Result<Vector3<f64>, PlantError> {
-        centroidal_momentum(
-            &self.model,
-            &mut self.data,
-            self.q.as_slice(),
-            self.v.as_slice(),
-        )?;
+        center_of_mass(&self.model, &mut self.data, self.q.as_slice())?;
         Ok(self.data.com)
     }
 

@@ -108,8 +108,10 @@ fn nominal_true_com_is_the_controllers_measured_com_bit_for_bit() {
     for _ in 0..100 {
         let m = cl.measure().unwrap();
         let com = cl.true_com_m().unwrap();
+        let given = cl.true_com_given(&m).unwrap();
         for k in 0..3 {
             assert_eq!(com[k].to_bits(), m.com_m[k].to_bits());
+            assert_eq!(given[k].to_bits(), com[k].to_bits());
         }
         assert_eq!(
             cl.com_reference(&track, m.time_s),
@@ -118,6 +120,38 @@ fn nominal_true_com_is_the_controllers_measured_com_bit_for_bit() {
         cl.control(&m, &track);
         cl.advance().unwrap();
     }
+}
+
+#[test]
+fn a_perturbed_robots_true_com_is_its_own_not_the_measured_one() {
+    // The flight loop takes the measured CoM as the true one only where they are the same bits;
+    // on a plant whose CoM sits elsewhere (or a noisy measurement) it evaluates the plant's own
+    // robot.
+    let robot = robot();
+    let track = Track::builtin("short").unwrap();
+    let p = Perturbation {
+        com_shift_m: [0.01, 0.0, 0.0],
+        ..Perturbation::default()
+    };
+    let mut cl = closed_loop(&robot, &p);
+    let mut largest_gap = 0.0f64;
+    for _ in 0..20 {
+        let m = cl.measure().unwrap();
+        let given = cl.true_com_given(&m).unwrap();
+        let com = cl.true_com_m().unwrap();
+        for k in 0..3 {
+            assert_eq!(given[k].to_bits(), com[k].to_bits());
+        }
+        largest_gap = largest_gap.max((com - m.com_m).norm());
+        cl.control(&m, &track);
+        cl.advance().unwrap();
+    }
+    // The 1 cm shift of the plant's CoM shows between the two (the nominal model, at the
+    // plant's state, does not have it).
+    assert!(
+        largest_gap > 0.005,
+        "plant CoM vs the nominal model's: {largest_gap} m"
+    );
 }
 
 #[test]
