@@ -105,6 +105,13 @@ pub struct MpcQp {
     bs_entries: Vec<(usize, usize)>,
     /// nzval positions: per step, A entries then B_s entries then B_v entries.
     positions: Vec<usize>,
+    /// Per A entry: 1 on the diagonal (the identity of I + Δt A), else 0.
+    a_identity: Vec<f64>,
+    /// This tick's model entries in the order of one step's `positions`.
+    model_entries: Vec<f64>,
+    /// One step's stored values −(I + Δt A), −Δt B_s, −Δt B_v: the same for every step of the
+    /// same Δt (the ten large steps), so computed once per distinct Δt.
+    step_values: Vec<f64>,
 }
 
 impl MpcQp {
@@ -200,6 +207,11 @@ impl MpcQp {
         }
         let p_upper =
             CscMatrix::from_triplets(NZ, NZ, &p_trip).expect("MPC Hessian pattern is in range");
+        let a_identity = a_entries
+            .iter()
+            .map(|&(r, c)| if r == c { 1.0 } else { 0.0 })
+            .collect();
+        let per_step = a_entries.len() + bs_entries.len() + NV;
         Self {
             grid,
             problem: QpProblem::new(p_upper, a_eq),
@@ -207,27 +219,47 @@ impl MpcQp {
             a_entries,
             bs_entries,
             positions,
+            a_identity,
+            model_entries: vec![0.0; per_step],
+            step_values: vec![0.0; per_step],
         }
     }
 
     /// Writes this tick's model, initial state, references and bounds into the QP (no allocation).
     pub fn update(&mut self, model: &ContinuousModel, tick: &TickData, weights: &Weights) {
         let p = &mut self.problem;
-        let mut k = 0;
-        for i in 0..KNOTS {
+        let (n_a, n_b) = (self.a_entries.len(), self.bs_entries.len());
+        let (a_vals, rest) = self.model_entries.split_at_mut(n_a);
+        let (b_vals, v_vals) = rest.split_at_mut(n_b);
+        for (v, &(r, c)) in a_vals.iter_mut().zip(&self.a_entries) {
+            *v = model.a[(r, c)];
+        }
+        for (v, &(r, c)) in b_vals.iter_mut().zip(&self.bs_entries) {
+            *v = model.b_joint[(r, c)];
+        }
+        for (j, v) in v_vals.iter_mut().enumerate() {
+            *v = model.b_throttle[(idx::THRUST_RATE + j, j)];
+        }
+        let per_step = self.step_values.len();
+        let mut values_dt = None;
+        for (i, positions) in self.positions.chunks_exact(per_step).enumerate() {
             let dt = self.grid.dt_s[i];
-            for &(r, c) in &self.a_entries {
-                let identity = if r == c { 1.0 } else { 0.0 };
-                p.a_eq.nzval[self.positions[k]] = -(identity + dt * model.a[(r, c)]);
-                k += 1;
+            if values_dt != Some(dt.to_bits()) {
+                values_dt = Some(dt.to_bits());
+                let (a_out, rest_out) = self.step_values.split_at_mut(n_a);
+                for ((out, &a), &identity) in a_out
+                    .iter_mut()
+                    .zip(&self.model_entries[..n_a])
+                    .zip(&self.a_identity)
+                {
+                    *out = -(identity + dt * a);
+                }
+                for (out, &b) in rest_out.iter_mut().zip(&self.model_entries[n_a..]) {
+                    *out = -dt * b;
+                }
             }
-            for &(r, c) in &self.bs_entries {
-                p.a_eq.nzval[self.positions[k]] = -dt * model.b_joint[(r, c)];
-                k += 1;
-            }
-            for j in 0..NV {
-                p.a_eq.nzval[self.positions[k]] = -dt * model.b_throttle[(idx::THRUST_RATE + j, j)];
-                k += 1;
+            for (&at, &value) in positions.iter().zip(&self.step_values) {
+                p.a_eq.nzval[at] = value;
             }
             let row = NX * (i + 1);
             for r in 0..NX {
@@ -267,5 +299,81 @@ impl MpcQp {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mpc::weights::WeightMultipliers;
+
+    #[test]
+    fn update_stores_each_steps_entries_as_the_entry_by_entry_formula_bit_for_bit() {
+        // The values are computed once per distinct Δt and scattered; every stored entry must be
+        // the bits of −(I + Δt A) and −Δt B at its own step.
+        let grid = Grid::new(0.005).unwrap();
+        let weights = Weights::from_multipliers(&WeightMultipliers::default());
+        let mut qp = MpcQp::new(grid.clone(), &weights);
+        let mut model = ContinuousModel::zeros();
+        let wobble = |k: usize| ((k as f64) * 0.7137).sin() * 10f64.powi((k % 7) as i32 - 3);
+        for (k, x) in model.a.iter_mut().enumerate() {
+            *x = wobble(k);
+        }
+        for (k, x) in model.b_joint.iter_mut().enumerate() {
+            *x = wobble(k + 1000);
+        }
+        for (k, x) in model.b_throttle.iter_mut().enumerate() {
+            *x = wobble(k + 2000);
+        }
+        // A negative zero: −(0 + Δt·(−0)) is −0 but −(1 + …) on the diagonal is not.
+        model.a[(idx::COM, idx::LIN_MOM)] = -0.0;
+        let zero_state = StateVector::zeros();
+        let references = [StateVector::zeros(); KNOTS];
+        let zero_s = SVector::<f64, NS>::zeros();
+        let zero_v = SVector::<f64, NV>::zeros();
+        let tick = TickData {
+            x0: &zero_state,
+            references: &references,
+            ds_lo: &zero_s,
+            ds_hi: &zero_s,
+            posture_offset: &zero_s,
+            v_prev: &zero_v,
+            throttle_free: true,
+            v_min: 0.0,
+            v_max: 1.0,
+        };
+        qp.update(&model, &tick, &weights);
+        let a_eq = &qp.problem.a_eq;
+        let mut distinct_steps = 0;
+        for i in 0..KNOTS {
+            let dt = grid.dt_s[i];
+            if i == 0 || dt != grid.dt_s[i - 1] {
+                distinct_steps += 1;
+            }
+            let row = NX * (i + 1);
+            let stored = |r: usize, c: usize| a_eq.nzval[a_eq.index_of(r, c).unwrap()].to_bits();
+            for &(r, c) in &qp.a_entries {
+                let identity = if r == c { 1.0 } else { 0.0 };
+                let expected = -(identity + dt * model.a[(r, c)]);
+                assert_eq!(stored(row + r, x_offset(i) + c), expected.to_bits());
+            }
+            let js = ds_offset(Grid::joint_input(i));
+            for &(r, c) in &qp.bs_entries {
+                let expected = -dt * model.b_joint[(r, c)];
+                assert_eq!(stored(row + r, js + c), expected.to_bits());
+            }
+            let vs = v_offset(Grid::throttle_input(i));
+            for j in 0..NV {
+                let expected = -dt * model.b_throttle[(idx::THRUST_RATE + j, j)];
+                assert_eq!(
+                    stored(row + idx::THRUST_RATE + j, vs + j),
+                    expected.to_bits()
+                );
+            }
+        }
+        // Seven fine steps of their own length and the ten large ones of one.
+        assert_eq!(distinct_steps, 8);
+        let com_lin = a_eq.nzval[a_eq.index_of(NX + idx::COM, idx::LIN_MOM).unwrap()];
+        assert!(com_lin == 0.0 && com_lin.is_sign_negative());
     }
 }
