@@ -165,3 +165,21 @@ pub fn frame_velocity(
         ReferenceFrame::Local => spatial(&(rot.transpose() * lin), &(rot.transpose() * w)),
     })
 }
+
+/// World axis of joint `joint`'s rotation at the configuration of the last kinematics update:
+/// the angular part of its motion subspace, which is the angular column of every Jacobian in
+/// world axes ([`ReferenceFrame::LocalWorldAligned`]) of a frame the joint moves.
+pub fn joint_axis_world(
+    model: &Model,
+    data: &Data,
+    joint: usize,
+) -> Result<Vector3<f64>, DynamicsError> {
+    if joint >= model.n_joints {
+        return Err(DynamicsError::Index {
+            kind: "joint",
+            index: joint,
+            count: model.n_joints,
+        });
+    }
+    Ok(angular(&data.subspace[joint + 1]))
+}

@@ -38,7 +38,9 @@ pub use forces::ExternalForces;
 pub use jacobian::{
     frame_com_offset_jacobian, frame_jacobian, frame_joint_columns, relative_frame_jacobian,
 };
-pub use kinematics::{ReferenceFrame, forward_kinematics, frame_placement, frame_velocity};
+pub use kinematics::{
+    ReferenceFrame, forward_kinematics, frame_placement, frame_velocity, joint_axis_world,
+};
 pub use model::{Frame, JOINT_Q_OFFSET, JOINT_V_OFFSET, Model, base_pose, set_base_pose};
 pub use rnea::rnea;
 pub use spatial::Se3;

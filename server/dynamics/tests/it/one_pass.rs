@@ -6,9 +6,10 @@ use crate::common;
 
 use common::*;
 use jc_dynamics::{
-    Data, center_of_mass, centroidal_matrix_and_com_jacobian, centroidal_momentum,
+    Data, ReferenceFrame, center_of_mass, centroidal_matrix_and_com_jacobian, centroidal_momentum,
     centroidal_momentum_and_matrix, centroidal_momentum_matrix, com_jacobian,
-    frame_com_offset_jacobian, frame_joint_columns, relative_frame_jacobian,
+    frame_com_offset_jacobian, frame_jacobian, frame_joint_columns, joint_axis_world,
+    relative_frame_jacobian,
 };
 use nalgebra::{DMatrix, Vector3};
 
@@ -152,4 +153,44 @@ fn frame_joint_columns_equal_the_full_jacobians_entries_bit_for_bit() {
         )
         .is_err()
     );
+}
+
+#[test]
+fn joint_axes_are_the_world_aligned_jacobians_angular_columns() {
+    // Equal as numbers (the Jacobian's identity rotation may turn a −0 into +0): the columns a
+    // sum over a frame's chain reads in place of the Jacobian.
+    let model = reference_model();
+    let mut data = Data::new(&model);
+    let mut rng = rng(14);
+    let mut jac = DMatrix::zeros(6, model.nv);
+    let mut on_chains = 0;
+    for _ in 0..4 {
+        let q = random_q(&model, &mut rng, 5.0);
+        com_jacobian(&model, &mut data, q.as_slice()).unwrap();
+        for frame in 0..model.frames.len() {
+            frame_jacobian(
+                &model,
+                &data,
+                frame,
+                ReferenceFrame::LocalWorldAligned,
+                &mut jac,
+            )
+            .unwrap();
+            let mut body = model.frames[frame].body;
+            while body != 0 {
+                let axis = joint_axis_world(&model, &data, body - 1).unwrap();
+                for r in 0..3 {
+                    assert_eq!(
+                        axis[r],
+                        jac[(3 + r, 6 + body - 1)],
+                        "frame {frame} body {body}"
+                    );
+                }
+                on_chains += 1;
+                body = model.parent[body];
+            }
+        }
+    }
+    assert!(on_chains > 0);
+    assert!(joint_axis_world(&model, &data, model.n_joints).is_err());
 }

@@ -3,12 +3,12 @@
 //! controller evaluates it on its own model of the robot ([`NominalModel`]) at the state the
 //! plant measures ([`PlantMeasurement`]), so the plant it flies may differ from that model.
 
-use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{DVector, Matrix3, SMatrix, SVector, Vector3};
 
 use jc_dynamics::{
     Data, JOINT_Q_OFFSET, JOINT_V_OFFSET, Model, ReferenceFrame,
-    centroidal_matrix_and_com_jacobian, centroidal_momentum_and_matrix, frame_jacobian,
-    frame_joint_columns, frame_placement, frame_velocity,
+    centroidal_matrix_and_com_jacobian, centroidal_momentum_and_matrix, frame_joint_columns,
+    frame_placement, frame_velocity, joint_axis_world,
 };
 use jc_model::Robot;
 
@@ -46,11 +46,13 @@ pub struct NominalModel {
     /// the posture measured at the start.
     posture_ref: DVector<f64>,
     q_lin: DVector<f64>,
+    /// The joints (ascending) on the chest's path to the root: the only ones that turn the chest
+    /// with the floating base held.
+    chest_chain: Vec<usize>,
     /// Per arm joint: the jet's angular-rate column relative to the chest (chest axes) and its
     /// CoM-offset column (world axes), of the jet being linearised.
     jet_rate_columns: [Vector3<f64>; NS],
     jet_offset_columns: [Vector3<f64>; NS],
-    jac_chest: DMatrix<f64>,
 }
 
 impl NominalModel {
@@ -79,7 +81,13 @@ impl NominalModel {
             }
         }
         Self::check(&model, start)?;
-        let nv = model.nv;
+        let mut chest_chain = Vec::new();
+        let mut body = model.frames[base_frame].body;
+        while body != 0 {
+            chest_chain.push(body - 1);
+            body = model.parent[body];
+        }
+        chest_chain.reverse();
         Ok(Self {
             data: Data::new(&model),
             base_frame,
@@ -91,7 +99,7 @@ impl NominalModel {
             q_lin: DVector::from_column_slice(start.q),
             jet_rate_columns: [Vector3::zeros(); NS],
             jet_offset_columns: [Vector3::zeros(); NS],
-            jac_chest: DMatrix::zeros(6, nv),
+            chest_chain,
             model,
         })
     }
@@ -312,13 +320,6 @@ impl NominalModel {
         measured_q: &[f64],
         rigid: bool,
     ) -> Result<Vector3<f64>, MpcError> {
-        frame_jacobian(
-            &self.model,
-            &self.data,
-            self.base_frame,
-            ReferenceFrame::LocalWorldAligned,
-            &mut self.jac_chest,
-        )?;
         let inertia_inv = self
             .data
             .centroidal_inertia
@@ -329,13 +330,21 @@ impl NominalModel {
         } else {
             measured_q
         };
+        // J_c's joint columns are the world axes of the chest's chain and zero elsewhere; a zero
+        // term would add nothing, so only the chain is summed (in the same ascending order).
         let mut chest_turn = Vector3::zeros();
         let mut momentum = Vector3::zeros();
+        let mut chain = self.chest_chain.iter().peekable();
         for k in 0..self.model.n_joints {
             let dq = q[JOINT_Q_OFFSET + k] - self.posture_ref[k];
+            if chain.next_if_eq(&&k).is_some() {
+                let axis = joint_axis_world(&self.model, &self.data, k)?;
+                for r in 0..3 {
+                    chest_turn[r] += axis[r] * dq;
+                }
+            }
             let col = JOINT_V_OFFSET + k;
             for r in 0..3 {
-                chest_turn[r] += self.jac_chest[(3 + r, col)] * dq;
                 momentum[r] += self.data.centroidal_matrix[(3 + r, col)] * dq;
             }
         }
