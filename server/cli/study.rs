@@ -203,8 +203,8 @@ impl SearchArgs {
 #[derive(Args)]
 pub(crate) struct RobustArgs {
     /// Make the study robust: its objectives are `mean`, `cvar:ALPHA` (the mean of the
-    /// ceil(ALPHA N) worst, 0 < ALPHA <= 1) or `worst` of the scenarios that flew; turns pruning
-    /// off; local executor only.
+    /// ceil(ALPHA N) worst, 0 < ALPHA <= 1) or `worst` of the scenarios that flew; local
+    /// executor only.
     #[arg(long, value_name = "STAT")]
     robust: Option<String>,
     /// Scenario set of a robust study: `lab` (built in) or a set file (stored with the study)
@@ -398,10 +398,7 @@ fn run_new(a: RunArgs) -> anyhow::Result<()> {
     let overrides = Overrides {
         mode,
         stop_when_stalled: a.stop_when_stalled,
-        pruning: Some(
-            executor
-                .pruning((a.search.no_pruning || steady || robust.is_some()).then_some(false))?,
-        ),
+        pruning: Some(executor.pruning((a.search.no_pruning || steady).then_some(false))?),
         robust,
         name: a.name,
         seed: a.seed,

@@ -349,10 +349,9 @@ impl StudyConfig {
             },
             reference_scale: REFERENCE_SCALE,
             mode: overrides.mode.unwrap_or_default(),
-            // Exact pruning of a robust evaluation is not implemented (docs/optimization.md).
-            pruning: overrides.pruning.unwrap_or(
-                overrides.mode != Some(StudyMode::SteadyState) && overrides.robust.is_none(),
-            ),
+            pruning: overrides
+                .pruning
+                .unwrap_or(overrides.mode != Some(StudyMode::SteadyState)),
             survey: None,
             stop_when_stalled: overrides.stop_when_stalled,
             robust: overrides.robust.clone(),
@@ -506,15 +505,6 @@ impl StudyConfig {
         }
         if let Some(robust) = &self.robust {
             robust.validate()?;
-            if self.pruning {
-                // A running bound of a statistic over scenarios is not implemented; pruning a
-                // robust evaluation on one scenario's bound would not be exact.
-                return Err(setting(
-                    "pruning",
-                    "true",
-                    "a robust study flies every scenario in full (turn pruning off)",
-                ));
-            }
         }
         if self.survey.is_none() {
             self.nsga2.validate()?;

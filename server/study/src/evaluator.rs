@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::StudyConfig;
 use crate::designs::Representative;
 use crate::error::StudyError;
-use crate::pruning::{PruneRule, PrunedBound};
+use crate::pruning::{PruneRule, PrunedBound, RobustBound};
 use crate::robust::{RobustSettings, ScenarioRecord, reduce};
 use crate::scenarios::stress::scenario_options;
 
@@ -281,7 +281,7 @@ impl FlightEvaluator {
             Err(e) => return not_started(&format!("design: {e}")),
         };
         if let Some((robust, options)) = &self.robust {
-            return self.robust_outcome(candidate, &robot, robust, options);
+            return self.robust_outcome(candidate, &robot, robust, options, rule);
         }
         let mut stopped: Option<ObjectiveBound> = None;
         let settings = self.settings(candidate, None);
@@ -306,14 +306,19 @@ impl FlightEvaluator {
 }
 
 impl FlightEvaluator {
-    /// Flies every scenario of a robust study (in parallel, collected in index order, so the
-    /// outcome does not depend on which finished first) and reduces them ([`reduce`]).
+    /// Flies every scenario of a robust study and reduces them ([`reduce`]). Without a pruning
+    /// rule the scenarios fly in parallel, collected in index order, so the outcome does not
+    /// depend on which finished first; with one they fly in index order on this thread, so
+    /// that the running bound ([`RobustBound`]) and with it the stop are a function of the
+    /// candidate and the rule alone (`docs/optimization.md`, "Exact pruning of robust
+    /// evaluations").
     fn robust_outcome(
         &self,
         candidate: &Candidate,
         robot: &jc_model::Robot,
         robust: &RobustSettings,
         options: &jc_flight::FlightOptions,
+        rule: Option<&PruneRule>,
     ) -> Evaluated {
         use rayon::prelude::*;
         let drawn = match crate::scenarios::draw(
@@ -326,22 +331,62 @@ impl FlightEvaluator {
             Err(e) => return not_started(&format!("scenarios: {e}")),
         };
         let base = self.settings(candidate, None);
-        let scenarios: Vec<ScenarioRecord> = drawn
-            .into_par_iter()
-            .enumerate()
-            .map(|(i, perturbation)| {
-                let settings = FlightSettings {
-                    options: options.clone(),
-                    perturbation,
-                    ..base.clone()
-                };
-                let e = match fly_with(robot, &settings, self.backend) {
-                    Ok(r) => flight_outcome(r.objectives, r.diagnostics, r.timings),
-                    Err(e) => not_started(&e.to_string()),
-                };
-                ScenarioRecord::of(i, &e)
-            })
-            .collect();
+        let settings_of = |perturbation| FlightSettings {
+            options: options.clone(),
+            perturbation,
+            ..base.clone()
+        };
+        let fly_one = |i: usize, perturbation| {
+            let e = match fly_with(robot, &settings_of(perturbation), self.backend) {
+                Ok(r) => flight_outcome(r.objectives, r.diagnostics, r.timings),
+                Err(e) => not_started(&e.to_string()),
+            };
+            ScenarioRecord::of(i, &e)
+        };
+        let scenarios: Vec<ScenarioRecord> = match rule {
+            None => drawn
+                .into_par_iter()
+                .enumerate()
+                .map(|(i, p)| fly_one(i, p))
+                .collect(),
+            Some(rule) => {
+                let mut bound =
+                    RobustBound::new(robust.statistic, robust.max_failure, robust.scenario_count);
+                let mut records = Vec::with_capacity(drawn.len());
+                // Simulated time flown over the scenarios so far (s).
+                let mut flown_s = 0.0;
+                for (i, perturbation) in drawn.into_iter().enumerate() {
+                    // Before a scenario starts, its running bound is 0.
+                    if let Some(b) = bound.bound(None).filter(|b| rule.cannot_survive(*b)) {
+                        return self.robust_pruned(robust, records, b, flown_s, None);
+                    }
+                    let mut stopped: Option<([f64; 2], ObjectiveBound)> = None;
+                    let flown =
+                        fly_with_until(robot, &settings_of(perturbation), self.backend, |b| {
+                            let stop = bound
+                                .bound(Some([b.mse_total_m2, b.energy_j]))
+                                .filter(|s| rule.cannot_survive(*s));
+                            if let Some(s) = stop {
+                                stopped = Some((s, *b));
+                            }
+                            stop.is_some()
+                        });
+                    let e = match (flown, stopped) {
+                        (Ok(_), Some((s, at))) => {
+                            return self.robust_pruned(robust, records, s, flown_s, Some((i, at)));
+                        }
+                        (Ok(r), None) => {
+                            flown_s += r.diagnostics.flown_s;
+                            flight_outcome(r.objectives, r.diagnostics, r.timings)
+                        }
+                        (Err(e), _) => not_started(&e.to_string()),
+                    };
+                    bound.push(e.outcome.objectives);
+                    records.push(ScenarioRecord::of(i, &e));
+                }
+                records
+            }
+        };
         let (objectives, violation, failure_reason) =
             reduce(robust.statistic, robust.max_failure, &scenarios);
         Outcome {
@@ -353,6 +398,57 @@ impl FlightEvaluator {
             scenarios,
         }
         .into()
+    }
+
+    /// A robust evaluation stopped because its statistic's bound `bound` is dominated by every
+    /// parent: the scenarios done (`done`, `flown_s` of simulated time), and `stopped_in`, the
+    /// scenario in flight with its running bound at the stop (`None` when the stop came
+    /// between scenarios). Its violation is the unflown fraction of the N scenarios' time.
+    fn robust_pruned(
+        &self,
+        robust: &RobustSettings,
+        mut done: Vec<ScenarioRecord>,
+        bound: [f64; 2],
+        flown_s: f64,
+        stopped_in: Option<(usize, ObjectiveBound)>,
+    ) -> Evaluated {
+        let track_s = self.track.end_time_s();
+        let n = robust.scenario_count;
+        let mut flown_s = flown_s;
+        let place = match stopped_in {
+            Some((i, at)) => {
+                flown_s += at.time_s;
+                done.push(ScenarioRecord {
+                    scenario: i,
+                    feasible: false,
+                    objectives: None,
+                    violation: (1.0 - (at.time_s / track_s).min(1.0)).max(MIN_FAILED_VIOLATION),
+                    failure_reason: Some(format!(
+                        "pruned at t = {:.1} s (MSE_total >= {:.6} m², E >= {:.1} J)",
+                        at.time_s, at.mse_total_m2, at.energy_j
+                    )),
+                });
+                format!("in scenario {i} at t = {:.1} s", at.time_s)
+            }
+            None => format!("before scenario {}", done.len()),
+        };
+        let reason = format!(
+            "pruned {place}: the {} over {n} scenarios is dominated by every parent \
+             (MSE_total >= {:.6} m², E >= {:.1} J)",
+            robust.statistic, bound[0], bound[1]
+        );
+        let total_s = track_s * n as f64;
+        let mut outcome = Outcome::pruned(
+            PrunedBound {
+                mse_total_m2: bound[0],
+                energy_j: bound[1],
+                flown_s,
+            },
+            1.0 - (flown_s / total_s).min(1.0),
+            reason,
+        );
+        outcome.scenarios = done;
+        outcome.into()
     }
 }
 

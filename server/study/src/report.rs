@@ -118,27 +118,34 @@ pub struct PruningSummary {
     pub enabled: bool,
     /// Evaluations stopped early.
     pub pruned: usize,
-    /// Simulated flight time they did not fly (s): the track's duration minus each one's
-    /// flown time.
+    /// Simulated flight time they did not fly (s): the evaluation's duration (the track's,
+    /// times N in a robust study) minus each one's flown time.
     pub flight_time_saved_s: f64,
     /// Simulated flight time the study would fly without pruning (s), for the fraction saved;
-    /// evaluations that failed early count with what they flew.
+    /// single flights that failed early count with what they flew, a robust evaluation that
+    /// was not pruned with all of its N scenarios' time (their flown time is not stored).
     pub flight_time_s: f64,
 }
 
 impl PruningSummary {
-    /// The pruning record of a study's evaluations; `track_s` is the duration of its track.
+    /// The pruning record of a study's evaluations.
     pub fn of(config: &StudyConfig, rows: &[EvaluationRow]) -> Self {
         let track_s = config.track.end_time_s();
+        // A robust evaluation flies the track once per scenario; its flown time is the sum.
+        let robust_s = config
+            .robust
+            .as_ref()
+            .map(|r| track_s * r.scenario_count as f64);
+        let evaluation_s = robust_s.unwrap_or(track_s);
         let pruned: Vec<&PrunedBound> = rows.iter().filter_map(|r| r.pruned.as_ref()).collect();
         // Folded from +0.0: `Sum` of no f64 is −0.0, which would print as "-0.0 s saved".
         let saved = pruned
             .iter()
-            .map(|p| (track_s - p.flown_s).max(0.0))
+            .map(|p| (evaluation_s - p.flown_s).max(0.0))
             .fold(0.0, |a, b| a + b);
         let flown = rows
             .iter()
-            .map(|r| flown_s(r).unwrap_or(0.0))
+            .map(|r| flown_s(r).or(robust_s).unwrap_or(0.0))
             .fold(0.0, |a, b| a + b);
         Self {
             enabled: config.pruning,

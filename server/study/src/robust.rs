@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::StudyError;
 use crate::evaluator::Evaluated;
-use crate::scenarios::statistics::{check_alpha, cvar};
+use crate::scenarios::statistics::{check_alpha, cvar, tail_count};
 use crate::scenarios::{MAX_SCENARIOS, ScenarioSet};
 
 /// The statistic of a robust study's objectives over its scenarios (each objective minimised).
@@ -56,6 +56,24 @@ impl Statistic {
             Self::Mean => values.iter().sum::<f64>() / values.len() as f64,
             Self::Worst => values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
             Self::Cvar(alpha) => cvar(values, alpha).unwrap_or(f64::NAN),
+        }
+    }
+
+    /// [`Self::of`] without allocating, for the running bound of a flight in progress
+    /// ([`crate::pruning::RobustBound`]): CVaR sorts `values` in place. The same bits as
+    /// [`Self::of`]: values equal under `total_cmp` are bit-identical, so an unstable sort
+    /// gives the same sequence as the stable one of [`cvar`].
+    pub fn of_in_place(self, values: &mut [f64]) -> f64 {
+        match self {
+            Self::Mean | Self::Worst => self.of(values),
+            Self::Cvar(alpha) => {
+                if values.is_empty() {
+                    return f64::NAN;
+                }
+                values.sort_unstable_by(|a, b| b.total_cmp(a));
+                let k = tail_count(alpha, values.len());
+                values[..k].iter().sum::<f64>() / k as f64
+            }
         }
     }
 }

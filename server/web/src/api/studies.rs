@@ -346,11 +346,6 @@ pub fn parse_create(body: &Map<String, Value>) -> Result<(Preset, Overrides), Ap
         max_failure,
         false,
     )?;
-    // A robust study flies every scenario in full unless pruning was asked for (refused).
-    let pruning = match (pruning, &robust) {
-        (None, Some(_)) => Some(false),
-        (p, _) => p,
-    };
     let overrides = Overrides {
         robust,
         mode,
