@@ -69,6 +69,11 @@ fn export(db: &str) -> Vec<Value> {
     json.as_array().unwrap().clone()
 }
 
+/// Evaluations flown in full (not pruned) whose scenarios are not all 3 stored.
+const UNPRUNED_WITHOUT_3_SCENARIOS: &str = "SELECT count(*) FROM evaluations e
+     WHERE e.pruned_flown_s IS NULL
+       AND (SELECT count(*) FROM evaluation_scenarios s WHERE s.evaluation_id = e.id) != 3";
+
 fn count(db: &Path, sql: &str) -> i64 {
     Connection::open_with_flags(db, OpenFlags::SQLITE_OPEN_READ_ONLY)
         .and_then(|c| c.query_row(sql, [], |r| r.get(0)))
@@ -82,6 +87,13 @@ fn check_statistic(rows: &[Value], statistic: fn(&[f64]) -> f64) -> usize {
     let mut feasible = 0;
     for e in rows {
         let sc = e["scenarios"].as_array().expect("scenarios");
+        if !e["pruned"].is_null() {
+            // Stopped by exact pruning: the scenarios it flew, no objectives, violation > 0.
+            assert!((1..=3).contains(&sc.len()), "{e}");
+            assert_eq!(e["feasible"], false);
+            assert!(e["violation"].as_f64().unwrap() > 0.0, "{e}");
+            continue;
+        }
         assert_eq!(sc.len(), 3, "{e}");
         for (i, s) in sc.iter().enumerate() {
             assert_eq!(s["scenario"], i);
@@ -147,11 +159,17 @@ fn a_robust_study_stores_its_scenarios_and_their_mean() {
     );
     assert!(show.contains("scenario seed 7, max failure 0"), "{show}");
     let db_path = Path::new(&db);
+    // Every evaluation flown in full stores its 3 scenarios (one pruned, those it flew).
+    assert_eq!(count(db_path, UNPRUNED_WITHOUT_3_SCENARIOS), 0);
+    let rows = export(&db);
+    let stored: usize = rows
+        .iter()
+        .map(|e| e["scenarios"].as_array().unwrap().len())
+        .sum();
     assert_eq!(
         count(db_path, "SELECT count(*) FROM evaluation_scenarios"),
-        24
+        stored as i64
     );
-    let rows = export(&db);
     assert_eq!(rows.len(), 8);
     let feasible = check_statistic(&rows, mean);
     assert!(feasible >= 1, "no evaluation flew all its scenarios");
@@ -230,10 +248,8 @@ fn a_killed_robust_study_resumes_to_the_uninterrupted_results() {
     let stored = count(&cut, "SELECT count(*) FROM evaluations");
     assert!((2..8).contains(&stored), "killed with {stored} of 8 stored");
     // Every stored evaluation has all its scenarios (they land in one transaction).
-    assert_eq!(
-        count(&cut, "SELECT count(*) FROM evaluation_scenarios"),
-        3 * stored
-    );
+    assert_eq!(count(&cut, UNPRUNED_WITHOUT_3_SCENARIOS), 0);
+    assert!(count(&cut, "SELECT count(*) FROM evaluation_scenarios") >= stored);
     Cli::new(BIN)
         .threads(2)
         .ok(&["study", "stop", "1", "--db", &cut_s]);

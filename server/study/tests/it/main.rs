@@ -8,6 +8,7 @@ mod study;
 mod study_config;
 mod study_flight;
 mod study_pruning;
+mod study_robust_pruning;
 mod study_stall;
 mod study_steady;
 

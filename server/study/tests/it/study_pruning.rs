@@ -17,7 +17,7 @@ use jc_study::{
 };
 
 /// (generation, index) of an evaluation.
-type Slot = (u64, usize);
+pub(crate) type Slot = (u64, usize);
 
 /// A synthetic "flight" of ten steps whose objectives grow linearly to their final values, so
 /// that its running bound at step k is k/10 of them (≤ them bit for bit: k/10 ≤ 1 and
@@ -89,7 +89,7 @@ fn synthetic_config(seed: u64, pruning: bool) -> StudyConfig {
 
 /// Runs study `id` of `path` to its end on `threads` threads; `stop_after` interrupts the run
 /// after that many evaluations stored (then it is resumed until it finishes).
-fn run(
+pub(crate) fn run(
     path: &Path,
     id: i64,
     evaluator: &(impl Evaluator + Sync),
@@ -127,13 +127,13 @@ fn run(
 /// What must not change with pruning: per closed generation the survivors (as slots, best
 /// first), the hypervolume's bits and the front size; the reference point; the study's front.
 #[derive(Debug, PartialEq)]
-struct Selection {
-    generations: Vec<(Vec<Slot>, u64, usize)>,
+pub(crate) struct Selection {
+    pub(crate) generations: Vec<(Vec<Slot>, u64, usize)>,
     reference: Option<[u64; 2]>,
     front: Vec<(Slot, [u64; 2])>,
 }
 
-fn selection(path: &Path, id: i64) -> (Selection, Vec<EvaluationRow>) {
+pub(crate) fn selection(path: &Path, id: i64) -> (Selection, Vec<EvaluationRow>) {
     let store = Store::open_read_only(path).unwrap();
     let rows = store.evaluations(id).unwrap();
     let slot_of: BTreeMap<i64, Slot> = rows
@@ -179,7 +179,7 @@ fn selection(path: &Path, id: i64) -> (Selection, Vec<EvaluationRow>) {
 }
 
 /// Compares a pruned study with the same study unpruned; returns how many rows were pruned.
-fn assert_same_selection(pruned: (&Path, i64), full: (&Path, i64)) -> usize {
+pub(crate) fn assert_same_selection(pruned: (&Path, i64), full: (&Path, i64)) -> usize {
     let (with, rows) = selection(pruned.0, pruned.1);
     let (without, full_rows) = selection(full.0, full.1);
     assert_eq!(with, without, "pruning changed the selection");
@@ -224,7 +224,7 @@ fn assert_same_selection(pruned: (&Path, i64), full: (&Path, i64)) -> usize {
     count
 }
 
-fn new_study(dir: &Path, name: &str, config: &StudyConfig) -> (std::path::PathBuf, i64) {
+pub(crate) fn new_study(dir: &Path, name: &str, config: &StudyConfig) -> (std::path::PathBuf, i64) {
     let path = dir.join(name);
     let mut store = Store::open(&path).unwrap();
     let id = create_study(&mut store, config, &Workbench::builtin()).unwrap();

@@ -63,11 +63,6 @@ async fn robust_keys_are_checked_and_stored() {
             "number of scenarios",
         ),
         (
-            with("pruning", json!(true)),
-            "pruning",
-            "every scenario in full",
-        ),
-        (
             with("executor", json!("slurm")),
             "executor",
             "local executor",
@@ -113,8 +108,9 @@ async fn robust_keys_are_checked_and_stored() {
     );
     assert_eq!(robust["set"]["name"], "lab");
     assert_eq!(robust["set_sha256"].as_str().unwrap().len(), 64);
-    // Robust studies do not prune (docs/optimization.md).
-    assert!(detail["config"].get("pruning").is_none());
+    // Robust studies prune by default, as single flights do (docs/optimization.md, "Exact
+    // pruning of robust evaluations").
+    assert_eq!(detail["config"]["pruning"], true);
     // An evaluation that is not there: 404 naming it.
     let r = call(
         app,
