@@ -109,9 +109,10 @@ impl RobustBound {
     }
 
     /// Whether `failed` failures make the evaluation infeasible: the same test as
-    /// [`crate::robust::reduce`] (no scenario flew, or the failed fraction is above the tolerance).
+    /// [`crate::robust::reduce`] (no scenario flew, or the failed fraction is above the tolerance,
+    /// which is never NaN: `RobustSettings::validate`).
     fn infeasible_with(&self, failed: usize) -> bool {
-        failed >= self.count || !(failed as f64 / self.count as f64 <= self.max_failure)
+        failed >= self.count || failed as f64 / self.count as f64 > self.max_failure
     }
 
     /// A lower bound of the (MSE_total m², E J) the evaluation's statistic ends with, given

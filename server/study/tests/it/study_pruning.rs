@@ -92,7 +92,7 @@ fn synthetic_config(seed: u64, pruning: bool) -> StudyConfig {
 pub(crate) fn run(
     path: &Path,
     id: i64,
-    evaluator: &(impl Evaluator + Sync),
+    evaluator: &impl Evaluator,
     threads: usize,
     stop_after: Option<usize>,
 ) {
