@@ -1,6 +1,8 @@
 //! `jetcodesign stress`: one (design, weights) flown nominally and on every scenario of a
 //! scenario set's draw, on all cores; prints per objective the nominal value and the
 //! statistics over the scenarios, the failures and the worst scenario (`docs/scenarios.md`).
+//! The stress of a stored evaluation (`--study ID --evaluation E`) is also written to that
+//! study's database, where the dashboard and the hand-off bundle find it.
 
 use std::collections::BTreeMap;
 use std::io::{IsTerminal, Write};
@@ -12,6 +14,7 @@ use clap::Args;
 use jc_flight::{FlightOptions, FlightSettings, Perturbation, QpBackend, fly_with};
 use jc_model::Robot;
 use jc_store::{Store, StoreOptions};
+use jc_study::scenarios::stored::{self, ScenarioView, SetView, StressResult};
 use jc_study::scenarios::stress::{
     FlightOutcome, JetResolution, StressStatistics, run_parallel, scenario_options, statistics,
 };
@@ -39,6 +42,8 @@ pub(crate) struct ScenarioArgs {
 /// A set and its draw on one robot.
 pub(crate) struct Drawn {
     pub(crate) set: ScenarioSet,
+    /// The set's TOML text (stored with a study's stress result).
+    pub(crate) text: String,
     pub(crate) hash: String,
     pub(crate) count: usize,
     pub(crate) seed: u64,
@@ -49,11 +54,12 @@ impl ScenarioArgs {
     /// The set (default `lab`) drawn on `robot`.
     pub(crate) fn draw(&self, robot: &Robot) -> anyhow::Result<Drawn> {
         let name = self.scenarios.as_deref().unwrap_or("lab");
-        let set = ScenarioSet::load(name)?;
+        let (set, text) = ScenarioSet::load_with_text(name)?;
         let perturbations = draw(&set, self.scenario_count, self.scenario_seed, robot)?;
         Ok(Drawn {
             hash: set.hash(),
             set,
+            text,
             count: self.scenario_count,
             seed: self.scenario_seed,
             perturbations,
@@ -202,6 +208,8 @@ struct StressOut {
 
 /// The flight to stress: from the command line or from a stored evaluation.
 struct Subject {
+    /// (study, evaluation, design) of a stored evaluation, whose result is stored too.
+    stored: Option<(i64, i64, u32)>,
     label: String,
     track: String,
     robot: Robot,
@@ -215,6 +223,7 @@ fn subject(args: &StressArgs) -> anyhow::Result<Subject> {
             let store = Store::open_writable(&args.db.path(), false, StoreOptions::default())?;
             let f = jc_study::report::stored_flight(&store, study, evaluation)?;
             Ok(Subject {
+                stored: Some((study, evaluation, f.design_id)),
                 label: format!(
                     "study {study} evaluation {evaluation} (design {})",
                     f.design_id
@@ -229,6 +238,7 @@ fn subject(args: &StressArgs) -> anyhow::Result<Subject> {
             let settings = args.flight.settings(true)?;
             let picked = pick(&args.source)?;
             Ok(Subject {
+                stored: None,
                 robot: picked.realise()?,
                 label: picked.label,
                 track: args.flight.track.clone(),
@@ -328,6 +338,35 @@ pub fn run(args: StressArgs) -> anyhow::Result<()> {
             path.display()
         );
     }
+    // Built before the report takes the outcomes; written after it is printed, so a database
+    // that refuses it loses nothing of the output.
+    let to_store = subject
+        .stored
+        .map(|(study, evaluation, design_id)| StressResult {
+            study_id: study,
+            evaluation_id: evaluation,
+            design_id,
+            set: SetView {
+                name: drawn.set.name.clone(),
+                sha256: drawn.hash.clone(),
+                count: drawn.count,
+                seed: drawn.seed,
+            },
+            jet: jet.clone(),
+            nominal_options: subject.settings.options.clone(),
+            scenario_options: options.clone(),
+            alpha: args.alpha,
+            nominal: nominal.clone(),
+            statistics: stats.clone(),
+            scenarios: outcomes
+                .iter()
+                .enumerate()
+                .map(|(index, outcome)| ScenarioView {
+                    index,
+                    outcome: outcome.clone(),
+                })
+                .collect(),
+        });
     let out = StressOut {
         design: subject.label.clone(),
         track: subject.track.clone(),
@@ -366,6 +405,31 @@ pub fn run(args: StressArgs) -> anyhow::Result<()> {
     } else {
         print_text(&out);
     }
+    if let Some(result) = &to_store {
+        store_result(&args, result, &drawn.text, &out.scenario_options)?;
+    }
+    Ok(())
+}
+
+/// Writes the result of a stored evaluation's stress to its study database (one already
+/// stored under the same key is kept: the flights are deterministic).
+fn store_result(
+    args: &StressArgs,
+    result: &StressResult,
+    set_text: &str,
+    scenario_options: &FlightOptions,
+) -> anyhow::Result<()> {
+    let network = stored::flown_network(scenario_options).map_err(anyhow::Error::msg)?;
+    let record = stored::record(result, set_text, network.as_ref()).map_err(anyhow::Error::msg)?;
+    let store = Store::open_writable(&args.db.path(), false, StoreOptions::default())?;
+    let (id, written) = store.insert_stress_result(&record)?;
+    eprintln!(
+        "{} stress result {id} of study {} evaluation {} in {}",
+        if written { "stored" } else { "already stored:" },
+        result.study_id,
+        result.evaluation_id,
+        store.path().display()
+    );
     Ok(())
 }
 

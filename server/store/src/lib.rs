@@ -1,9 +1,10 @@
 //! SQLite persistence of co-design studies (WAL, versioned migrations): studies and their
 //! configuration, the design set and clustering they search, every evaluation as soon as it
 //! finishes, closed generations, flight logs recorded on demand, the Slurm tasks of a
-//! study's generations, and campaigns (the studies presets × seeds of one comparison). It
-//! implements `jc-study`'s persistence interface (`jc_study::persist`) and stores its plain
-//! records (re-exported here); one module per table group.
+//! study's generations, campaigns (the studies presets × seeds of one comparison) and the
+//! stress tests of stored evaluations. It implements `jc-study`'s persistence interface
+//! (`jc_study::persist`) and stores its plain records (re-exported here); one module per
+//! table group.
 //!
 //! One process runs studies on a database at a time (it holds the [`RunnerLock`]); any number
 //! of readers, and `study stop` from another terminal, work alongside it: in WAL mode readers
@@ -22,6 +23,7 @@ pub mod paths;
 mod persist;
 mod slurm;
 mod store;
+mod stress_results;
 mod studies;
 
 /// The records, defined by the study's persistence interface.
@@ -34,7 +36,8 @@ pub use migrations::SCHEMA_VERSION;
 pub use paths::default_database_path;
 pub use records::{
     CampaignRow, ClusteringRow, EvaluationRow, ExecutorRow, GenerationRow, NewCampaign,
-    NewClustering, NewDesignSet, NewEvaluation, NewGeneration, NewStudy, PopulationMember,
-    SlurmTaskRow, SlurmTaskState, StudyProgress, StudyRow, StudyState,
+    NewClustering, NewDesignSet, NewEvaluation, NewGeneration, NewStressResult, NewStudy,
+    PopulationMember, SlurmTaskRow, SlurmTaskState, StressKey, StressResultRow, StudyProgress,
+    StudyRow, StudyState,
 };
 pub use store::{DEFAULT_BUSY_TIMEOUT, Store, StoreOptions};

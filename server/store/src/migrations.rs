@@ -13,4 +13,5 @@ pub(crate) const MIGRATIONS: &[&str] = &[
     include_str!("migrations/0006_stall_note.sql"),
     include_str!("migrations/0007_campaigns.sql"),
     include_str!("migrations/0008_robust.sql"),
+    include_str!("migrations/0009_stress.sql"),
 ];

@@ -6,16 +6,16 @@ use std::path::Path;
 
 use jc_study::StudyError;
 use jc_study::persist::{
-    EvaluationRecords, ExecutorRecords, PersistError, PersistResult, RunnerLease, StudyRecords,
-    StudyStore,
+    EvaluationRecords, ExecutorRecords, PersistError, PersistResult, RunnerLease, StressRecords,
+    StudyRecords, StudyStore,
 };
 
 use crate::error::StoreError;
 use crate::lock::RunnerLock;
 use crate::records::{
     ClusteringRow, EvaluationRow, ExecutorRow, GenerationRow, NewClustering, NewDesignSet,
-    NewEvaluation, NewGeneration, NewStudy, SlurmTaskRow, SlurmTaskState, StudyProgress, StudyRow,
-    StudyState,
+    NewEvaluation, NewGeneration, NewStressResult, NewStudy, SlurmTaskRow, SlurmTaskState,
+    StressKey, StressResultRow, StudyProgress, StudyRow, StudyState,
 };
 use crate::store::Store;
 
@@ -151,6 +151,18 @@ impl ExecutorRecords for Store {
     }
     fn slurm_tasks(&self, study: i64, generation: Option<u64>) -> PersistResult<Vec<SlurmTaskRow>> {
         Ok(Store::slurm_tasks(self, study, generation)?)
+    }
+}
+
+impl StressRecords for Store {
+    fn insert_stress_result(&self, result: &NewStressResult) -> PersistResult<(i64, bool)> {
+        Ok(Store::insert_stress_result(self, result)?)
+    }
+    fn stress_result(&self, key: &StressKey) -> PersistResult<Option<StressResultRow>> {
+        Ok(Store::stress_result(self, key)?)
+    }
+    fn stress_results(&self, study: i64, evaluation: i64) -> PersistResult<Vec<StressResultRow>> {
+        Ok(Store::stress_results(self, study, evaluation)?)
     }
 }
 

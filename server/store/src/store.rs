@@ -1,6 +1,7 @@
 //! The public handle on a study database: opening it (schema checks, migrations). The queries
 //! live with their tables: [`crate::studies`], [`crate::clusterings`], [`crate::evaluations`],
-//! [`crate::generations`], [`crate::flight_logs`], [`crate::slurm`], [`crate::campaigns`].
+//! [`crate::generations`], [`crate::flight_logs`], [`crate::slurm`], [`crate::campaigns`],
+//! [`crate::stress_results`].
 
 use std::path::Path;
 use std::time::Duration;

@@ -2,7 +2,8 @@
 //! the runner, the executors and the reports are written against these, and `jc-store`
 //! implements them over SQLite. The split follows the tables: the study rows and the basis
 //! they search ([`StudyRecords`]), evaluations, closed generations and flight logs
-//! ([`EvaluationRecords`]), and where evaluations run ([`ExecutorRecords`]).
+//! ([`EvaluationRecords`]), where evaluations run ([`ExecutorRecords`]), and the stress tests
+//! of stored evaluations ([`StressRecords`]).
 //!
 //! Every method fails with a [`PersistError`], which wraps the backend's own error so a caller
 //! that knows the backend (the web layer mapping "no such study" to 404) can look inside.
@@ -13,8 +14,8 @@ use std::path::Path;
 
 use crate::records::{
     ClusteringRow, EvaluationRow, ExecutorRow, GenerationRow, NewClustering, NewDesignSet,
-    NewEvaluation, NewGeneration, NewStudy, SlurmTaskRow, SlurmTaskState, StudyProgress, StudyRow,
-    StudyState,
+    NewEvaluation, NewGeneration, NewStressResult, NewStudy, SlurmTaskRow, SlurmTaskState,
+    StressKey, StressResultRow, StudyProgress, StudyRow, StudyState,
 };
 
 /// A failure of the study database, whatever implements it.
@@ -157,8 +158,34 @@ pub trait ExecutorRecords {
     fn slurm_tasks(&self, study: i64, generation: Option<u64>) -> PersistResult<Vec<SlurmTaskRow>>;
 }
 
+/// The stress tests of stored evaluations (`docs/scenarios.md`). The defaults are those of a
+/// database that keeps none: nothing stored, and recording refused.
+pub trait StressRecords {
+    /// Records a finished stress test. One already stored under the same key is kept (the
+    /// flights are deterministic, so it is the same result). Returns the stored row's id and
+    /// whether this call wrote it.
+    fn insert_stress_result(&self, result: &NewStressResult) -> PersistResult<(i64, bool)> {
+        let _ = result;
+        Err(PersistError::new(std::io::Error::other(
+            "this study database cannot hold stress results",
+        )))
+    }
+    /// The stress test stored under `key`, if any.
+    fn stress_result(&self, key: &StressKey) -> PersistResult<Option<StressResultRow>> {
+        let _ = key;
+        Ok(None)
+    }
+    /// The stress tests of evaluation `evaluation` of study `study`, oldest first.
+    fn stress_results(&self, study: i64, evaluation: i64) -> PersistResult<Vec<StressResultRow>> {
+        let _ = (study, evaluation);
+        Ok(Vec::new())
+    }
+}
+
 /// A whole study database.
-pub trait StudyStore: StudyRecords + EvaluationRecords + ExecutorRecords + Send {
+pub trait StudyStore:
+    StudyRecords + EvaluationRecords + ExecutorRecords + StressRecords + Send
+{
     /// Where the database lives (messages, the runner lock, the Slurm work directory that
     /// defaults to `<database>.slurm` next to it).
     fn location(&self) -> &Path;

@@ -334,3 +334,47 @@ pub struct CampaignRow {
     /// UTC, ISO 8601.
     pub created_at: String,
 }
+
+/// What identifies a stored stress test: the evaluation, the scenario set by its SHA-256, the
+/// draw (count, seed), CVaR α, and the plant jet its scenarios flew (`lab-nn` with the
+/// network's SHA-256, or `polynomial`), so a result is only ever answered for the same flights.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StressKey {
+    pub study_id: i64,
+    pub evaluation_id: i64,
+    pub set_sha256: String,
+    pub scenario_count: usize,
+    pub scenario_seed: u64,
+    pub alpha: f64,
+    /// `JetResolution::flown`: `polynomial` or `lab-nn`.
+    pub jet_flown: String,
+    /// The SHA-256 of the `lab-nn` network flown; `None` for the polynomial jet.
+    pub jet_network_sha256: Option<String>,
+}
+
+/// A finished stress test to record (`jc_study::scenarios::stored` builds it).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NewStressResult {
+    pub key: StressKey,
+    /// The set's name as the result names it.
+    pub set_name: String,
+    /// The set's TOML text, whose canonical form hashes to `key.set_sha256`.
+    pub set_toml: String,
+    /// `JetResolution::asked`: the plant jet the set asks for.
+    pub jet_asked: String,
+    /// Where the `lab-nn` network flown was read from (with `key.jet_network_sha256`).
+    pub jet_network_path: Option<String>,
+    /// `JetResolution::note`: why the flown jet is not the one asked for.
+    pub jet_note: Option<String>,
+    /// The result as the API returns it (`jc_study::scenarios::stored::StressResult`).
+    pub result_json: String,
+}
+
+/// A stored stress test.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StressResultRow {
+    pub id: i64,
+    pub stored: NewStressResult,
+    /// UTC, ISO 8601.
+    pub created_at: String,
+}

@@ -10,9 +10,10 @@ use serde::Serialize;
 
 use crate::robots::is_clean_name;
 
-/// Sets by name, the built-in ones always among them.
+/// Sets by name, the built-in ones always among them: each with its hash and its TOML text
+/// (a stored stress result keeps the text).
 #[derive(Debug, Clone)]
-pub struct ScenarioSets(BTreeMap<String, (ScenarioSet, String)>);
+pub struct ScenarioSets(BTreeMap<String, (ScenarioSet, String, String)>);
 
 /// A set as `GET /api/flight-options` lists it (`scenario_sets`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -39,9 +40,9 @@ impl ScenarioSets {
     pub fn load(entries: Vec<(String, String)>) -> Result<Self, String> {
         let mut map = BTreeMap::new();
         for name in BUILTIN_SETS {
-            let set = ScenarioSet::load(name).map_err(|e| e.to_string())?;
+            let (set, text) = ScenarioSet::load_with_text(name).map_err(|e| e.to_string())?;
             let hash = set.hash();
-            map.insert(name.to_string(), (set, hash));
+            map.insert(name.to_string(), (set, hash, text));
         }
         for (name, file) in entries {
             if !is_clean_name(&name) {
@@ -57,16 +58,22 @@ impl ScenarioSets {
             if !std::path::Path::new(&file).is_file() {
                 return Err(format!("scenario set {name}: no such file {file}"));
             }
-            let set = ScenarioSet::load(&file).map_err(|e| format!("scenario set {name}: {e}"))?;
+            let (set, text) = ScenarioSet::load_with_text(&file)
+                .map_err(|e| format!("scenario set {name}: {e}"))?;
             let hash = set.hash();
-            map.insert(name, (set, hash));
+            map.insert(name, (set, hash, text));
         }
         Ok(Self(map))
     }
 
     /// A set and its hash by name.
     pub fn get(&self, name: &str) -> Option<(&ScenarioSet, &str)> {
-        self.0.get(name).map(|(s, h)| (s, h.as_str()))
+        self.0.get(name).map(|(s, h, _)| (s, h.as_str()))
+    }
+
+    /// A set's TOML text by name, as read at start-up.
+    pub fn text(&self, name: &str) -> Option<&str> {
+        self.0.get(name).map(|(_, _, t)| t.as_str())
     }
 
     /// Every name, sorted.
@@ -78,7 +85,7 @@ impl ScenarioSets {
     pub fn items(&self, has_network: bool) -> Vec<ScenarioSetItem> {
         self.0
             .iter()
-            .map(|(name, (set, hash))| {
+            .map(|(name, (set, hash, _))| {
                 let kind = set.jet_plant.kind;
                 ScenarioSetItem {
                     name: name.clone(),

@@ -13,11 +13,13 @@
 //!
 //! - [`refly`]: the command line and what it is expected to print.
 //! - [`readme`]: the bundle's README.
+//! - [`stress`]: the evaluation's stored stress tests, with the command that flies each again.
 //! - [`archive`]: the tar writer (fixed modes and times: the same evaluation gives the same bytes).
 
 pub mod archive;
 pub mod readme;
 pub mod refly;
+pub mod stress;
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -288,7 +290,8 @@ pub fn bundle(store: &dyn StudyStore, study: i64, evaluation: i64) -> Result<Bun
     let folder = format!("study-{study}-evaluation-{evaluation}");
     let weights = WeightMultipliers(s.row.weights);
     let options = options(&s.config, evaluation)?;
-    let refly = Refly::new(&s.record.source, &s.design, &weights, &options, &s.row);
+    let mut refly = Refly::new(&s.record.source, &s.design, &weights, &options, &s.row);
+    let stress = stress::members(store, study, evaluation, &mut refly)?;
     let (log, log_flown, no_log) = match flight_log(store, study, evaluation) {
         Ok((data, fresh)) => (Some(data), fresh, None),
         // A flight that cannot even start (no trim for the design) has no log to give.
@@ -333,7 +336,8 @@ pub fn bundle(store: &dyn StudyStore, study: i64, evaluation: i64) -> Result<Bun
         files.push(("log.json".into(), log));
     }
     files.extend(model_files(&s, tmp.path(), evaluation)?);
-    let readme = readme::text(&readme::Facts {
+    files.extend(stress.files);
+    let mut readme = readme::text(&readme::Facts {
         study: &s.study,
         config: &s.config,
         view: &s.view,
@@ -344,6 +348,7 @@ pub fn bundle(store: &dyn StudyStore, study: i64, evaluation: i64) -> Result<Bun
         no_log: no_log.as_deref(),
         members: &files.iter().map(|(p, _)| p.as_str()).collect::<Vec<_>>(),
     });
+    readme.push_str(&stress.readme);
     files.insert(0, ("README.md".into(), readme.into_bytes()));
     let bytes = archive::tar(&folder, &files)
         .map_err(|e| failed(evaluation, format!("cannot write the archive: {e}")))?;

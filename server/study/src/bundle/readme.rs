@@ -54,6 +54,8 @@ fn describe(member: &str) -> String {
         "log.json" => "the replay log (50 Hz) of this flight, as the dashboard's replay plays it".into(),
         "model/robot.urdf" => "the design's robot as URDF (meshes in model/meshes/), for CAD and simulators".into(),
         "model/robot.xml" => "the design's robot as MJCF (MuJoCo), sharing the meshes".into(),
+        m if m.starts_with("stress/") && m.ends_with(".toml") => "a scenario set a stored stress test flew, its text as stored (see Stress tests)".into(),
+        m if m.starts_with("stress/") => "a stored stress test: statistics and per-scenario outcomes, as the API returns them (see Stress tests)".into(),
         _ => String::new(),
     }
 }

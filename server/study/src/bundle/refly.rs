@@ -5,6 +5,7 @@ use jc_flight::{WEIGHT_NAMES, WeightMultipliers};
 use serde::Serialize;
 
 use super::BundleOptions;
+use super::stress::StressRefly;
 use crate::pruning::PrunedBound;
 use crate::records::EvaluationRow;
 
@@ -27,6 +28,8 @@ pub struct Refly {
     pub command_line: String,
     /// `fly --json` prints `feasible`, `mse_total_m2` and `energy_j`; a re-fly gives these.
     pub expected: Expected,
+    /// The `stress` command of each stress test stored for the evaluation (`bundle::stress`).
+    pub stress: Vec<StressRefly>,
 }
 
 /// What the study stored for the evaluation. Numbers are in shortest round-trip form, and
@@ -88,7 +91,7 @@ fn robot_args(source: &RobotSource) -> Vec<String> {
 }
 
 /// A word for a POSIX shell: bare when it is plainly safe, else single-quoted.
-fn sh_word(s: &str) -> String {
+pub(super) fn sh_word(s: &str) -> String {
     let plain = !s.is_empty()
         && s.chars()
             .all(|c| c.is_ascii_alphanumeric() || "_-./=,:+@%".contains(c));
@@ -158,6 +161,7 @@ impl Refly {
                 failure_reason,
                 pruned: row.pruned,
             },
+            stress: Vec::new(),
         }
     }
 }

@@ -7,10 +7,12 @@
 //! - [`draw`]: N scenarios from a set, a count and a seed.
 //! - [`statistics`]: mean, standard deviation, extremes and CVaR.
 //! - [`stress`]: one design flown on every scenario of a draw, in parallel, and its statistics.
+//! - [`stored`]: a stress test's result as answered and stored in the study database.
 
 pub mod draw;
 pub mod set;
 pub mod statistics;
+pub mod stored;
 pub mod stress;
 
 pub use draw::{MAX_SCENARIOS, Scenario, draw, draw_values};

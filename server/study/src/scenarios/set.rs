@@ -327,16 +327,21 @@ struct RangeFile {
 impl ScenarioSet {
     /// The built-in set `name`, or `None`.
     pub fn builtin(name: &str) -> Option<Result<Self, ScenarioError>> {
-        match name {
-            "lab" => Some(Self::parse(LAB_TOML, "models/scenarios/lab.toml")),
-            _ => None,
-        }
+        Self::builtin_text(name)
+            .map(|text| Self::parse(text, &format!("models/scenarios/{name}.toml")))
     }
 
     /// A built-in set's name or a set file.
     pub fn load(name_or_path: &str) -> Result<Self, ScenarioError> {
-        if let Some(set) = Self::builtin(name_or_path) {
-            return set;
+        Self::load_with_text(name_or_path).map(|(set, _)| set)
+    }
+
+    /// [`ScenarioSet::load`] with the set's TOML text (the built-in text for a built-in set),
+    /// which a stored stress result keeps.
+    pub fn load_with_text(name_or_path: &str) -> Result<(Self, String), ScenarioError> {
+        if let Some(text) = Self::builtin_text(name_or_path) {
+            let file = format!("models/scenarios/{name_or_path}.toml");
+            return Self::parse(text, &file).map(|s| (s, text.to_string()));
         }
         let path = Path::new(name_or_path);
         if !path.exists() {
@@ -349,7 +354,15 @@ impl ScenarioSet {
             file: path.display().to_string(),
             cause: e.to_string(),
         })?;
-        Self::parse(&text, &path.display().to_string())
+        Self::parse(&text, &path.display().to_string()).map(|s| (s, text))
+    }
+
+    /// The text of the built-in set `name`, or `None`.
+    pub fn builtin_text(name: &str) -> Option<&'static str> {
+        match name {
+            "lab" => Some(LAB_TOML),
+            _ => None,
+        }
     }
 
     /// Parses and checks a set; `file` names it in errors.

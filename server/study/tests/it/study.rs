@@ -10,8 +10,8 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use jc_optimize::{Evaluation, Genome, hypervolume_2d, non_dominated, run_with_observer};
 use jc_store::{RunnerLock, Store};
 use jc_study::persist::{
-    EvaluationRecords, ExecutorRecords, PersistError, PersistResult, RunnerLease, StudyRecords,
-    StudyStore,
+    EvaluationRecords, ExecutorRecords, PersistError, PersistResult, RunnerLease, StressRecords,
+    StudyRecords, StudyStore,
 };
 use jc_study::records::{
     ClusteringRow, EvaluationRow, ExecutorRow, GenerationRow, NewClustering, NewDesignSet,
@@ -812,6 +812,9 @@ impl ExecutorRecords for MemoryStore {
         Ok(Vec::new())
     }
 }
+
+/// Keeps no stress results (the trait's defaults).
+impl StressRecords for MemoryStore {}
 
 impl StudyStore for MemoryStore {
     fn location(&self) -> &Path {

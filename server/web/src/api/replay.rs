@@ -37,6 +37,10 @@ pub fn router() -> axum::Router<Arc<AppState>> {
             "/api/studies/{id}/evaluations/{eid}/stress",
             get(stress::show).post(stress::start),
         )
+        .route(
+            "/api/studies/{id}/evaluations/{eid}/stress-results",
+            get(stress::list),
+        )
 }
 
 /// How many evaluations' flights the cache keeps (oldest dropped first).

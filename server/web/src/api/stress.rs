@@ -1,9 +1,11 @@
 //! The stress test of a stored evaluation (`docs/api.md`, `docs/scenarios.md`): its (design,
 //! weights) flown nominally and on every scenario of a draw of one of the server's scenario
-//! sets, on a thread of its own so the study manager's workers keep their cores; progress and
-//! result are kept in memory, keyed by (database, study, evaluation, set hash, count, seed),
-//! so asking again answers from the cache. One scenario of a draw can be flown again with its
-//! log for the replay view ([`scenario_flight`]).
+//! sets, on a thread of its own so the study manager's workers keep their cores. A finished
+//! test is written to the study database (`stress_results`, the record `jetcodesign stress
+//! --study` writes too), and asking for one answers from there, so results survive a restart;
+//! memory keeps only the progress of running tests (and a result the database refused). One
+//! scenario of a draw can be flown again with its log for the replay view
+//! ([`scenario_flight`]); [`list`] gives an evaluation's stored tests.
 
 use std::collections::{HashMap, VecDeque};
 use std::path::{Path as FsPath, PathBuf};
@@ -15,10 +17,13 @@ use axum::extract::{Path, RawQuery, State};
 use axum::http::StatusCode;
 use jc_flight::{FlightOptions, FlightSettings, Perturbation, QpBackend, fly_with};
 use jc_model::robot::Robot;
-use jc_store::{Store, StoreOptions};
+use jc_store::{Store, StoreOptions, StressKey, StressResultRow};
 use jc_study::report::{self, LOG_RATE_HZ};
+use jc_study::scenarios::stored::{self, FlownNetwork};
+pub use jc_study::scenarios::stored::{ScenarioView, SetView, StressResult};
 use jc_study::scenarios::stress::{
-    FlightOutcome, JetResolution, StressStatistics, run_parallel, scenario_options, statistics,
+    FlightOutcome, JetResolution, ObjectiveStatistics, Worst, run_parallel, scenario_options,
+    statistics,
 };
 use jc_study::scenarios::{DEFAULT_ALPHA, draw};
 use serde::Serialize;
@@ -40,7 +45,8 @@ pub const DEFAULT_SEED: u64 = 1;
 /// Threads one stress test flies on: one, so a stress never takes a running study's cores.
 const STRESS_THREADS: usize = 1;
 
-/// Stress results kept (oldest dropped first), and scenario flights kept for replays.
+/// Stress tests kept in memory (running, or done but refused by the database; oldest dropped
+/// first), and scenario flights kept for replays.
 const CACHE_ENTRIES: usize = 32;
 const FLIGHT_ENTRIES: usize = 4;
 
@@ -149,40 +155,6 @@ impl StressParams {
     }
 }
 
-/// The set of a stress result (`name` is the server's name for it).
-#[derive(Debug, Clone, Serialize)]
-pub struct SetView {
-    pub name: String,
-    pub sha256: String,
-    pub count: usize,
-    pub seed: u64,
-}
-
-/// One scenario's outcome in a stress result.
-#[derive(Debug, Clone, Serialize)]
-pub struct ScenarioView {
-    pub index: usize,
-    #[serde(flatten)]
-    pub outcome: FlightOutcome,
-}
-
-/// A stress result: what `jetcodesign stress --json` prints (without its timing and the
-/// scenarios' perturbations).
-#[derive(Debug, Clone, Serialize)]
-pub struct StressResult {
-    pub study_id: i64,
-    pub evaluation_id: i64,
-    pub design_id: u32,
-    pub set: SetView,
-    pub jet: JetResolution,
-    pub nominal_options: FlightOptions,
-    pub scenario_options: FlightOptions,
-    pub alpha: f64,
-    pub nominal: FlightOutcome,
-    pub statistics: StressStatistics,
-    pub scenarios: Vec<ScenarioView>,
-}
-
 /// Identifies a stress test; the study's creation time tells a re-created study apart.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 struct Key {
@@ -193,9 +165,11 @@ struct Key {
     set_hash: String,
     count: usize,
     seed: u64,
+    /// The `lab-nn` network the scenarios fly (SHA-256), if any.
+    network: Option<String>,
 }
 
-/// A stress test running or done.
+/// A stress test running, or done and not in the database.
 struct Job {
     done: AtomicUsize,
     total: usize,
@@ -209,10 +183,11 @@ struct Jobs {
     flights: VecDeque<((Key, usize), Arc<Flight>)>,
 }
 
-/// The stress tests of one server.
+/// The stress tests of one server (shared with the threads flying them, which drop their
+/// job once its result is in the database).
 #[derive(Default)]
 pub struct StressCache {
-    jobs: Mutex<Jobs>,
+    jobs: Arc<Mutex<Jobs>>,
 }
 
 /// What `GET …/stress` answers.
@@ -224,6 +199,9 @@ pub struct StressState {
     pub done: usize,
     pub total: usize,
     pub result: Option<StressResult>,
+    /// Whether the result is the one stored in the study database (false while running, and
+    /// for a result the database refused).
+    pub stored: bool,
 }
 
 /// What a stress flies: a stored evaluation, its set and its draw.
@@ -235,8 +213,11 @@ struct Subject {
     backend: QpBackend,
     /// The name this server offers the set by.
     set_name: String,
+    /// Its TOML text, stored with the result.
+    set_text: String,
     options: FlightOptions,
     jet: JetResolution,
+    network: Option<FlownNetwork>,
     perturbations: Vec<Perturbation>,
 }
 
@@ -278,6 +259,7 @@ fn subject(
         .map_err(|e| ApiError::invalid("scenarios", e.to_string()))?;
     let net = network(state, &flight.settings.options);
     let (options, jet) = scenario_options(set, &flight.settings.options, net.as_deref());
+    let flown = stored::flown_network(&options).map_err(ApiError::internal)?;
     Ok(Subject {
         key: Key {
             db: state.db_path.clone(),
@@ -287,19 +269,58 @@ fn subject(
             set_hash: hash.to_string(),
             count: params.count,
             seed: params.seed,
+            network: flown.as_ref().map(|n| n.sha256.clone()),
         },
         design_id: flight.design_id,
         robot: flight.robot,
         settings: flight.settings,
         backend: flight.backend,
         set_name: params.set.clone(),
+        set_text: state
+            .scenario_sets
+            .text(&params.set)
+            .unwrap_or_default()
+            .to_string(),
         options,
         jet,
+        network: flown,
         perturbations,
     })
 }
 
 impl Subject {
+    /// What its result is stored under in the study database.
+    fn stored_key(&self) -> StressKey {
+        stored::key(
+            self.key.study,
+            self.key.evaluation,
+            &self.set_view(),
+            DEFAULT_ALPHA,
+            &self.jet,
+            self.network.as_ref(),
+        )
+    }
+
+    fn set_view(&self) -> SetView {
+        SetView {
+            name: self.set_name.clone(),
+            sha256: self.key.set_hash.clone(),
+            count: self.key.count,
+            seed: self.key.seed,
+        }
+    }
+
+    /// Writes `result` to the study database.
+    fn store(&self, result: &StressResult) -> Result<(), String> {
+        let record = stored::record(result, &self.set_text, self.network.as_ref())?;
+        let store = Store::open_writable(&self.key.db, false, StoreOptions::default())
+            .map_err(|e| e.to_string())?;
+        store
+            .insert_stress_result(&record)
+            .map(|_| ())
+            .map_err(|e| e.to_string())
+    }
+
     /// The settings of job `job`: 0 the nominal flight, `i + 1` scenario `i`.
     fn settings_of(&self, job: usize) -> FlightSettings {
         match job {
@@ -327,12 +348,7 @@ impl Subject {
             study_id: self.key.study,
             evaluation_id: self.key.evaluation,
             design_id: self.design_id,
-            set: SetView {
-                name: self.set_name.clone(),
-                sha256: self.key.set_hash.clone(),
-                count: self.key.count,
-                seed: self.key.seed,
-            },
+            set: self.set_view(),
             jet: self.jet.clone(),
             nominal_options: self.settings.options.clone(),
             scenario_options: self.options.clone(),
@@ -381,11 +397,34 @@ impl StressCache {
         jobs.order.push_back(subject.key.clone());
         jobs.jobs.insert(subject.key.clone(), job.clone());
         let running = job.clone();
+        let all = Arc::clone(&self.jobs);
         let spawned = std::thread::Builder::new()
             .name("stress".into())
             .spawn(move || {
-                let out = subject.run(&running.done).map(Arc::new);
-                *running.result.lock().unwrap_or_else(|e| e.into_inner()) = Some(out);
+                let out = subject.run(&running.done);
+                let stored = match &out {
+                    Ok(result) => subject.store(result),
+                    Err(e) => Err(e.clone()),
+                };
+                *running.result.lock().unwrap_or_else(|e| e.into_inner()) = Some(out.map(Arc::new));
+                match stored {
+                    // In the database now: answered from there, the job is done with.
+                    Ok(()) => {
+                        let mut jobs = all.lock().unwrap_or_else(|e| e.into_inner());
+                        if jobs
+                            .jobs
+                            .get(&subject.key)
+                            .is_some_and(|j| Arc::ptr_eq(j, &running))
+                        {
+                            jobs.jobs.remove(&subject.key);
+                            jobs.order.retain(|k| k != &subject.key);
+                        }
+                    }
+                    Err(e) => eprintln!(
+                        "stress test of evaluation {} not stored (kept in memory): {e}",
+                        subject.key.evaluation
+                    ),
+                }
             });
         if let Err(e) = spawned {
             *job.result.lock().unwrap_or_else(|e| e.into_inner()) =
@@ -403,19 +442,48 @@ fn view(job: &Job) -> Result<StressState, ApiError> {
             done: job.done.load(Ordering::Relaxed),
             total: job.total,
             result: None,
+            stored: false,
         }),
         Some(Ok(r)) => Ok(StressState {
             state: "done",
             done: job.total,
             total: job.total,
             result: Some((*r).clone()),
+            stored: false,
         }),
         Some(Err(e)) => Err(ApiError::internal(format!("the stress test failed: {e}"))),
     }
 }
 
-/// `POST /api/studies/{id}/evaluations/{eid}/stress`: starts (or finds) the stress test; 202
-/// while it runs, 200 once done.
+/// The answer of a stored result.
+fn stored_view(row: &StressResultRow) -> Result<StressState, ApiError> {
+    let result = stored::result(row).map_err(ApiError::internal)?;
+    let total = result.set.count + 1;
+    Ok(StressState {
+        state: "done",
+        done: total,
+        total,
+        result: Some(result),
+        stored: true,
+    })
+}
+
+/// The test of `subject` as it stands: running (or kept) in memory, else stored, else `None`.
+/// Memory is asked first: a job leaves it only once its result is in the database, so a test
+/// is never missed between the two.
+fn find(state: &AppState, subject: &Subject) -> Result<Option<StressState>, ApiError> {
+    if let Some(job) = state.stress.job(&subject.key) {
+        return view(&job).map(Some);
+    }
+    let store = Store::open_writable(&state.db_path, false, StoreOptions::default())?;
+    match store.stress_result(&subject.stored_key())? {
+        Some(row) => stored_view(&row).map(Some),
+        None => Ok(None),
+    }
+}
+
+/// `POST /api/studies/{id}/evaluations/{eid}/stress`: starts (or finds, in memory or in the
+/// database) the stress test; 202 while it runs, 200 once done.
 pub async fn start(
     State(state): State<Arc<AppState>>,
     Path((id, eid)): Path<(String, String)>,
@@ -426,11 +494,10 @@ pub async fn start(
     let params = StressParams::from_body(&body, &state)?;
     let view = blocking(move || {
         let subject = subject(&state, id, eid, &params)?;
-        let job = match state.stress.job(&subject.key) {
-            Some(job) => job,
-            None => state.stress.start(subject),
-        };
-        view(&job)
+        match find(&state, &subject)? {
+            Some(found) => Ok(found),
+            None => view(&state.stress.start(subject)),
+        }
     })
     .await?;
     let status = if view.state == "done" {
@@ -454,14 +521,13 @@ pub async fn show(
     let params = StressParams::from_query(&pairs, &state)?;
     let view = blocking(move || {
         let subject = subject(&state, id, eid, &params)?;
-        let job = state.stress.job(&subject.key).ok_or_else(|| {
+        find(&state, &subject)?.ok_or_else(|| {
             ApiError::not_found(format!(
                 "no stress test of evaluation {eid} on {} × {} (seed {}) was started (POST it)",
                 params.set, params.count, params.seed
             ))
             .field("scenarios")
-        })?;
-        view(&job)
+        })
     })
     .await?;
     Ok(Json(view))
@@ -531,4 +597,75 @@ pub fn scenario_flight(
     }
     jobs.flights.push_back((cache_key, flight.clone()));
     Ok(flight)
+}
+
+/// A stored stress test as [`list`] gives it.
+#[derive(Debug, Serialize)]
+pub struct StoredStress {
+    pub id: i64,
+    pub set: SetView,
+    pub alpha: f64,
+    pub jet: JetResolution,
+    /// UTC, ISO 8601.
+    pub created_at: String,
+    pub summary: StressSummary,
+}
+
+/// The statistics of a stored stress test without its failures' list.
+#[derive(Debug, Serialize)]
+pub struct StressSummary {
+    pub scenarios: usize,
+    pub flown: usize,
+    pub failure_probability: f64,
+    pub objectives: Vec<ObjectiveStatistics>,
+    pub worst: Worst,
+}
+
+/// `GET /api/studies/{id}/evaluations/{eid}/stress-results`: the evaluation's stored stress
+/// tests, oldest first (those `jetcodesign stress --study` stored too); the full result of one
+/// is the `GET …/stress` of its set, count and seed.
+pub async fn list(
+    State(state): State<Arc<AppState>>,
+    Path((id, eid)): Path<(String, String)>,
+) -> Result<Json<Vec<StoredStress>>, ApiError> {
+    let id = parse_id(&id, "id")?;
+    let eid = parse_id(&eid, "evaluation_id")?;
+    let list = blocking(move || {
+        let store = Store::open_writable(&state.db_path, false, StoreOptions::default())?;
+        store.study(id).map_err(|e| naming(e, "id"))?;
+        let row = store
+            .evaluation(eid)
+            .map_err(|e| naming(e, "evaluation_id"))?;
+        if row.study_id != id {
+            return Err(ApiError::not_found(format!(
+                "study {id} has no evaluation {eid} (it belongs to study {})",
+                row.study_id
+            ))
+            .field("evaluation_id"));
+        }
+        store
+            .stress_results(id, eid)?
+            .iter()
+            .map(|row| {
+                let r = stored::result(row).map_err(ApiError::internal)?;
+                let s = r.statistics;
+                Ok(StoredStress {
+                    id: row.id,
+                    set: r.set,
+                    alpha: r.alpha,
+                    jet: r.jet,
+                    created_at: row.created_at.clone(),
+                    summary: StressSummary {
+                        scenarios: s.scenarios,
+                        flown: s.flown,
+                        failure_probability: s.failure_probability,
+                        objectives: s.objectives,
+                        worst: s.worst,
+                    },
+                })
+            })
+            .collect::<Result<Vec<_>, ApiError>>()
+    })
+    .await?;
+    Ok(Json(list))
 }
