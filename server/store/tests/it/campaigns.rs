@@ -184,10 +184,11 @@ fn the_previous_version_migrates_to_campaigns_keeping_its_studies() {
     drop(store);
     {
         // Back to the shape before campaigns (version 6): no campaigns (7), no scenario
-        // outcomes (8).
+        // outcomes (8), no stress results (9).
         let raw = Connection::open(&path).unwrap();
         raw.execute_batch(
-            "DROP TABLE evaluation_scenarios;
+            "DROP TABLE stress_results;
+             DROP TABLE evaluation_scenarios;
              DROP TABLE campaign_studies;
              DROP TABLE campaigns;
              UPDATE schema_version SET version = 6;",

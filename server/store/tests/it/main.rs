@@ -6,6 +6,7 @@ mod campaigns;
 mod pruned;
 mod slurm;
 mod store;
+mod stress_results;
 
 /// Cargo compiles no other file under tests/ (autotests = false): one left outside tests/it/, or
 /// not declared above, would never run.

@@ -122,10 +122,11 @@ fn a_version_2_database_migrates_its_studies_as_built_in_ones() {
     {
         // Back to the version 2 shape: no robot column (version 3), no pruning columns (4), no
         // steady-state submissions (5), no finish reason or note (6), no
-        // campaigns (7), no scenario outcomes (8).
+        // campaigns (7), no scenario outcomes (8), no stress results (9).
         let raw = Connection::open(&path).unwrap();
         raw.execute_batch(
-            "DROP TABLE evaluation_scenarios;
+            "DROP TABLE stress_results;
+             DROP TABLE evaluation_scenarios;
              DROP TABLE campaign_studies;
              DROP TABLE campaigns;
              ALTER TABLE studies DROP COLUMN finish_reason;
@@ -173,10 +174,11 @@ fn a_version_5_database_migrates_to_6_keeping_its_rows() {
     drop(store);
     {
         // Back to the version 5 shape: no finish reason, no note (version 6), no campaigns (7),
-        // no scenario outcomes (8).
+        // no scenario outcomes (8), no stress results (9).
         let raw = Connection::open(&path).unwrap();
         raw.execute_batch(
-            "DROP TABLE evaluation_scenarios;
+            "DROP TABLE stress_results;
+             DROP TABLE evaluation_scenarios;
              DROP TABLE campaign_studies;
              DROP TABLE campaigns;
              ALTER TABLE studies DROP COLUMN finish_reason;
