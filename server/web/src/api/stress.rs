@@ -173,7 +173,14 @@ struct Key {
 struct Job {
     done: AtomicUsize,
     total: usize,
-    result: Mutex<Option<Result<Arc<StressResult>, String>>>,
+    result: Mutex<Option<Result<Done, String>>>,
+}
+
+/// A finished stress test and whether the database took it.
+#[derive(Clone)]
+struct Done {
+    result: Arc<StressResult>,
+    stored: bool,
 }
 
 #[derive(Default)]
@@ -403,28 +410,36 @@ impl StressCache {
             .spawn(move || {
                 let out = subject.run(&running.done);
                 let stored = match &out {
-                    Ok(result) => subject.store(result),
-                    Err(e) => Err(e.clone()),
-                };
-                *running.result.lock().unwrap_or_else(|e| e.into_inner()) = Some(out.map(Arc::new));
-                match stored {
-                    // In the database now: answered from there, the job is done with.
-                    Ok(()) => {
-                        let mut jobs = all.lock().unwrap_or_else(|e| e.into_inner());
-                        if jobs
-                            .jobs
-                            .get(&subject.key)
-                            .is_some_and(|j| Arc::ptr_eq(j, &running))
-                        {
-                            jobs.jobs.remove(&subject.key);
-                            jobs.order.retain(|k| k != &subject.key);
+                    Ok(result) => match subject.store(result) {
+                        Ok(()) => true,
+                        Err(e) => {
+                            eprintln!(
+                                "stress test of evaluation {} not stored (kept in memory): {e}",
+                                subject.key.evaluation
+                            );
+                            false
                         }
+                    },
+                    Err(_) => false,
+                };
+                if stored {
+                    // In the database now, answered from there: the job leaves memory.
+                    let mut jobs = all.lock().unwrap_or_else(|e| e.into_inner());
+                    if jobs
+                        .jobs
+                        .get(&subject.key)
+                        .is_some_and(|j| Arc::ptr_eq(j, &running))
+                    {
+                        jobs.jobs.remove(&subject.key);
+                        jobs.order.retain(|k| k != &subject.key);
                     }
-                    Err(e) => eprintln!(
-                        "stress test of evaluation {} not stored (kept in memory): {e}",
-                        subject.key.evaluation
-                    ),
                 }
+                // For a request that found the job before it left.
+                *running.result.lock().unwrap_or_else(|e| e.into_inner()) =
+                    Some(out.map(|r| Done {
+                        result: Arc::new(r),
+                        stored,
+                    }));
             });
         if let Err(e) = spawned {
             *job.result.lock().unwrap_or_else(|e| e.into_inner()) =
@@ -444,12 +459,12 @@ fn view(job: &Job) -> Result<StressState, ApiError> {
             result: None,
             stored: false,
         }),
-        Some(Ok(r)) => Ok(StressState {
+        Some(Ok(d)) => Ok(StressState {
             state: "done",
             done: job.total,
             total: job.total,
-            result: Some((*r).clone()),
-            stored: false,
+            result: Some((*d.result).clone()),
+            stored: d.stored,
         }),
         Some(Err(e)) => Err(ApiError::internal(format!("the stress test failed: {e}"))),
     }

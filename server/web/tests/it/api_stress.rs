@@ -1,8 +1,10 @@
 //! The stress test of a stored evaluation over the API: a tiny real study on `short`, one of
 //! its feasible evaluations stressed on 4 scenarios of `lab` until done, its statistics equal
 //! to those the library computes on the same draw (what `jetcodesign stress --json` prints),
-//! the cached answer, a scenario's replay flying that scenario to the result's objectives, and
-//! every bad parameter a 422 naming it; `GET /api/flight-options` lists the server's sets.
+//! the answer stored in the study database (listed by `…/stress-results`, and given by a
+//! restarted server without flying), a scenario's replay flying that scenario to the result's
+//! objectives, and every bad parameter a 422 naming it; `GET /api/flight-options` lists the
+//! server's sets.
 
 use std::time::{Duration, Instant};
 
@@ -62,8 +64,8 @@ fn library_stress(db: &std::path::Path, id: i64, eid: i64, count: usize) -> Valu
 #[tokio::test(flavor = "multi_thread")]
 async fn a_stress_test_runs_to_done_and_replays_a_scenario() {
     let dir = tempfile::tempdir().unwrap();
-    let common::TestServer { state, app } = common::server(dir.path()).start();
-    let app = &app;
+    let common::TestServer { state, app: router } = common::server(dir.path()).start();
+    let app = &router;
 
     let options = get(app, "/api/flight-options").await.json();
     let sets = options["scenario_sets"].as_array().unwrap();
@@ -177,6 +179,7 @@ async fn a_stress_test_runs_to_done_and_replays_a_scenario() {
         (done["done"].as_u64(), done["total"].as_u64()),
         (Some(5), Some(5))
     );
+    assert_eq!(done["stored"], true, "done means in the database");
     let result = &done["result"];
     let expected = library_stress(&state.db_path, id, eid, 4);
     assert_eq!(result["statistics"], expected["statistics"]);
@@ -207,8 +210,9 @@ async fn a_stress_test_runs_to_done_and_replays_a_scenario() {
         json!({"scenarios": "lab", "count": 4, "seed": 1}),
     )
     .await;
-    assert_eq!(again.status, StatusCode::OK, "cached: {}", again.text());
+    assert_eq!(again.status, StatusCode::OK, "stored: {}", again.text());
     assert_eq!(again.json()["result"], *result);
+    assert_eq!(again.json()["stored"], true);
 
     // The worst scenario's replay flies it to the result's objectives.
     let worst = result["statistics"]["worst"]["scenario"].as_u64().unwrap();
@@ -249,6 +253,110 @@ async fn a_stress_test_runs_to_done_and_replays_a_scenario() {
         );
         assert_eq!(r.json()["field"], field, "{query}: {}", r.text());
     }
+
+    // The stored tests of the evaluation: this one, with its set, draw and statistics.
+    let listed = get(app, &format!("{stress}-results")).await;
+    assert_eq!(listed.status, StatusCode::OK, "{}", listed.text());
+    let listed = listed.json();
+    let only = match listed.as_array().map(Vec::as_slice) {
+        Some([one]) => one.clone(),
+        _ => panic!("one stored stress test: {listed}"),
+    };
+    assert_eq!(only["set"], result["set"]);
+    assert_eq!(
+        (only["alpha"].as_f64(), only["jet"].clone()),
+        (Some(DEFAULT_ALPHA), result["jet"].clone())
+    );
+    let st = &result["statistics"];
+    for key in [
+        "scenarios",
+        "flown",
+        "failure_probability",
+        "objectives",
+        "worst",
+    ] {
+        assert_eq!(only["summary"][key], st[key], "summary {key}");
+    }
+    assert!(
+        only["created_at"].as_str().unwrap().ends_with('Z'),
+        "{only}"
+    );
+    let other = evaluations
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["evaluation_id"].as_i64().unwrap())
+        .find(|&e| e != eid)
+        .unwrap();
+    let none = get(
+        app,
+        &format!("/api/studies/{id}/evaluations/{other}/stress-results"),
+    )
+    .await;
+    assert_eq!((none.status, none.json()), (StatusCode::OK, json!([])));
+    for (uri, status, field) in [
+        (
+            format!("/api/studies/999/evaluations/{eid}/stress-results"),
+            StatusCode::NOT_FOUND,
+            Some("id"),
+        ),
+        (
+            format!("/api/studies/{id}/evaluations/99999/stress-results"),
+            StatusCode::NOT_FOUND,
+            Some("evaluation_id"),
+        ),
+        (
+            format!("/api/studies/x/evaluations/{eid}/stress-results"),
+            StatusCode::BAD_REQUEST,
+            None,
+        ),
+    ] {
+        let r = get(app, &uri).await;
+        assert_eq!(r.status, status, "{uri}: {}", r.text());
+        if let Some(field) = field {
+            assert_eq!(r.json()["field"], field, "{uri}");
+        }
+    }
+
+    // A restarted server on the same database has nothing in memory, and a `GET` never starts
+    // a test: answered done (no `POST` first) with the same result, it came from the database.
+    state.manager.shutdown();
+    drop(router);
+    drop(state);
+    let common::TestServer { app: restarted, .. } = common::server(dir.path()).start();
+    let r = get(
+        &restarted,
+        &format!("{stress}?scenarios=lab&count=4&seed=1"),
+    )
+    .await;
+    assert_eq!(r.status, StatusCode::OK, "{}", r.text());
+    let v = r.json();
+    assert_eq!(
+        (v["state"].as_str(), v["stored"].as_bool()),
+        (Some("done"), Some(true))
+    );
+    assert_eq!(v["result"], *result, "the stored result, bit for bit");
+    let r = post(
+        &restarted,
+        &stress,
+        json!({"scenarios": "lab", "count": 4, "seed": 1}),
+    )
+    .await;
+    assert_eq!(
+        (r.status, r.json()["stored"].as_bool()),
+        (StatusCode::OK, Some(true))
+    );
+    let r = get(
+        &restarted,
+        &format!("{stress}?scenarios=lab&count=4&seed=2"),
+    )
+    .await;
+    assert_eq!(
+        r.status,
+        StatusCode::NOT_FOUND,
+        "another draw was never run: {}",
+        r.text()
+    );
 }
 
 /// `serve --scenarios NAME=FILE`: a good file is offered under its name beside `lab`; a bad
