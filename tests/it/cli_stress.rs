@@ -1,7 +1,9 @@
 //! Integration tests of `jetcodesign stress` and `fly --scenario` (the real binary): the
 //! statistics of a short stress are consistent with its scenarios, repeat bit for bit across
 //! runs and thread counts, a zero set flies the nominal flight exactly, one scenario flown by
-//! `fly` equals the stress's, and bad input is refused naming the field.
+//! `fly` equals the stress's, the stress of a stored evaluation is stored in its study's
+//! database (and one of a design on the command line nowhere), and bad input is refused
+//! naming the field.
 
 use jc_testkit::{Cli, TrackFile};
 use serde_json::Value;
@@ -337,6 +339,80 @@ fn a_stored_evaluation_is_stressed_with_its_own_design_weights_and_track() {
     assert_eq!(v["nominal"]["mse_total_m2"], row["mse_total_m2"]);
     assert_eq!(v["nominal"]["energy_j"], row["energy_j"]);
     assert_eq!(v["scenarios"][0]["mse_total_m2"], row["mse_total_m2"]);
+
+    // Stored in the study's database: the set's text, the draw, α, the jet flown, and the
+    // result with the printed statistics and outcomes, bit for bit (the same shortest
+    // round-trip texts).
+    let store = jc_store::Store::open_read_only(db).unwrap();
+    let eid: i64 = e.parse().unwrap();
+    let rows = store.stress_results(1, eid).unwrap();
+    assert_eq!(rows.len(), 1, "{rows:?}");
+    let r = &rows[0].stored;
+    assert_eq!(r.set_toml, zero_set());
+    assert_eq!(r.key.set_sha256, v["set"]["sha256"].as_str().unwrap());
+    assert_eq!(r.set_name, v["set"]["name"].as_str().unwrap());
+    assert_eq!((r.key.scenario_count, r.key.scenario_seed), (1, 1));
+    assert_eq!(r.key.alpha, 0.2);
+    assert_eq!(
+        (
+            r.jet_asked.as_str(),
+            r.key.jet_flown.as_str(),
+            &r.key.jet_network_sha256
+        ),
+        ("polynomial", "polynomial", &None)
+    );
+    let kept = json(&r.result_json);
+    for key in ["nominal", "statistics", "jet", "alpha"] {
+        assert_eq!(kept[key].to_string(), v[key].to_string(), "{key}");
+    }
+    assert_eq!(
+        (kept["study_id"].as_i64(), kept["evaluation_id"].as_i64()),
+        (Some(1), Some(eid))
+    );
+    assert_eq!(kept["design_id"], row["design_id"]);
+    let outcome = |s: &Value| {
+        let mut s = s.clone();
+        s.as_object_mut().unwrap().remove("perturbation");
+        s.to_string()
+    };
+    assert_eq!(outcome(&kept["scenarios"][0]), outcome(&v["scenarios"][0]));
+    drop(store);
+    // The same stress again keeps the stored one; a design named on the command line (no
+    // study) stores nothing, even beside a database.
+    let again = Cli::new(BIN).run([
+        "stress",
+        "--study",
+        "1",
+        "--evaluation",
+        &e,
+        "--db",
+        db,
+        "--scenarios",
+        tmp_set.to_str().unwrap(),
+        "--scenario-count",
+        "1",
+        "--json",
+    ]);
+    let told = String::from_utf8_lossy(&again.stderr);
+    assert!(again.status.success(), "{told}");
+    assert!(told.contains("already stored: stress result"), "{told}");
+    Cli::new(BIN).ok(&[
+        "stress",
+        "--design",
+        "nominal",
+        "--track",
+        track,
+        "--db",
+        db,
+        "--scenarios",
+        tmp_set.to_str().unwrap(),
+        "--scenario-count",
+        "2",
+        "--json",
+    ]);
+    let store = jc_store::Store::open_read_only(db).unwrap();
+    assert_eq!(rows_of(&store), 1, "only the study's stress is stored");
+
     // The stored evaluation brings its own design and track: the flags are refused.
     let err = Cli::new(BIN).fails(&[
         "stress",
@@ -350,6 +426,16 @@ fn a_stored_evaluation_is_stressed_with_its_own_design_weights_and_track() {
         "short",
     ]);
     assert!(err.contains("--study") && err.contains("--track"), "{err}");
+}
+
+/// Stored stress results of every evaluation of study 1.
+fn rows_of(store: &jc_store::Store) -> usize {
+    store
+        .evaluations(1)
+        .unwrap()
+        .iter()
+        .map(|e| store.stress_results(1, e.id).unwrap().len())
+        .sum()
 }
 
 #[test]

@@ -5,7 +5,10 @@
 //! bit. The archive holds the URDF with every mesh it names, the MJCF, the weights (multipliers
 //! and the absolute MPC weights they give), the track, the options, the replay log (the one
 //! `study log` gives), the robot record as stored and the README; an infeasible evaluation
-//! bundles too and re-flies to the same failure; bad ids are errors naming them.
+//! bundles too and re-flies to the same failure; bad ids are errors naming them. Once a stress
+//! test of the front point is stored, its bundle carries the set and the result under
+//! `stress/`, and the `stress` command of its README and `refly.json`, run inside the unpacked
+//! folder, prints the stored statistics and outcomes bit for bit.
 
 use std::collections::BTreeSet;
 use std::io::Read;
@@ -58,6 +61,103 @@ fn run_refly(folder: &Path) -> (Value, Value) {
     assert_eq!(line, format!("jetcodesign {}", args.join(" ")));
     let out = Cli::new(BIN).in_dir(folder).threads(2).ok(&args);
     (refly, json(&out))
+}
+
+/// The bundle of `eid` after its stress `stressed` was stored: the set and the result under
+/// `stress/`, the command in `refly.json` and the README, and that command run in the folder
+/// printing the stored statistics, nominal flight and outcomes, bit for bit.
+fn stress_bundle(cli: &Cli, db: &str, eid: &str, stressed: &Value) {
+    cli.ok([
+        "study",
+        "bundle",
+        "1",
+        "--evaluation",
+        eid,
+        "--out",
+        "stressed.tar",
+        "--db",
+        db,
+    ]);
+    let names = unpack(&cli.dir().join("stressed.tar"), &cli.dir().join("stressed"));
+    let folder = cli.dir().join(format!("stressed/study-1-evaluation-{eid}"));
+    let sha = stressed["set"]["sha256"].as_str().unwrap();
+    let set_file = format!("stress/lab-{}.toml", &sha[..12]);
+    let result_file = format!("stress/lab-{}-n3-seed5.json", &sha[..12]);
+    for name in [&set_file, &result_file] {
+        assert!(
+            names.iter().any(|n| n.ends_with(&format!("/{name}"))),
+            "{name} missing from {names:?}"
+        );
+    }
+    let toml = std::fs::read_to_string(folder.join(&set_file)).unwrap();
+    let lab = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("models/scenarios/lab.toml"),
+    )
+    .unwrap();
+    assert_eq!(toml, lab, "the set's text as stored");
+    let kept = json(&std::fs::read_to_string(folder.join(&result_file)).unwrap());
+    assert_eq!(
+        kept["statistics"].to_string(),
+        stressed["statistics"].to_string()
+    );
+
+    let refly = json(&std::fs::read_to_string(folder.join("refly.json")).unwrap());
+    let entry = match refly["stress"].as_array().map(Vec::as_slice) {
+        Some([one]) => one.clone(),
+        _ => panic!("one stress command: {refly}"),
+    };
+    assert_eq!(
+        (entry["set_file"].as_str(), entry["result_file"].as_str()),
+        (Some(set_file.as_str()), Some(result_file.as_str()))
+    );
+    let args: Vec<String> = entry["args"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a.as_str().unwrap().to_string())
+        .collect();
+    // The re-fly's own arguments, `fly` → `stress`, then the set file and the draw.
+    let fly: Vec<&str> = refly["args"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a.as_str().unwrap())
+        .collect();
+    assert_eq!(args[0], "stress");
+    assert_eq!(args[1..fly.len() - 1], fly[1..fly.len() - 1]);
+    assert_eq!(
+        args[fly.len() - 1..],
+        [
+            "--scenarios",
+            &set_file,
+            "--scenario-count",
+            "3",
+            "--scenario-seed",
+            "5",
+            "--json"
+        ]
+    );
+    let line = entry["command_line"].as_str().unwrap();
+    assert_eq!(line, format!("jetcodesign {}", args.join(" ")));
+    let readme = std::fs::read_to_string(folder.join("README.md")).unwrap();
+    assert!(readme.contains(&format!("```sh\n{line}\n```")), "{readme}");
+    assert!(readme.contains("## Stress tests"), "{readme}");
+    assert!(
+        readme.contains(&format!("| {result_file} | a stored stress test")),
+        "{readme}"
+    );
+
+    let again = json(&Cli::new(BIN).in_dir(&folder).threads(2).ok(&args));
+    for key in ["statistics", "nominal", "alpha", "jet"] {
+        assert_eq!(again[key].to_string(), kept[key].to_string(), "{key}");
+    }
+    let scenarios = again["scenarios"].as_array().unwrap();
+    assert_eq!(scenarios.len(), 3);
+    for (got, want) in scenarios.iter().zip(kept["scenarios"].as_array().unwrap()) {
+        let mut got = got.clone();
+        got.as_object_mut().unwrap().remove("perturbation");
+        assert_eq!(got.to_string(), want.to_string());
+    }
 }
 
 fn bits(v: &Value) -> u64 {
@@ -250,6 +350,28 @@ fn a_bundle_re_flies_to_the_stored_objectives_exactly() {
         std::fs::read(cli.dir().join("front.tar")).unwrap()
             == std::fs::read(cli.dir().join("again.tar")).unwrap()
     );
+    assert!(!rel.iter().any(|n| n.starts_with("stress/")), "{rel:?}");
+    let refly = json(&std::fs::read_to_string(folder.join("refly.json")).unwrap());
+    assert_eq!(refly["stress"], serde_json::json!([]));
+
+    // A stored stress test of the front point goes into its bundle with its command.
+    let stressed = json(&cli.ok([
+        "stress",
+        "--study",
+        "1",
+        "--evaluation",
+        &eid,
+        "--db",
+        db,
+        "--scenarios",
+        "lab",
+        "--scenario-count",
+        "3",
+        "--scenario-seed",
+        "5",
+        "--json",
+    ]));
+    stress_bundle(&cli, db, &eid, &stressed);
 
     // An infeasible flight bundles too; its README says what it is; it re-flies to its failure.
     let bad = stored

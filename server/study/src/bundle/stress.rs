@@ -102,8 +102,11 @@ fn summary(r: &StressResult) -> String {
         if let Some(m) = &o.summary {
             let _ = write!(
                 line,
-                "; {} mean {} {}, CVaR {} {} {}",
-                o.name, m.mean, o.unit, r.alpha, m.cvar, o.unit
+                "; {} mean {} {u}, CVaR {} {u}",
+                o.name,
+                m.mean,
+                m.cvar,
+                u = o.unit
             );
         }
     }
