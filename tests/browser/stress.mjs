@@ -6,7 +6,9 @@
 //
 // Run by tests/it/browser.rs. Selects a feasible point of the front, runs a stress test of it
 // with N = 4 on the built-in set `lab`, and checks against the API's result (and that against
-// `jetcodesign stress --json` on the same evaluation): the Pareto view's cloud trace draws one
+// `jetcodesign stress --json` on the same evaluation, which finds the result already stored):
+// the result is stored in the study database (the status says so, `…/stress-results` lists
+// it); the Pareto view's cloud trace draws one
 // point per feasible scenario at their objectives, linked to the nominal point; one histogram
 // per objective holds every scenario that flew; the failure count is shown; and the replay
 // view flies the worst scenario beside the nominal. Screenshots go to artifacts/browser-stress/.
@@ -79,6 +81,12 @@ async function run() {
     await page.waitForFunction(() => document.getElementById('stress-status').dataset.state === 'done', null, { timeout: 180000 });
     const api = await (await fetch(`${url}/api/studies/1/evaluations/${eid}/stress?scenarios=lab&count=${N}&seed=1`)).json();
     check('the API has the stress test done', api.state === 'done' && api.result.scenarios.length === N, JSON.stringify(api).slice(0, 200));
+    check('the finished test is stored in the study database', api.stored === true, String(api.stored));
+    const statusText = await page.textContent('#stress-status');
+    check('the status says the result is stored', statusText.includes('stored in the study database'), statusText);
+    const listed = await (await fetch(`${url}/api/studies/1/evaluations/${eid}/stress-results`)).json();
+    check('the stored tests list it', listed.length === 1 && listed[0].set.count === N
+      && JSON.stringify(listed[0].summary.objectives) === JSON.stringify(api.result.statistics.objectives), JSON.stringify(listed).slice(0, 200));
     const result = api.result;
     const flew = result.scenarios.filter((s) => s.feasible);
 
@@ -89,6 +97,7 @@ async function run() {
     check('jetcodesign stress --json prints the same statistics as the API',
       cliJson && JSON.stringify(cliJson.statistics) === JSON.stringify(result.statistics),
       cliJson ? `worst ${cliJson.statistics.worst.scenario}, ${cliJson.statistics.failures.length} failures` : cli.output.slice(-300));
+    check('the command line finds the dashboard\'s result stored under the same key', cli.output.includes('already stored: stress result'), cli.output.slice(-300));
 
     // 3. The cloud on the Pareto view: one point per feasible scenario, at their objectives.
     await page.waitForFunction(() => (document.getElementById('pareto-plot').data ?? []).some((t) => t.meta === 'stress-cloud'));

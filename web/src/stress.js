@@ -123,7 +123,8 @@ export function createStress({ studyId, onCloud, onReplay }) {
         view = await api('GET', `${base}?${drawQuery(params)}`);
       }
       if (mine !== seq) return;
-      status.textContent = `done: ${view.total} flights on set ${view.result.set.name} (sha256 ${view.result.set.sha256.slice(0, 12)}…), seed ${params.seed}`;
+      const kept = view.stored ? ', stored in the study database' : ', not stored (the database refused it)';
+      status.textContent = `done: ${view.total} flights on set ${view.result.set.name} (sha256 ${view.result.set.sha256.slice(0, 12)}…), seed ${params.seed}${kept}`;
       status.dataset.state = 'done';
       render(e, view.result, params);
     } catch (err) {
