@@ -396,7 +396,7 @@ fn a_stored_evaluation_is_stressed_with_its_own_design_weights_and_track() {
     let told = String::from_utf8_lossy(&again.stderr);
     assert!(again.status.success(), "{told}");
     assert!(told.contains("already stored: stress result"), "{told}");
-    Cli::new(BIN).ok(&[
+    Cli::new(BIN).ok([
         "stress",
         "--design",
         "nominal",
