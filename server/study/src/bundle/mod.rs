@@ -17,12 +17,14 @@
 //! - [`readme`]: the bundle's README.
 //! - [`robust`]: a robust study's scenario set, its stored per-scenario outcomes and the
 //!   per-scenario re-flies.
+//! - [`stress`]: the evaluation's stored stress tests, with the command that flies each again.
 //! - [`archive`]: the tar writer (fixed modes and times: the same evaluation gives the same bytes).
 
 pub mod archive;
 pub mod readme;
 pub mod refly;
 pub mod robust;
+pub mod stress;
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -290,6 +292,7 @@ pub fn bundle(store: &dyn StudyStore, study: i64, evaluation: i64) -> Result<Bun
         None => None,
     };
     refly.robust = robust.as_ref().map(|r| r.refly.clone());
+    let stress = stress::members(store, study, evaluation, &mut refly)?;
     let (log, log_flown, no_log) = match flight_log(store, study, evaluation) {
         Ok((data, fresh)) => (Some(data), fresh, None),
         // A flight that cannot even start (no trim for the design) has no log to give.
@@ -338,7 +341,8 @@ pub fn bundle(store: &dyn StudyStore, study: i64, evaluation: i64) -> Result<Bun
         files.push(("log.json".into(), log));
     }
     files.extend(model_files(&s, tmp.path(), evaluation)?);
-    let readme = readme::text(&readme::Facts {
+    files.extend(stress.files);
+    let mut readme = readme::text(&readme::Facts {
         study: &s.study,
         config: &s.config,
         view: &s.view,
@@ -350,6 +354,7 @@ pub fn bundle(store: &dyn StudyStore, study: i64, evaluation: i64) -> Result<Bun
         members: &files.iter().map(|(p, _)| p.as_str()).collect::<Vec<_>>(),
         robust: robust.as_ref(),
     });
+    readme.push_str(&stress.readme);
     files.insert(0, ("README.md".into(), readme.into_bytes()));
     let bytes = archive::tar(&folder, &files)
         .map_err(|e| failed(evaluation, format!("cannot write the archive: {e}")))?;

@@ -5,6 +5,7 @@ use jc_flight::{WEIGHT_NAMES, WeightMultipliers};
 use serde::Serialize;
 
 use super::BundleOptions;
+use super::stress::StressRefly;
 use crate::pruning::PrunedBound;
 use crate::records::EvaluationRow;
 
@@ -32,6 +33,8 @@ pub struct Refly {
     /// these are the per-scenario re-flies whose statistic `expected` is.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub robust: Option<super::robust::RobustRefly>,
+    /// The `stress` command of each stress test stored for the evaluation (`bundle::stress`).
+    pub stress: Vec<StressRefly>,
 }
 
 /// What the study stored for the evaluation. Numbers are in shortest round-trip form, and
@@ -124,7 +127,7 @@ fn robot_args(source: &RobotSource) -> Vec<String> {
 }
 
 /// A word for a POSIX shell: bare when it is plainly safe, else single-quoted.
-fn sh_word(s: &str) -> String {
+pub(super) fn sh_word(s: &str) -> String {
     let plain = !s.is_empty()
         && s.chars()
             .all(|c| c.is_ascii_alphanumeric() || "_-./=,:+@%".contains(c));
@@ -187,6 +190,7 @@ impl Refly {
                 row.pruned,
             ),
             robust: None,
+            stress: Vec::new(),
         }
     }
 }

@@ -347,8 +347,14 @@ impl ScenarioSet {
 
     /// A built-in set's name or a set file.
     pub fn load(name_or_path: &str) -> Result<Self, ScenarioError> {
-        if let Some(set) = Self::builtin(name_or_path) {
-            return set;
+        Self::load_with_text(name_or_path).map(|(set, _)| set)
+    }
+
+    /// [`ScenarioSet::load`] with the set's TOML text (the built-in text for a built-in set),
+    /// which a stored stress result keeps.
+    pub fn load_with_text(name_or_path: &str) -> Result<(Self, String), ScenarioError> {
+        if let Some((text, file)) = Self::builtin_text(name_or_path) {
+            return Self::parse(text, file).map(|s| (s, text.to_string()));
         }
         let path = Path::new(name_or_path);
         if !path.exists() {
@@ -361,7 +367,7 @@ impl ScenarioSet {
             file: path.display().to_string(),
             cause: e.to_string(),
         })?;
-        Self::parse(&text, &path.display().to_string())
+        Self::parse(&text, &path.display().to_string()).map(|s| (s, text))
     }
 
     /// Parses and checks a set; `file` names it in errors.
