@@ -375,6 +375,7 @@ fn representatives_batch(a: &FlightBenchArgs, track: &Track) -> anyhow::Result<B
             weights: WeightMultipliers::default(),
             track: track.clone(),
             settings: EvaluationSettings::default(),
+            scenario: None,
         })
         .collect();
     let threads = a

@@ -204,7 +204,7 @@ impl SearchArgs {
 pub(crate) struct RobustArgs {
     /// Make the study robust: its objectives are `mean`, `cvar:ALPHA` (the mean of the
     /// ceil(ALPHA N) worst, 0 < ALPHA <= 1) or `worst` of the scenarios that flew; turns pruning
-    /// off; local executor only.
+    /// off.
     #[arg(long, value_name = "STAT")]
     robust: Option<String>,
     /// Scenario set of a robust study: `lab` (built in) or a set file (stored with the study)
@@ -394,7 +394,6 @@ fn run_new(a: RunArgs) -> anyhow::Result<()> {
     let mode: Option<StudyMode> = a.mode.as_deref().map(str::parse).transpose()?;
     let steady = mode == Some(StudyMode::SteadyState);
     let robust = a.robust.settings()?;
-    jc_study::robust::check_executor(robust.as_ref(), &executor)?;
     let overrides = Overrides {
         mode,
         stop_when_stalled: a.stop_when_stalled,

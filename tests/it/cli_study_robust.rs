@@ -294,9 +294,6 @@ fn bad_robust_input_is_refused_naming_the_field() {
     let mut extra = base.clone();
     extra.extend(["--max-failure".to_string(), "1.5".to_string()]);
     cases.push((extra, "max_failure"));
-    let mut slurm = base.clone();
-    slurm.extend(["--executor".to_string(), "slurm".to_string()]);
-    cases.push((slurm, "robust studies run on the local executor"));
     let no_robust: Vec<String> = {
         let i = base.iter().position(|x| x == "--robust").unwrap();
         let mut a = base.clone();

@@ -230,22 +230,6 @@ pub fn request(
     .map(Some)
 }
 
-/// Refuses a robust study on an executor that cannot fly its scenarios (Slurm's batch worker
-/// flies single flights), rather than letting it give other rows than the local one.
-pub fn check_executor(
-    robust: Option<&RobustSettings>,
-    executor: &crate::executor::ExecutorSettings,
-) -> Result<(), StudyError> {
-    match (robust, executor) {
-        (Some(_), crate::executor::ExecutorSettings::Slurm(_)) => Err(StudyError::Setting {
-            field: "executor",
-            value: "slurm".into(),
-            reason: "robust studies run on the local executor".into(),
-        }),
-        _ => Ok(()),
-    }
-}
-
 /// One scenario of a robust evaluation, as stored.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ScenarioRecord {

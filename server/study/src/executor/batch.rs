@@ -1,6 +1,7 @@
 //! The files a Slurm array task reads and writes: one `jetcodesign evaluate --batch` request
-//! per candidate (formats in [`crate::protocol`]), and the mapping of its results back to
-//! outcomes. The worker flies the same code with the same settings as the in-process
+//! per candidate, or per (candidate, scenario) flight of a robust study (formats in
+//! [`crate::protocol`]), and the mapping of its results back to outcomes (a robust
+//! evaluation's scenarios are reduced in [`super::flights`]). The worker flies the same code with the same settings as the in-process
 //! [`FlightEvaluator`](crate::FlightEvaluator), and both go through
 //! [`flight_outcome`], so a candidate gets a bit-identical outcome from either.
 
@@ -11,19 +12,30 @@ use crate::error::StudyError;
 use crate::evaluator::{Candidate, Evaluated, flight_outcome, not_started};
 use crate::protocol::{
     BatchFile, DesignSpec, EvaluationOutput, EvaluationRequest, EvaluationSettings,
-    IdentifiedDesign, TrackSource, weights_by_name,
+    IdentifiedDesign, ScenarioRequest, TrackSource, weights_by_name,
 };
+use crate::robust::RobustSettings;
 
 /// How a study's candidates are written as batch requests.
 #[derive(Debug, Clone)]
 pub struct BatchSpec {
     track: TrackSpec,
     settings: EvaluationSettings,
+    /// A robust study's scenarios.
+    robust: Option<RobustSettings>,
 }
 
 /// The label of evaluation `index` of a generation, echoed by the worker in its result.
 pub fn label(study: i64, generation: u64, index: usize) -> String {
     format!("study {study} generation {generation} index {index}")
+}
+
+/// The label of scenario `scenario` of evaluation `index` ([`label`] without a scenario).
+pub fn flight_label(study: i64, generation: u64, index: usize, scenario: Option<usize>) -> String {
+    match scenario {
+        Some(s) => format!("{} scenario {s}", label(study, generation, index)),
+        None => label(study, generation, index),
+    }
 }
 
 impl BatchSpec {
@@ -51,6 +63,7 @@ impl BatchSpec {
                 jet_nn: config.flight_options.jet_nn.clone(),
                 mpc_model: config.flight_options.mpc_model,
             },
+            robust: config.robust.clone(),
         };
         // The worker rebuilds the track from its JSON spec: it must be the study's track.
         let text = serde_json::to_string(&spec.track).map_err(StudyError::json("track spec"))?;
@@ -69,7 +82,34 @@ impl BatchSpec {
         Ok(spec)
     }
 
-    /// The request flying `candidate`.
+    /// The robust settings of the study, if it is robust.
+    pub fn robust(&self) -> Option<&RobustSettings> {
+        self.robust.as_ref()
+    }
+
+    /// The request flying `candidate`: nominally, or its scenario `scenario` of the study's
+    /// draw (`None` for a study that is not robust).
+    pub fn flight_request(
+        &self,
+        label: String,
+        candidate: &Candidate,
+        scenario: Option<usize>,
+    ) -> EvaluationRequest {
+        let mut request = self.request(label, candidate);
+        request.scenario = match (&self.robust, scenario) {
+            (Some(r), Some(index)) => Some(ScenarioRequest {
+                set: r.set.clone(),
+                set_sha256: r.set_sha256.clone(),
+                count: r.scenario_count,
+                seed: r.scenario_seed,
+                index,
+            }),
+            _ => None,
+        };
+        request
+    }
+
+    /// The request flying `candidate` nominally.
     pub fn request(&self, label: String, candidate: &Candidate) -> EvaluationRequest {
         EvaluationRequest {
             label: Some(label),
@@ -80,6 +120,7 @@ impl BatchSpec {
             weights: weights_by_name(&candidate.weights),
             track: TrackSource::Inline(self.track.clone()),
             settings: self.settings.clone(),
+            scenario: None,
         }
     }
 
@@ -100,6 +141,26 @@ pub struct Expected<'a> {
     pub candidate: &'a Candidate,
 }
 
+/// One flight a results file must hold, in file order: an evaluation, or one scenario of it
+/// (whose result must echo the scenario and the set's hash).
+#[derive(Debug, Clone)]
+pub struct ExpectedFlight<'a> {
+    pub evaluation: Expected<'a>,
+    /// The scenario and the set's hash.
+    pub scenario: Option<(usize, &'a str)>,
+}
+
+/// A flight read back from a results file.
+#[derive(Debug, Clone)]
+pub struct FlownFlight {
+    pub index: usize,
+    /// The scenario flown, and whether it was drawn (when not, `evaluated` is the whole
+    /// evaluation's failure: its design did not realise or its scenarios could not be drawn).
+    pub scenario: Option<(usize, bool)>,
+    pub evaluated: Evaluated,
+    pub wall_s: f64,
+}
+
 /// Reads a worker's results file: the outcome and flight wall time of each expected
 /// evaluation. Any mismatch (count, label, design, weights) is an error: the file belongs to
 /// another batch.
@@ -107,6 +168,25 @@ pub fn read_results(
     text: &str,
     expected: &[Expected<'_>],
 ) -> Result<Vec<(usize, Evaluated, f64)>, String> {
+    let flights: Vec<ExpectedFlight<'_>> = expected
+        .iter()
+        .map(|e| ExpectedFlight {
+            evaluation: e.clone(),
+            scenario: None,
+        })
+        .collect();
+    Ok(read_flights(text, &flights)?
+        .into_iter()
+        .map(|f| (f.index, f.evaluated, f.wall_s))
+        .collect())
+}
+
+/// [`read_results`] for flights that may be scenarios: also the scenario index and the set's
+/// hash must be those asked for.
+pub fn read_flights(
+    text: &str,
+    expected: &[ExpectedFlight<'_>],
+) -> Result<Vec<FlownFlight>, String> {
     let output = EvaluationOutput::parse(text).map_err(|e| format!("not a results file: {e}"))?;
     let results = output.results;
     if results.len() != expected.len() {
@@ -119,7 +199,8 @@ pub fn read_results(
     results
         .into_iter()
         .zip(expected)
-        .map(|(r, e)| {
+        .map(|(r, flight)| {
+            let e = &flight.evaluation;
             if r.label.as_deref() != Some(e.label.as_str()) {
                 return Err(format!(
                     "result labelled {:?} where '{}' was expected",
@@ -142,6 +223,24 @@ pub fn read_results(
             if !weights_match {
                 return Err(format!("{}: weights differ from the candidate's", e.label));
             }
+            let scenario = match (flight.scenario, &r.scenario) {
+                (None, None) => None,
+                (Some((index, hash)), Some(echo))
+                    if echo.index == index && echo.set_sha256 == hash =>
+                {
+                    Some((index, echo.drawn))
+                }
+                (Some((index, hash)), echo) => {
+                    return Err(format!(
+                        "{}: scenario {:?}, expected scenario {index} of the set {hash}",
+                        e.label,
+                        echo.as_ref().map(|s| (s.index, &s.set_sha256))
+                    ));
+                }
+                (None, Some(_)) => {
+                    return Err(format!("{}: a scenario where none was asked", e.label));
+                }
+            };
             let evaluated = match (r.error, r.diagnostics) {
                 (Some(why), _) => not_started(&why),
                 (None, Some(d)) => flight_outcome(r.objectives, d.diagnostics, d.timings),
@@ -154,7 +253,12 @@ pub fn read_results(
                 .map(|t| t.wall_s)
                 .filter(|w| *w >= 0.0)
                 .unwrap_or(0.0);
-            Ok((e.index, evaluated, wall_s))
+            Ok(FlownFlight {
+                index: e.index,
+                scenario,
+                evaluated,
+                wall_s,
+            })
         })
         .collect()
 }

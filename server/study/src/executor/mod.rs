@@ -4,6 +4,7 @@
 //! same way whichever executor produced them, so the choice never changes a study's results.
 
 pub mod batch;
+pub mod flights;
 pub mod local;
 pub mod settings;
 pub mod slurm;

@@ -34,6 +34,13 @@
 //!   `clarabel`), `duration_s` (default: the track's end), `jet_plant` (`polynomial` or
 //!   `lab-nn`), `jet_nn` (the lab's network checkpoint for `lab-nn`; relative to the batch
 //!   file's folder), `mpc_model` (`attitude` or `lab`); see [`jc_flight::FlightOptions`].
+//! - `scenario` (optional): fly one scenario of a robust study's draw instead of the nominal
+//!   flight, `{"set": {…}, "set_sha256": "…", "count": N, "seed": S, "index": K}` — the scenario
+//!   set whole (the JSON form a study stores), its content hash, the draw's size and seed, and
+//!   which scenario ([`scenario`]). A set that hashes otherwise on the worker is refused
+//!   (`scenario.set_sha256`), so a worker of another version never flies other scenarios than
+//!   the study's; a worker without scenarios refuses the unknown field, as any request it cannot
+//!   fly exactly.
 //!
 //! Unknown fields are refused. A malformed request is an error naming its position, label and
 //! the field at fault (`request 3 ('rep-2'): settings.qp: unknown variant …`); nothing is flown.
@@ -46,11 +53,13 @@
 //! no sample), `diagnostics` (one flat object: the deterministic fields of
 //! `jc_flight::Diagnostics` and the timings of `jc_flight::Timings`; null when
 //! the flight did not start) and `error` (why the flight could not start, e.g. no trim for the
-//! design). Everything but the timing fields (`Timings::FIELDS`) is identical whatever the number
+//! design), and for a scenario request `scenario` (`index`, `set_sha256`, and `drawn`: false when
+//! the design or the draw failed, so that `error` is the whole evaluation's). Everything but the timing fields (`Timings::FIELDS`) is identical whatever the number
 //! of threads or the machine. A non-finite number is written as `null` and read back as NaN.
 
 pub mod request;
 pub mod result;
+pub mod scenario;
 
 use std::path::Path;
 
@@ -59,6 +68,7 @@ pub use request::{
     PreparedEvaluation, TrackSource, parse_batch, weights_by_name,
 };
 pub use result::{EvaluationOutput, EvaluationResult, evaluate_batch, evaluate_one};
+pub use scenario::{ScenarioEcho, ScenarioRequest};
 
 /// A batch that cannot be run.
 #[derive(Debug, thiserror::Error)]

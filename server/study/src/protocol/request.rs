@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::value::RawValue;
 
 use super::ProtocolError;
+use super::scenario::ScenarioRequest;
 
 /// Which design a request flies.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -97,6 +98,9 @@ pub struct EvaluationRequest {
     pub track: TrackSource,
     #[serde(default)]
     pub settings: EvaluationSettings,
+    /// One scenario of a robust study's draw instead of the nominal flight.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenario: Option<ScenarioRequest>,
 }
 
 /// The batch file: the requests, bare or under `"requests"`.
@@ -115,6 +119,8 @@ pub struct PreparedEvaluation {
     pub weights: WeightMultipliers,
     pub track: Track,
     pub settings: EvaluationSettings,
+    /// Checked ([`ScenarioRequest::check`]).
+    pub scenario: Option<ScenarioRequest>,
 }
 
 /// What serde says about the untagged forms, which names no alternative.
@@ -237,6 +243,9 @@ fn prepare(
             format!("duration_s = {d} must be a positive number of seconds"),
         ));
     }
+    if let Some(scenario) = &request.scenario {
+        scenario.check()?;
+    }
     Ok(PreparedEvaluation {
         label: request.label,
         design_id,
@@ -244,6 +253,7 @@ fn prepare(
         weights,
         track,
         settings,
+        scenario: request.scenario,
     })
 }
 

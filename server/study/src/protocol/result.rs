@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use super::ProtocolError;
 use super::request::{EvaluationSettings, PreparedEvaluation, weights_by_name};
+use super::scenario::ScenarioEcho;
 
 /// The outcome of one request.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -31,6 +32,9 @@ pub struct EvaluationResult {
     pub diagnostics: Option<TimedDiagnostics>,
     /// Why the flight could not start.
     pub error: Option<String>,
+    /// The scenario a scenario request flew.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scenario: Option<ScenarioEcho>,
 }
 
 /// The results file.
@@ -95,6 +99,7 @@ pub fn evaluate_one(
         objectives: None,
         diagnostics: None,
         error: None,
+        scenario: request.scenario.as_ref().map(|s| s.echo(false)),
     };
     let robot = match variation.realise(&request.params) {
         Ok(r) => r,
@@ -103,6 +108,19 @@ pub fn evaluate_one(
             return result;
         }
     };
+    let mut options = request.settings.flight_options();
+    let mut perturbation = Default::default();
+    if let Some(scenario) = &request.scenario {
+        match scenario.perturbation(&robot) {
+            Ok(p) => perturbation = p,
+            Err(why) => {
+                result.error = Some(why);
+                return result;
+            }
+        }
+        options = scenario.options(&options);
+        result.scenario = Some(scenario.echo(true));
+    }
     let settings = FlightSettings {
         track: request.track.clone(),
         weights: request.weights,
@@ -110,8 +128,8 @@ pub fn evaluate_one(
         log_rate_hz: None,
         push: None,
         duration_s: request.settings.duration_s,
-        options: request.settings.flight_options(),
-        perturbation: Default::default(),
+        options,
+        perturbation,
     };
     match fly_with(&robot, &settings, request.settings.qp) {
         Ok(flight) => {

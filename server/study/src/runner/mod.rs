@@ -88,10 +88,6 @@ pub fn run_stored_study(
             run_study(store, lock, study_id, &evaluator, interrupt, observer)
         }
         ExecutorSettings::Slurm(settings) => {
-            crate::robust::check_executor(
-                config.robust.as_ref(),
-                &ExecutorSettings::Slurm(settings.clone()),
-            )?;
             let mut executor = match SlurmExecutor::new(&study, &config, settings, store.location())
             {
                 Ok(e) => e,

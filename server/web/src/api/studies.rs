@@ -431,7 +431,6 @@ pub async fn create(
     overrides.flight_options = parse_flight_options(&state.jet_networks, &body)?;
     let executor = parse_executor(&body)?;
     let robot = parse_robot(&state, &body)?;
-    jc_study::robust::check_executor(overrides.robust.as_ref(), &executor)?;
     overrides.pruning = Some(executor.pruning(overrides.pruning)?);
     let id = blocking(move || {
         let config = StudyConfig::from_preset(preset, &overrides)?;

@@ -67,11 +67,6 @@ async fn robust_keys_are_checked_and_stored() {
             "pruning",
             "every scenario in full",
         ),
-        (
-            with("executor", json!("slurm")),
-            "executor",
-            "local executor",
-        ),
     ];
     for (extra, field, says) in bad {
         let r = call(

@@ -2,6 +2,10 @@
 //! ones re-attached, new ones defined), submitted as one array, followed through the
 //! scheduler's states, ingested from their results files, and cancelled or left running when
 //! the run stops. [`super::SlurmExecutor`]'s loop calls these steps in turn.
+//!
+//! A chunk holds flights ([`crate::executor::flights`]): evaluation indices for a nominal study,
+//! (evaluation, scenario) flight numbers for a robust one, whose evaluations are delivered once
+//! all their scenarios are in.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -10,7 +14,8 @@ use std::time::Instant;
 use super::SlurmExecutor;
 use super::scheduler::{ArrayJob, JobState, QueueStates, TaskId};
 use crate::error::StudyError;
-use crate::executor::batch::{Expected, label, read_results};
+use crate::executor::batch::{Expected, ExpectedFlight, flight_label, read_flights};
+use crate::executor::flights::Reduction;
 use crate::executor::{Sink, Work};
 use crate::protocol::{ARRAY_TASK_ID, WorkerFiles, worker_command_line};
 use crate::records::{SlurmTaskRow, SlurmTaskState};
@@ -43,6 +48,15 @@ pub(super) fn job_name(study: i64, generation: u64) -> String {
     format!("jc-study{study}-gen{generation}")
 }
 
+/// `: LAST LINE` of a task's log (where the worker says why it failed), or nothing.
+fn last_words(log: &Path) -> String {
+    std::fs::read_to_string(log)
+        .ok()
+        .and_then(|t| t.lines().rev().find(|l| !l.trim().is_empty()).map(str::to_string))
+        .map(|l| format!(": {}", l.trim()))
+        .unwrap_or_default()
+}
+
 /// Writes `text` to `path` atomically; the error names the file.
 pub(super) fn write_file(path: &Path, text: &str) -> Result<(), String> {
     jc_design::io::write_atomic(path, text.as_bytes())
@@ -72,7 +86,10 @@ impl SlurmExecutor {
     }
 
     /// The chunks of a generation: those stored by an earlier run (re-attached) that still
-    /// hold a missing index, and new ones for the missing indices no chunk holds.
+    /// hold a flight of a missing evaluation, and new ones for the flights of the missing
+    /// evaluations no chunk holds. A stored chunk already ingested is taken again from its
+    /// results file when that is still there (the scenarios of an evaluation a stopped run had
+    /// not completed), else flown again.
     pub(super) fn plan(
         &mut self,
         work: &Work<'_>,
@@ -86,7 +103,11 @@ impl SlurmExecutor {
         let mut chunks = Vec::new();
         for row in stored {
             next = next.max(row.chunk + 1);
-            if !row.indices.iter().any(|&i| sink.is_missing(i)) {
+            if !row
+                .indices
+                .iter()
+                .any(|&f| sink.is_missing(self.flights.evaluation(f)))
+            {
                 if row.state != SlurmTaskState::Ingested {
                     sink.store().update_slurm_task(
                         work.study,
@@ -113,8 +134,8 @@ impl SlurmExecutor {
         let uncovered: Vec<usize> = work
             .missing
             .iter()
-            .copied()
-            .filter(|i| !covered.contains(i))
+            .flat_map(|&i| self.flights.flights_of(i))
+            .filter(|f| !covered.contains(f))
             .collect();
         if !uncovered.is_empty() {
             let defined: Vec<(u32, Vec<usize>)> = uncovered
@@ -153,13 +174,15 @@ impl SlurmExecutor {
         Ok(chunks)
     }
 
-    /// Ingests the results file of every chunk that has one.
+    /// Ingests the results file of every chunk that has one; an evaluation is delivered once
+    /// `reduction` has all its flights.
     pub(super) fn ingest_ready(
         &mut self,
         work: &Work<'_>,
         sink: &mut dyn Sink,
         chunks: &mut [Chunk],
         dir: &Path,
+        reduction: &mut Reduction,
     ) -> Result<(), StudyError> {
         for c in chunks.iter_mut() {
             if c.row.state == SlurmTaskState::Ingested {
@@ -176,20 +199,30 @@ impl SlurmExecutor {
                     });
                 }
             };
-            let expected: Vec<Expected<'_>> = c
+            let hash = self.batch.robust().map(|r| r.set_sha256.as_str());
+            let expected: Vec<ExpectedFlight<'_>> = c
                 .row
                 .indices
                 .iter()
-                .map(|&index| Expected {
-                    index,
-                    label: label(work.study, work.generation, index),
-                    candidate: &work.candidates[index],
+                .map(|&flight| {
+                    let index = self.flights.evaluation(flight);
+                    let scenario = self.flights.scenario(flight);
+                    ExpectedFlight {
+                        evaluation: Expected {
+                            index,
+                            label: flight_label(work.study, work.generation, index, scenario),
+                            candidate: &work.candidates[index],
+                        },
+                        scenario: scenario.zip(hash),
+                    }
                 })
                 .collect();
-            match read_results(&text, &expected) {
-                Ok(outcomes) => {
-                    for (index, outcome, wall_s) in outcomes {
-                        sink.deliver(index, outcome, wall_s)?;
+            match read_flights(&text, &expected) {
+                Ok(flights) => {
+                    for flight in flights {
+                        if let Some((index, outcome, wall_s)) = reduction.take(flight) {
+                            sink.deliver(index, outcome, wall_s)?;
+                        }
                     }
                     c.row.state = SlurmTaskState::Ingested;
                     sink.store().update_slurm_task(
@@ -259,27 +292,45 @@ impl SlurmExecutor {
         for &k in &due {
             let c = &chunks[k].row;
             if c.failures > self.settings.retries {
+                let log = dir.join(format!(
+                    "chunk-{}.job-{}.log",
+                    c.chunk,
+                    c.job_id.as_deref().unwrap_or("?")
+                ));
+                let what = match self.flights.per_evaluation() {
+                    1 => format!("evaluations {:?}", c.indices),
+                    _ => format!(
+                        "(evaluation, scenario) flights {:?}",
+                        c.indices
+                            .iter()
+                            .map(|&f| (
+                                self.flights.evaluation(f),
+                                self.flights.scenario(f).unwrap_or(0)
+                            ))
+                            .collect::<Vec<_>>()
+                    ),
+                };
                 return Err(fail(format!(
-                    "array task {} of generation {} (evaluations {:?}) failed {} times (last Slurm state {}); see {}",
+                    "array task {} of generation {} ({what}) failed {} times (last Slurm state {}){}; see {}",
                     c.chunk,
                     work.generation,
-                    c.indices,
                     c.failures,
                     c.slurm_state.as_deref().unwrap_or("unknown"),
-                    dir.join(format!(
-                        "chunk-{}.job-{}.log",
-                        c.chunk,
-                        c.job_id.as_deref().unwrap_or("?")
-                    ))
-                    .display()
+                    last_words(&log),
+                    log.display()
                 )));
             }
             let requests: Vec<_> = c
                 .indices
                 .iter()
-                .map(|&i| {
-                    self.batch
-                        .request(label(work.study, work.generation, i), &work.candidates[i])
+                .map(|&f| {
+                    let i = self.flights.evaluation(f);
+                    let scenario = self.flights.scenario(f);
+                    self.batch.flight_request(
+                        flight_label(work.study, work.generation, i, scenario),
+                        &work.candidates[i],
+                        scenario,
+                    )
                 })
                 .collect();
             let text = self.batch.batch_text(&requests)?;
@@ -314,11 +365,16 @@ impl SlurmExecutor {
             chunks[k].completed_without_file = None;
         }
         (self.log)(&format!(
-            "generation {}: submitted Slurm job {job} ({} array task{} of up to {} evaluation{})",
+            "generation {}: submitted Slurm job {job} ({} array task{} of up to {} {}{})",
             work.generation,
             ids.len(),
             if ids.len() == 1 { "" } else { "s" },
             self.settings.chunk,
+            if self.batch.robust().is_some() {
+                "scenario flight"
+            } else {
+                "evaluation"
+            },
             if self.settings.chunk == 1 { "" } else { "s" },
         ));
         Ok(())

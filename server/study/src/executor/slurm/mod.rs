@@ -1,6 +1,7 @@
 //! The Slurm executor: a generation's missing evaluations as one job array.
 //!
-//! The missing indices are cut into chunks of `chunk` evaluations; chunk `c` is written as
+//! The missing evaluations' flights ([`crate::executor::flights`]: one per evaluation, or one
+//! per (evaluation, scenario) of a robust study) are cut into chunks of `chunk` flights; chunk `c` is written as
 //! `chunk-c.json` in the generation's folder of the shared work directory and evaluated by
 //! array task `c` (`jetcodesign evaluate --batch chunk-c.json --out chunk-c.out.json`). The
 //! runner follows the array (`squeue`), ingests each results file as soon as it appears (every
@@ -11,7 +12,8 @@
 //!
 //! Chunks, job ids and task states are kept in the database (`slurm_tasks`), so a runner that
 //! restarts re-attaches to the tasks still queued or running, ingests the files they left, and
-//! submits only what is missing. Results never depend on any of this: an outcome is stored only
+//! submits only what is missing. A robust evaluation is delivered once all its scenarios are in,
+//! reduced in scenario order as the local evaluator reduces them. Results never depend on any of this: an outcome is stored only
 //! for an index still missing, and it is the same outcome the local executor would compute.
 
 mod chunks;
@@ -27,6 +29,7 @@ use std::time::{Duration, Instant};
 use jc_design::digest::sha256_hex;
 
 use super::batch::BatchSpec;
+use super::flights::{FlightPlan, Reduction};
 use super::{Executor, Sink, Work};
 use crate::config::StudyConfig;
 use crate::error::StudyError;
@@ -65,6 +68,8 @@ impl Default for Polling {
 pub struct SlurmExecutor {
     settings: SlurmSettings,
     batch: BatchSpec,
+    /// How evaluations are numbered as flights (the array's tasks).
+    flights: FlightPlan,
     worker: PathBuf,
     /// The robot record the workers rebuild the robot from (`None`: the built-in robot).
     robot_record: Option<PathBuf>,
@@ -151,6 +156,7 @@ impl SlurmExecutor {
         Ok(Self {
             slots,
             settings,
+            flights: FlightPlan::new(batch.robust()),
             batch,
             worker,
             dir,
@@ -204,6 +210,7 @@ impl Executor for SlurmExecutor {
         std::fs::create_dir_all(&dir)
             .map_err(|e| fail(format!("cannot create {}: {e}", dir.display())))?;
         let mut chunks = self.plan(work, sink)?;
+        let mut reduction = Reduction::new(self.batch.robust());
         let mut last_queue: Option<Instant> = None;
         let mut unreachable_since: Option<Instant> = None;
         loop {
@@ -214,10 +221,10 @@ impl Executor for SlurmExecutor {
                     self.cancel(work, sink, &mut chunks)?;
                 }
                 // Whatever finished meanwhile is kept.
-                self.ingest_ready(work, sink, &mut chunks, &dir)?;
+                self.ingest_ready(work, sink, &mut chunks, &dir, &mut reduction)?;
                 return Ok(());
             }
-            self.ingest_ready(work, sink, &mut chunks, &dir)?;
+            self.ingest_ready(work, sink, &mut chunks, &dir, &mut reduction)?;
             if chunks
                 .iter()
                 .all(|c| c.row.state == SlurmTaskState::Ingested)

@@ -4,6 +4,9 @@
 //! folder, so the batch, results and log files are named as a generational study's. Nothing
 //! about these jobs is stored: a resumed study submits its in-flight children again, and a
 //! results file left by an earlier run (checked label, design and weights) is taken as it is.
+//! A robust study's child is one task flying its N scenarios (a batch of N scenario requests on
+//! the task's CPUs): a child holds one slot, as on the local pool, and its scenarios are reduced
+//! as a generation's ([`crate::executor::flights::Reduction`]).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
@@ -13,7 +16,8 @@ use super::SlurmExecutor;
 use super::chunks::{batch_path, job_name, results_file, write_file};
 use super::scheduler::{ArrayJob, JobState, TaskId};
 use crate::error::StudyError;
-use crate::executor::batch::{Expected, label, read_results};
+use crate::executor::batch::{Expected, ExpectedFlight, flight_label, read_flights};
+use crate::executor::flights::Reduction;
 use crate::executor::{Job, StreamSink};
 
 struct InFlight {
@@ -165,10 +169,18 @@ impl SlurmExecutor {
         let dir = self.generation_dir(job.generation);
         std::fs::create_dir_all(&dir)
             .map_err(|e| fail(format!("cannot create {}: {e}", dir.display())))?;
-        let request = self
-            .batch
-            .request(label(study, job.generation, job.index), &job.candidate);
-        let text = self.batch.batch_text(&[request])?;
+        let requests: Vec<_> = self
+            .child_scenarios()
+            .into_iter()
+            .map(|scenario| {
+                self.batch.flight_request(
+                    flight_label(study, job.generation, job.index, scenario),
+                    &job.candidate,
+                    scenario,
+                )
+            })
+            .collect();
+        let text = self.batch.batch_text(&requests)?;
         let dir_text = dir.display().to_string();
         let path = PathBuf::from(batch_path(&dir_text, job.index));
         write_file(&path, &text).map_err(fail)?;
@@ -199,6 +211,14 @@ impl SlurmExecutor {
         Ok(())
     }
 
+    /// The flights of one child: its scenarios in order, or the one nominal flight (`None`).
+    fn child_scenarios(&self) -> Vec<Option<usize>> {
+        match self.batch.robust() {
+            Some(r) => (0..r.scenario_count).map(Some).collect(),
+            None => vec![None],
+        }
+    }
+
     /// Delivers every in-flight child whose results file is there.
     fn ingest_children(
         &mut self,
@@ -220,17 +240,29 @@ impl SlurmExecutor {
                     });
                 }
             };
-            let expected = [Expected {
-                index: r.job.index,
-                label: label(study, r.job.generation, r.job.index),
-                candidate: &r.job.candidate,
-            }];
-            match read_results(&text, &expected) {
-                Ok(outcomes) => {
+            let hash = self.batch.robust().map(|r| r.set_sha256.as_str());
+            let expected: Vec<ExpectedFlight<'_>> = self
+                .child_scenarios()
+                .into_iter()
+                .map(|scenario| ExpectedFlight {
+                    evaluation: Expected {
+                        index: r.job.index,
+                        label: flight_label(study, r.job.generation, r.job.index, scenario),
+                        candidate: &r.job.candidate,
+                    },
+                    scenario: scenario.zip(hash),
+                })
+                .collect();
+            match read_flights(&text, &expected) {
+                Ok(flights) => {
                     // Taken: the file is set aside so that it is never read for another child.
                     let _ = std::fs::rename(&path, path.with_extension("ingested.json"));
                     running.remove(&key);
-                    for (_, outcome, wall_s) in outcomes {
+                    // The child's one evaluation: its flight, or its scenarios reduced (the
+                    // first flight when its design or draw failed, as every flight then says).
+                    let mut reduction = Reduction::new(self.batch.robust());
+                    let done = flights.into_iter().find_map(|f| reduction.take(f));
+                    if let Some((_, outcome, wall_s)) = done {
                         sink.deliver(key, outcome, wall_s)?;
                     }
                 }
