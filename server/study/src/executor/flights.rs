@@ -96,12 +96,8 @@ impl Reduction {
         if slots.iter().any(Option::is_none) {
             return None;
         }
-        let (records, walls): (Vec<ScenarioRecord>, Vec<f64>) = self
-            .partial
-            .remove(&index)?
-            .into_iter()
-            .flatten()
-            .unzip();
+        let (records, walls): (Vec<ScenarioRecord>, Vec<f64>) =
+            self.partial.remove(&index)?.into_iter().flatten().unzip();
         let (objectives, violation, failure_reason) =
             reduce(robust.statistic, robust.max_failure, &records);
         let outcome = Outcome {

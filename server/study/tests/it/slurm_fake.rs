@@ -5,7 +5,9 @@
 //!
 //! The fake plays each submitted array task by a script per chunk (complete, fail, vanish,
 //! hang) and "runs" a completing task by writing the results file a worker would write, with
-//! synthetic objectives (MSE = w_x, E = 100 w_uth) from the batch file the executor wrote.
+//! synthetic objectives (MSE = w_x, E = 100 w_uth) from the batch file the executor wrote —
+//! or, for the robust studies, by running the real batch worker's code on it (real flights of
+//! `short`), whose evaluations must equal the in-process evaluator's bit for bit.
 
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use std::path::{Path, PathBuf};
@@ -14,15 +16,20 @@ use std::time::Duration;
 
 use jc_flight::{Diagnostics, Objectives, TimedDiagnostics, Timings, WeightMultipliers};
 use jc_store::Store;
+use jc_study::executor::batch::BatchSpec;
 use jc_study::executor::slurm::scheduler::{
     ArrayJob, JobState, QueueStates, Scheduler, TaskId, TaskStatus,
 };
 use jc_study::executor::slurm::{Polling, SlurmExecutor, SlurmSettings};
 use jc_study::executor::{Executor, Sink, Work};
 use jc_study::persist::StudyStore;
-use jc_study::protocol::{BatchFile, DesignSpec, EvaluationOutput, EvaluationResult};
+use jc_study::protocol::{
+    BatchFile, DesignSpec, EvaluationOutput, EvaluationResult, evaluate_batch, parse_batch,
+};
 use jc_study::records::SlurmTaskState;
+use jc_study::robust::{RobustSettings, Statistic};
 use jc_study::runner::representatives;
+use jc_study::scenarios::ScenarioSet;
 use jc_study::{Candidate, Evaluated, Overrides, Preset, StudyConfig, StudyError, create_study};
 
 /// What a fake array task does once it has run.
@@ -61,6 +68,8 @@ struct ClusterState {
     cpus: Option<usize>,
     /// Most tasks pending or running at once.
     max_active: usize,
+    /// Tasks run the real worker instead of writing synthetic results.
+    real_worker: bool,
 }
 
 /// The fake cluster; clones share it, so the test keeps a handle while the executor owns one.
@@ -120,9 +129,22 @@ fn run_chunk(dir: &Path, chunk: u32) {
                     },
                 }),
                 error: None,
+                scenario: None,
             }
         })
         .collect();
+    let out = serde_json::to_string(&EvaluationOutput { results }).unwrap();
+    std::fs::write(dir.join(format!("chunk-{chunk}.out.json")), out).unwrap();
+}
+
+/// The results file the real worker writes for `dir/chunk-N.json` (`jetcodesign evaluate`'s
+/// code on the built-in robot, one thread).
+fn run_chunk_with_worker(dir: &Path, chunk: u32) {
+    let path = dir.join(format!("chunk-{chunk}.json"));
+    let text = std::fs::read_to_string(&path).unwrap();
+    let requests = parse_batch(&text, &path.display().to_string(), dir).unwrap();
+    let bench = jc_design::Workbench::builtin();
+    let results = evaluate_batch(bench.base(), bench.spec(), &requests, Some(1)).unwrap();
     let out = serde_json::to_string(&EvaluationOutput { results }).unwrap();
     std::fs::write(dir.join(format!("chunk-{chunk}.out.json")), out).unwrap();
 }
@@ -166,6 +188,7 @@ impl Scheduler for FakeCluster {
         let mut c = self.0.lock().unwrap();
         c.queries += 1;
         let release = c.release;
+        let real_worker = c.real_worker;
         let mut out = QueueStates::new();
         for (id, (name, dir, tasks)) in c.jobs.iter_mut() {
             tasks.retain_mut(|t| {
@@ -173,7 +196,11 @@ impl Scheduler for FakeCluster {
                     (JobState::Pending, _) => t.state = JobState::Running,
                     (JobState::Running, Act::Hang) if !release => {}
                     (JobState::Running, Act::Complete | Act::Hang) => {
-                        run_chunk(dir, t.task);
+                        if real_worker {
+                            run_chunk_with_worker(dir, t.task);
+                        } else {
+                            run_chunk(dir, t.task);
+                        }
                         t.state = JobState::Completed;
                     }
                     (JobState::Running, Act::Fail) => t.state = JobState::Failed,
@@ -274,6 +301,8 @@ impl Sink for FakeSink {
 /// A study in a fresh database, with 6 candidates on its representatives (chunks of 2).
 struct Setup {
     _dir: tempfile::TempDir,
+    /// Flights per array task.
+    chunk: usize,
     db: PathBuf,
     work: PathBuf,
     study: i64,
@@ -314,6 +343,7 @@ fn setup() -> Setup {
         })
         .collect();
     Setup {
+        chunk: 2,
         work: dir.path().join("work"),
         _dir: dir,
         db,
@@ -327,7 +357,7 @@ impl Setup {
     fn executor(&self, cluster: &FakeCluster, retries: u32) -> SlurmExecutor {
         let store = Store::open(&self.db).unwrap();
         let settings = SlurmSettings {
-            chunk: 2,
+            chunk: self.chunk,
             retries,
             workdir: Some(self.work.clone()),
             worker: Some(PathBuf::from("/bin/sh")),
@@ -621,4 +651,258 @@ fn a_steady_state_study_keeps_its_slots_busy_and_submits_a_failed_child_again() 
     );
     // Three children in flight at once, never more.
     assert_eq!(c.max_active, 3);
+}
+
+// ---- robust studies: every (evaluation, scenario) flight an array task ----------------------
+
+/// A robust study (2 scenarios of `lab`, seed 7, mean) with 2 candidates, one flight per task:
+/// flight f is scenario f mod 2 of evaluation f div 2.
+fn setup_robust() -> Setup {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("robust.db");
+    let set = ScenarioSet::builtin("lab").unwrap().unwrap();
+    let robust = RobustSettings::new("lab", set, 2, 7, Statistic::Mean, None).unwrap();
+    let config = StudyConfig::from_preset(
+        Preset::Paper50,
+        &Overrides {
+            k: Some(3),
+            design_count: Some(50),
+            population: Some(4),
+            generations: Some(1),
+            track: Some("short".into()),
+            robust: Some(robust),
+            ..Overrides::default()
+        },
+    )
+    .unwrap();
+    let mut store = Store::open(&db).unwrap();
+    let study = create_study(&mut store, &config, &jc_design::Workbench::builtin()).unwrap();
+    let reps = representatives(&store, &store.study(study).unwrap()).unwrap();
+    let candidates = (0..2)
+        .map(|i| {
+            let r = &reps[i % reps.len()];
+            let mut w = [1.0; 8];
+            w[7] = 1.0 + 0.5 * i as f64;
+            Candidate {
+                cluster: r.cluster,
+                design_id: r.design_id,
+                params: r.params,
+                weights: WeightMultipliers(w),
+            }
+        })
+        .collect();
+    Setup {
+        chunk: 1,
+        work: dir.path().join("work"),
+        _dir: dir,
+        db,
+        study,
+        config,
+        candidates,
+    }
+}
+
+/// The in-process evaluator's outcomes of the robust candidates (the same in every test).
+fn robust_local(s: &Setup) -> &'static [Evaluated] {
+    static LOCAL: std::sync::OnceLock<Vec<Evaluated>> = std::sync::OnceLock::new();
+    LOCAL.get_or_init(|| {
+        let evaluator =
+            jc_study::FlightEvaluator::new(&s.config, &jc_design::Workbench::builtin()).unwrap();
+        let local: Vec<Evaluated> = s
+            .candidates
+            .iter()
+            .map(|c| jc_study::Evaluator::evaluate(&evaluator, c))
+            .collect();
+        assert!(
+            local
+                .iter()
+                .flat_map(|e| &e.outcome.scenarios)
+                .any(|sc| sc.feasible),
+            "some scenario flies, so objectives are compared"
+        );
+        local
+    })
+}
+
+/// Each delivered outcome is the local one, bit for bit: objectives, violation, reason and
+/// every scenario's record.
+fn check_robust(s: &Setup, sink: &FakeSink) {
+    let local = robust_local(s);
+    let bits = |o: Option<[f64; 2]>| o.map(|o| o.map(f64::to_bits));
+    for (index, e) in &sink.delivered {
+        let want = &local[*index].outcome;
+        assert_eq!(&e.outcome, want, "index {index}");
+        assert_eq!(bits(e.outcome.objectives), bits(want.objectives));
+        assert_eq!(e.outcome.violation.to_bits(), want.violation.to_bits());
+        assert_eq!(e.outcome.scenarios.len(), 2, "index {index}");
+        for (got, want) in e.outcome.scenarios.iter().zip(&want.scenarios) {
+            assert_eq!(bits(got.objectives), bits(want.objectives));
+            assert_eq!(got.violation.to_bits(), want.violation.to_bits());
+        }
+    }
+}
+
+fn robust_cluster() -> FakeCluster {
+    let cluster = FakeCluster::default();
+    cluster.0.lock().unwrap().real_worker = true;
+    cluster
+}
+
+/// (scenario index, set hash) of the one request of each flight's batch file.
+fn requested_scenarios(ex: &SlurmExecutor, flights: u32) -> Vec<(usize, String)> {
+    (0..flights)
+        .map(|f| {
+            let path = ex.dir().join(format!("generation-0000/chunk-{f}.json"));
+            let batch: BatchFile =
+                serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+            assert_eq!(batch.requests.len(), 1, "one flight per task");
+            let sc = batch.requests[0]
+                .scenario
+                .clone()
+                .expect("a scenario request");
+            assert_eq!((sc.count, sc.seed), (2, 7));
+            (sc.index, sc.set_sha256)
+        })
+        .collect()
+}
+
+#[test]
+fn a_robust_generation_flies_each_scenario_as_an_array_task_and_delivers_the_local_outcomes() {
+    let s = setup_robust();
+    let cluster = robust_cluster();
+    let mut ex = s.executor(&cluster, 1);
+    let mut sink = FakeSink::new(&s.db, [0, 1]);
+    s.run(&mut ex, &mut sink, &[0, 1]).unwrap();
+    // One array: 2 evaluations × 2 scenarios.
+    assert_eq!(cluster.submissions(), [("1".to_string(), vec![0, 1, 2, 3])]);
+    let hash = s.config.robust.as_ref().unwrap().set_sha256.clone();
+    assert_eq!(
+        requested_scenarios(&ex, 4),
+        [0, 1, 0, 1].map(|i| (i, hash.clone()))
+    );
+    assert_eq!(sink.indices(), [0, 1]);
+    assert_eq!(sink.delivered.len(), 2, "each evaluation delivered once");
+    check_robust(&s, &sink);
+    assert!(
+        s.chunks()
+            .iter()
+            .all(|c| c.1 == SlurmTaskState::Ingested && c.2 == 1)
+    );
+}
+
+#[test]
+fn a_stopped_robust_generation_resumes_from_the_scenarios_already_flown() {
+    let s = setup_robust();
+    let cluster = robust_cluster();
+    // Scenario 1 of evaluation 1 hangs: evaluation 0 is in when the stop comes at the 6th
+    // poll, evaluation 1 has only its scenario 0.
+    cluster.script(3, &[Act::Hang]);
+    let mut ex = s.executor(&cluster, 1);
+    let mut sink = FakeSink::new(&s.db, [0, 1]);
+    sink.stop_at_poll = Some(6);
+    s.run(&mut ex, &mut sink, &[0, 1]).unwrap();
+    assert_eq!(sink.indices(), [0]);
+    check_robust(&s, &sink);
+    assert_eq!(cluster.0.lock().unwrap().cancelled, ["1_3"]);
+    let states: Vec<SlurmTaskState> = s.chunks().iter().map(|c| c.1).collect();
+    assert_eq!(
+        states,
+        [
+            SlurmTaskState::Ingested,
+            SlurmTaskState::Ingested,
+            SlurmTaskState::Ingested,
+            SlurmTaskState::Cancelled
+        ]
+    );
+    // Resumed: the flown scenario 0 of evaluation 1 is read again from its results file; only
+    // the cancelled scenario flies again.
+    let mut ex = s.executor(&cluster, 1);
+    let mut sink = FakeSink::new(&s.db, [1]);
+    s.run(&mut ex, &mut sink, &[1]).unwrap();
+    assert_eq!(sink.indices(), [1]);
+    check_robust(&s, &sink);
+    assert_eq!(
+        cluster.submissions(),
+        [
+            ("1".to_string(), vec![0, 1, 2, 3]),
+            ("2".to_string(), vec![3])
+        ]
+    );
+    assert_eq!(s.chunks()[2], (2, SlurmTaskState::Ingested, 1, 0));
+    assert_eq!(s.chunks()[3], (3, SlurmTaskState::Ingested, 2, 0));
+}
+
+#[test]
+fn an_interrupted_robust_generation_re_attaches_and_completes_its_evaluations() {
+    let s = setup_robust();
+    let cluster = robust_cluster();
+    cluster.script(3, &[Act::Hang]);
+    let mut ex = s.executor(&cluster, 1);
+    let mut sink = FakeSink::new(&s.db, [0, 1]);
+    sink.stop_at_poll = Some(6);
+    sink.interrupted = true;
+    s.run(&mut ex, &mut sink, &[0, 1]).unwrap();
+    assert_eq!(sink.indices(), [0]);
+    assert!(cluster.0.lock().unwrap().cancelled.is_empty());
+    // The hanging scenario finishes while no runner watches; the next run takes it and the
+    // scenario flown before, submitting nothing.
+    cluster.0.lock().unwrap().release = true;
+    let mut ex = s.executor(&cluster, 1);
+    let mut sink = FakeSink::new(&s.db, [1]);
+    s.run(&mut ex, &mut sink, &[1]).unwrap();
+    assert_eq!(sink.indices(), [1]);
+    check_robust(&s, &sink);
+    assert_eq!(
+        cluster.submissions().len(),
+        1,
+        "re-attached, not resubmitted"
+    );
+}
+
+#[test]
+fn a_worker_refuses_a_scenario_request_whose_set_hashes_otherwise() {
+    let s = setup_robust();
+    let spec = BatchSpec::new(&s.config, s.study).unwrap();
+    let request = spec.flight_request("r".into(), &s.candidates[0], Some(1));
+    let good = spec.batch_text(std::slice::from_ref(&request)).unwrap();
+    let prepared = parse_batch(&good, "good.json", Path::new(".")).unwrap();
+    assert_eq!(prepared[0].scenario.as_ref().unwrap().index, 1);
+    let hash = request.scenario.as_ref().unwrap().set_sha256.clone();
+    // Another hash than the set's, and another set under the study's hash.
+    let mut wrong_hash = request.clone();
+    wrong_hash.scenario.as_mut().unwrap().set_sha256 = "0".repeat(64);
+    let mut other_set = request.clone();
+    other_set
+        .scenario
+        .as_mut()
+        .unwrap()
+        .set
+        .uncertainty
+        .values_mut()
+        .for_each(|r| r.max *= 2.0);
+    for (bad, says) in [(wrong_hash, "0".repeat(64)), (other_set, hash)] {
+        let text = spec.batch_text(&[bad]).unwrap();
+        let e = parse_batch(&text, "bad.json", Path::new("."))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("request 0 ('r'): scenario.set_sha256: the scenario set 'lab' hashes to")
+                && e.contains(&format!("not {says}")),
+            "{e}"
+        );
+    }
+    // A scenario outside the draw is refused too.
+    let mut outside = request;
+    outside.scenario.as_mut().unwrap().index = 2;
+    let e = parse_batch(
+        &spec.batch_text(&[outside]).unwrap(),
+        "bad.json",
+        Path::new("."),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("scenario.index: 2 is not a scenario of a draw of 2"),
+        "{e}"
+    );
 }

@@ -52,7 +52,12 @@ pub(super) fn job_name(study: i64, generation: u64) -> String {
 fn last_words(log: &Path) -> String {
     std::fs::read_to_string(log)
         .ok()
-        .and_then(|t| t.lines().rev().find(|l| !l.trim().is_empty()).map(str::to_string))
+        .and_then(|t| {
+            t.lines()
+                .rev()
+                .find(|l| !l.trim().is_empty())
+                .map(str::to_string)
+        })
         .map(|l| format!(": {}", l.trim()))
         .unwrap_or_default()
 }
