@@ -8,6 +8,9 @@
 //!   (SIGKILL) mid-generation, it resumes by re-attaching to its job or submitting what is
 //!   missing, with no evaluation lost or run twice.
 //! - A design survey on Slurm flies every design to the local survey's objectives.
+//! - A robust study on Slurm (every (evaluation, scenario) flight an array task), interrupted
+//!   and resumed, stores the rows of the same study run locally, scenario rows included; a
+//!   worker whose set hashes otherwise than the study's fails the study naming the hash.
 //!
 //! The Slurm tests need `sbatch` and a controller that answers `scontrol ping`
 //! (`scripts/slurm.sh start`, which `scripts/test.sh` does as root). Without them they print
@@ -727,4 +730,193 @@ fn a_survey_on_slurm_equals_the_local_survey() {
         slurm, local,
         "the same objectives, bit for bit, design by design"
     );
+}
+
+// ---- robust studies: every (evaluation, scenario) flight an array task --------------------
+
+/// The robust study of these tests: population 4, one generation of offspring = 8
+/// evaluations on `short`, each the mean of 2 scenarios of `lab` (seed 7).
+fn robust_args<'a>(db: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut args = vec![
+        "study",
+        "run",
+        "--preset",
+        "paper-50",
+        "--design-count",
+        "50",
+        "--k",
+        "3",
+        "--population",
+        "4",
+        "--generations",
+        "1",
+        "--track",
+        "short",
+        "--seed",
+        "5",
+        "--scenarios",
+        "lab",
+        "--scenario-count",
+        "2",
+        "--scenario-seed",
+        "7",
+        "--robust",
+        "mean",
+        "--db",
+        db,
+    ];
+    args.extend_from_slice(extra);
+    args
+}
+
+const ROBUST_TOTAL: i64 = 8;
+
+/// The robust study on Slurm, one scenario flight per task.
+fn robust_slurm_run<'a>(db: &'a str, workdir: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut slurm = vec![
+        "--executor",
+        "slurm",
+        "--slurm-chunk",
+        "1",
+        "--slurm-cpus-per-task",
+        "1",
+        "--workdir",
+        workdir,
+    ];
+    slurm.extend_from_slice(extra);
+    robust_args(db, &slurm)
+}
+
+#[test]
+fn a_robust_study_on_slurm_interrupted_and_resumed_equals_the_local_one() {
+    let cli = Cli::new(BIN).threads(2);
+    if !slurm_available() {
+        return;
+    }
+    let _cluster = cluster();
+    let dir = tempfile::tempdir().unwrap();
+    let local_db = dir.path().join("local.db").display().to_string();
+    let started = Instant::now();
+    cli.ok(&robust_args(&local_db, &[]));
+    eprintln!(
+        "local robust study: {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
+    let reference = comparable(&local_db);
+    let rows = reference["evaluations"].as_array().unwrap();
+    assert_eq!(rows.len(), ROBUST_TOTAL as usize);
+    assert!(
+        rows.iter()
+            .flat_map(|e| e["scenarios"].as_array().unwrap())
+            .any(|s| s["feasible"] == true),
+        "some scenario flies, so objectives are compared"
+    );
+
+    let db_path = dir.path().join("slurm.db");
+    let db = db_path.display().to_string();
+    let workdir = dir.path().join("work").display().to_string();
+    // Interrupted (Ctrl-C) in generation 0, once an evaluation (both its scenarios) is in.
+    let started = Instant::now();
+    let mut child = cli
+        .command(&robust_slurm_run(&db, &workdir, &[]))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for(&mut child, "a first robust evaluation", || {
+        (stored(&db_path) >= 1).then_some(())
+    });
+    let sigint = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sigint.success());
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("array tasks of up to 1 scenario flight"),
+        "{stdout}"
+    );
+    let after_interrupt = stored(&db_path);
+    assert!(
+        after_interrupt < ROBUST_TOTAL,
+        "{after_interrupt} evaluations after Ctrl-C"
+    );
+
+    // Resumed to the end: it takes what the tasks left meanwhile and flies the rest.
+    let out = cli.run(&["study", "resume", "1", "--db", &db]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains(&format!("study 1 finished: {ROBUST_TOTAL} evaluations")),
+        "{stdout}"
+    );
+    eprintln!(
+        "robust study on slurm, interrupted and resumed: {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
+    // One task per (evaluation, scenario), each ingested; every scenario stored once.
+    let flights = 2 * ROBUST_TOTAL;
+    assert_eq!(
+        query::<i64>(&db_path, "SELECT count(*) FROM slurm_tasks"),
+        Some(flights)
+    );
+    assert_eq!(
+        query::<i64>(
+            &db_path,
+            "SELECT count(*) FROM slurm_tasks WHERE state = 'ingested'"
+        ),
+        Some(flights)
+    );
+    assert_eq!(
+        query::<i64>(&db_path, "SELECT count(*) FROM evaluation_scenarios"),
+        Some(flights)
+    );
+    // Objectives, violations, reasons and every scenario row, bit for bit (JSON numbers in
+    // their shortest round-trip form).
+    assert_eq!(comparable(&db), reference);
+}
+
+#[test]
+fn a_robust_slurm_worker_given_another_set_hash_fails_the_study_naming_it() {
+    let cli = Cli::new(BIN).threads(2);
+    if !slurm_available() {
+        return;
+    }
+    let _cluster = cluster();
+    let dir = tempfile::tempdir().unwrap();
+    // A worker that changes the set's hash in its batch file before flying it.
+    let worker = dir.path().join("tampering-worker.sh");
+    std::fs::write(
+        &worker,
+        format!(
+            "#!/bin/sh\nsed -i 's/\"set_sha256\":\"/\"set_sha256\":\"0/' \"$3\"\nexec '{BIN}' \"$@\"\n"
+        ),
+    )
+    .unwrap();
+    std::fs::set_permissions(&worker, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+    let worker = worker.display().to_string();
+    let db = dir.path().join("bad.db").display().to_string();
+    let workdir = dir.path().join("work").display().to_string();
+    let args = robust_slurm_run(
+        &db,
+        &workdir,
+        &["--slurm-retries", "0", "--slurm-worker", &worker],
+    );
+    let err = cli.fails(&args);
+    assert!(
+        err.contains("scenario.set_sha256: the scenario set 'lab' hashes to")
+            && err.contains("the worker would fly other scenarios than the study"),
+        "{err}"
+    );
+    assert!(err.contains("(evaluation, scenario) flights"), "{err}");
 }

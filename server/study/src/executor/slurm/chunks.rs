@@ -48,17 +48,21 @@ pub(super) fn job_name(study: i64, generation: u64) -> String {
     format!("jc-study{study}-gen{generation}")
 }
 
-/// `: LAST LINE` of a task's log (where the worker says why it failed), or nothing.
+/// `: WHY` from a task's log: the worker's last `Error: …` line (a backtrace may follow it),
+/// else the log's last line; nothing without a log.
 fn last_words(log: &Path) -> String {
-    std::fs::read_to_string(log)
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .rev()
-                .find(|l| !l.trim().is_empty())
-                .map(str::to_string)
-        })
-        .map(|l| format!(": {}", l.trim()))
+    let Ok(text) = std::fs::read_to_string(log) else {
+        return String::new();
+    };
+    let mut lines = text.lines().map(str::trim).filter(|l| !l.is_empty());
+    let error = text
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with("Error: "));
+    error
+        .or_else(|| lines.next_back())
+        .map(|l| format!(": {l}"))
         .unwrap_or_default()
 }
 
