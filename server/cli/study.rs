@@ -253,7 +253,8 @@ pub(crate) struct ExecutorArgs {
     /// Slurm partition [default: the cluster's default].
     #[arg(long, value_name = "P")]
     slurm_partition: Option<String>,
-    /// Evaluations per Slurm array task [default: 4].
+    /// Evaluations per Slurm array task, (evaluation, scenario) flights for a robust study
+    /// [default: 4].
     #[arg(long, value_name = "N")]
     slurm_chunk: Option<usize>,
     /// CPUs per array task, also the worker's threads [default: 1].
@@ -643,7 +644,7 @@ fn show(a: ShowArgs) -> anyhow::Result<()> {
     }
     print_summary(&detail);
     println!("robot        {}", detail.item.robot);
-    print_executor(&detail.executor);
+    print_executor(&detail.executor, detail.config.robust.is_some());
     Ok(())
 }
 

@@ -4,16 +4,22 @@ use jc_flight::WEIGHT_NAMES;
 use jc_study::report::EvaluationView;
 use jc_study::summary::{ExecutorView, StudyDetail};
 
-pub(super) fn print_executor(executor: &ExecutorView) {
+/// `robust`: the study flies scenarios, so a Slurm task holds scenario flights.
+pub(super) fn print_executor(executor: &ExecutorView, robust: bool) {
     println!();
     let Some(s) = &executor.slurm else {
         println!("executor     local thread pool");
         return;
     };
     println!(
-        "executor     slurm (partition {}, {} evaluations per task, {} CPUs per task, {} retries{}{})",
+        "executor     slurm (partition {}, {} {} per task, {} CPUs per task, {} retries{}{})",
         s.partition.as_deref().unwrap_or("default"),
         s.chunk,
+        if robust {
+            "scenario flights"
+        } else {
+            "evaluations"
+        },
         s.cpus_per_task,
         s.retries,
         s.workdir

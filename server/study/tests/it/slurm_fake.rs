@@ -906,3 +906,77 @@ fn a_worker_refuses_a_scenario_request_whose_set_hashes_otherwise() {
         "{e}"
     );
 }
+
+#[test]
+fn a_robust_steady_state_study_flies_each_child_as_one_task_and_stores_the_local_outcomes() {
+    use jc_store::RunnerLock;
+    use jc_study::StudyMode;
+    use jc_study::runner::{RunOutcome, run_study_with};
+    use std::sync::atomic::AtomicBool;
+
+    let s = setup_robust();
+    // The same robust study, steady-state: generation 0 as one array of scenario flights, then
+    // one single-task job per child flying its 2 scenarios.
+    let mut config = s.config.clone();
+    config.mode = StudyMode::SteadyState;
+    let db = s.db.with_file_name("steady.db");
+    let mut store = Store::open(&db).unwrap();
+    let study = create_study(&mut store, &config, &jc_design::Workbench::builtin()).unwrap();
+    let cluster = robust_cluster();
+    cluster.0.lock().unwrap().cpus = Some(2);
+    let settings = SlurmSettings {
+        chunk: 1,
+        retries: 0,
+        workdir: Some(s.work.clone()),
+        worker: Some(PathBuf::from("/bin/sh")),
+        ..SlurmSettings::default()
+    };
+    let mut ex = SlurmExecutor::with_scheduler(
+        &store.study(study).unwrap(),
+        &config,
+        settings,
+        &db,
+        Box::new(cluster.clone()),
+    )
+    .unwrap();
+    ex.set_polling(Polling {
+        file: Duration::from_millis(1),
+        queue: Duration::ZERO,
+        file_grace: Duration::ZERO,
+        patience: Duration::from_secs(5),
+    });
+    let lock = RunnerLock::acquire(&db).unwrap();
+    let interrupt = AtomicBool::new(false);
+    let outcome =
+        run_study_with(&mut store, &lock, study, &mut ex, &interrupt, &mut |_| {}).unwrap();
+    assert_eq!(outcome, RunOutcome::Finished);
+    let rows = store.evaluations(study).unwrap();
+    assert_eq!(rows.len(), 8);
+    {
+        let c = cluster.0.lock().unwrap();
+        assert_eq!(c.submissions[0].1, (0..8).collect::<Vec<u32>>());
+        // Child (1, i) is task i of its job: one task of 2 scenario requests.
+        assert_eq!(c.submissions.len(), 1 + 4);
+        assert!(c.submissions[1..].iter().all(|(_, t)| t.len() == 1));
+    }
+    // Every stored row is the in-process evaluator's outcome of its candidate, bit for bit.
+    let reps = representatives(&store, &store.study(study).unwrap()).unwrap();
+    let evaluator =
+        jc_study::FlightEvaluator::new(&config, &jc_design::Workbench::builtin()).unwrap();
+    let bits = |o: Option<[f64; 2]>| o.map(|o| o.map(f64::to_bits));
+    for row in &rows {
+        let rep = reps.iter().find(|r| r.design_id == row.design_id).unwrap();
+        let candidate = Candidate {
+            cluster: row.cluster,
+            design_id: row.design_id,
+            params: rep.params,
+            weights: WeightMultipliers(row.weights),
+        };
+        let local = jc_study::Evaluator::evaluate(&evaluator, &candidate).outcome;
+        let at = (row.generation, row.index);
+        assert_eq!(bits(row.objectives), bits(local.objectives), "{at:?}");
+        assert_eq!(row.violation.to_bits(), local.violation.to_bits(), "{at:?}");
+        assert_eq!(row.scenarios, local.scenarios, "{at:?}");
+        assert_eq!(row.scenarios.len(), 2);
+    }
+}

@@ -11,7 +11,7 @@ pub struct SlurmSettings {
     /// `--partition`; the cluster's default partition when `None`.
     #[serde(default)]
     pub partition: Option<String>,
-    /// Evaluations per array task.
+    /// Evaluations per array task; (evaluation, scenario) flights for a robust study.
     pub chunk: usize,
     /// `--cpus-per-task`, also the worker's thread count.
     pub cpus_per_task: usize,
