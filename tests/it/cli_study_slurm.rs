@@ -797,7 +797,7 @@ fn a_robust_study_on_slurm_interrupted_and_resumed_equals_the_local_one() {
     let dir = tempfile::tempdir().unwrap();
     let local_db = dir.path().join("local.db").display().to_string();
     let started = Instant::now();
-    cli.ok(&robust_args(&local_db, &[]));
+    cli.ok(robust_args(&local_db, &[]));
     eprintln!(
         "local robust study: {:.1} s",
         started.elapsed().as_secs_f64()
@@ -818,7 +818,7 @@ fn a_robust_study_on_slurm_interrupted_and_resumed_equals_the_local_one() {
     // Interrupted (Ctrl-C) in generation 0, once an evaluation (both its scenarios) is in.
     let started = Instant::now();
     let mut child = cli
-        .command(&robust_slurm_run(&db, &workdir, &[]))
+        .command(robust_slurm_run(&db, &workdir, &[]))
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -849,7 +849,7 @@ fn a_robust_study_on_slurm_interrupted_and_resumed_equals_the_local_one() {
     );
 
     // Resumed to the end: it takes what the tasks left meanwhile and flies the rest.
-    let out = cli.run(&["study", "resume", "1", "--db", &db]);
+    let out = cli.run(["study", "resume", "1", "--db", &db]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
