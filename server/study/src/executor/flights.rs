@@ -111,3 +111,101 @@ impl Reduction {
         Some((index, outcome.into(), walls.iter().sum()))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::evaluator::{Outcome, not_started};
+    use crate::robust::Statistic;
+    use crate::scenarios::ScenarioSet;
+
+    fn robust(n: usize) -> RobustSettings {
+        let set = ScenarioSet::builtin("lab").unwrap().unwrap();
+        RobustSettings::new("lab", set, n, 1, Statistic::Worst, Some(0.5)).unwrap()
+    }
+
+    fn flight(index: usize, scenario: usize, outcome: Outcome, wall_s: f64) -> FlownFlight {
+        FlownFlight {
+            index,
+            scenario: Some((scenario, true)),
+            evaluated: outcome.into(),
+            wall_s,
+        }
+    }
+
+    #[test]
+    fn flights_are_numbered_by_evaluation_then_scenario() {
+        let plan = FlightPlan::new(Some(&robust(3)));
+        assert_eq!(plan.flights_of(2).collect::<Vec<_>>(), [6, 7, 8]);
+        assert_eq!((plan.evaluation(7), plan.scenario(7)), (2, Some(1)));
+        let nominal = FlightPlan::new(None);
+        assert_eq!(nominal.flights_of(2).collect::<Vec<_>>(), [2]);
+        assert_eq!((nominal.evaluation(2), nominal.scenario(2)), (2, None));
+    }
+
+    #[test]
+    fn an_evaluation_is_reduced_in_scenario_order_once_all_its_scenarios_are_in() {
+        let r = robust(3);
+        let outcomes = [
+            Outcome::feasible(0.1, 30.0),
+            Outcome::infeasible(0.4, "CoM error"),
+            Outcome::feasible(0.2, 10.0),
+        ];
+        let mut reduction = Reduction::new(Some(&r));
+        // Arriving as 2, 0, (0 again), 1, with evaluation 5's scenario in between.
+        assert!(
+            reduction
+                .take(flight(4, 2, outcomes[2].clone(), 1.0))
+                .is_none()
+        );
+        assert!(
+            reduction
+                .take(flight(4, 0, outcomes[0].clone(), 2.0))
+                .is_none()
+        );
+        assert!(
+            reduction
+                .take(flight(4, 0, outcomes[2].clone(), 9.0))
+                .is_none()
+        );
+        assert!(
+            reduction
+                .take(flight(5, 0, outcomes[1].clone(), 1.0))
+                .is_none()
+        );
+        let (index, e, wall_s) = reduction
+            .take(flight(4, 1, outcomes[1].clone(), 4.0))
+            .unwrap();
+        assert_eq!((index, wall_s), (4, 7.0));
+        let records: Vec<ScenarioRecord> = outcomes
+            .iter()
+            .enumerate()
+            .map(|(i, o)| ScenarioRecord::of(i, &o.clone().into()))
+            .collect();
+        let (objectives, violation, reason) = reduce(r.statistic, r.max_failure, &records);
+        // 1 of 3 failed, tolerated at 0.5: the worst of the two that flew.
+        assert_eq!(objectives, Some([0.2, 30.0]));
+        assert_eq!(e.outcome.objectives, objectives);
+        assert_eq!(
+            (e.outcome.violation, e.outcome.failure_reason),
+            (violation, reason)
+        );
+        assert_eq!(e.outcome.scenarios, records);
+        assert_eq!(e.timings, None);
+    }
+
+    #[test]
+    fn a_design_that_does_not_realise_is_the_whole_evaluation_s_failure() {
+        let mut reduction = Reduction::new(Some(&robust(2)));
+        let failed = FlownFlight {
+            index: 3,
+            scenario: Some((1, false)),
+            evaluated: not_started("design: no trim"),
+            wall_s: 0.0,
+        };
+        let (index, e, _) = reduction.take(failed).unwrap();
+        assert_eq!(index, 3);
+        assert_eq!(e, not_started("design: no trim"));
+        assert!(e.outcome.scenarios.is_empty());
+    }
+}
