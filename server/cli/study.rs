@@ -203,8 +203,7 @@ impl SearchArgs {
 #[derive(Args)]
 pub(crate) struct RobustArgs {
     /// Make the study robust: its objectives are `mean`, `cvar:ALPHA` (the mean of the
-    /// ceil(ALPHA N) worst, 0 < ALPHA <= 1) or `worst` of the scenarios that flew; local
-    /// executor only.
+    /// ceil(ALPHA N) worst, 0 < ALPHA <= 1) or `worst` of the scenarios that flew.
     #[arg(long, value_name = "STAT")]
     robust: Option<String>,
     /// Scenario set of a robust study: `lab` (built in) or a set file (stored with the study)
@@ -253,7 +252,8 @@ pub(crate) struct ExecutorArgs {
     /// Slurm partition [default: the cluster's default].
     #[arg(long, value_name = "P")]
     slurm_partition: Option<String>,
-    /// Evaluations per Slurm array task [default: 4].
+    /// Evaluations per Slurm array task, (evaluation, scenario) flights for a robust study
+    /// [default: 4].
     #[arg(long, value_name = "N")]
     slurm_chunk: Option<usize>,
     /// CPUs per array task, also the worker's threads [default: 1].
@@ -394,7 +394,6 @@ fn run_new(a: RunArgs) -> anyhow::Result<()> {
     let mode: Option<StudyMode> = a.mode.as_deref().map(str::parse).transpose()?;
     let steady = mode == Some(StudyMode::SteadyState);
     let robust = a.robust.settings()?;
-    jc_study::robust::check_executor(robust.as_ref(), &executor)?;
     let overrides = Overrides {
         mode,
         stop_when_stalled: a.stop_when_stalled,
@@ -641,7 +640,7 @@ fn show(a: ShowArgs) -> anyhow::Result<()> {
     }
     print_summary(&detail);
     println!("robot        {}", detail.item.robot);
-    print_executor(&detail.executor);
+    print_executor(&detail.executor, detail.config.robust.is_some());
     Ok(())
 }
 

@@ -62,11 +62,6 @@ async fn robust_keys_are_checked_and_stored() {
             "scenario_count",
             "number of scenarios",
         ),
-        (
-            with("executor", json!("slurm")),
-            "executor",
-            "local executor",
-        ),
     ];
     for (extra, field, says) in bad {
         let r = call(
