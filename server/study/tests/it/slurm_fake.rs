@@ -671,6 +671,8 @@ fn setup_robust() -> Setup {
             generations: Some(1),
             track: Some("short".into()),
             robust: Some(robust),
+            // Slurm studies fly every evaluation in full (ExecutorSettings::pruning).
+            pruning: Some(false),
             ..Overrides::default()
         },
     )
