@@ -70,6 +70,10 @@ pub struct EvaluationView {
     /// A robust evaluation's scenarios by index; absent for a single flight.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub scenarios: Vec<crate::robust::ScenarioRecord>,
+    /// A robust evaluation's per-objective min and max over the scenarios that flew and its
+    /// failure count (what the dashboard's whiskers draw); absent for a single flight.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scenario_range: Option<crate::robust::ScenarioRange>,
 }
 
 /// Every evaluation of a study as views, flagged with front membership.
@@ -106,6 +110,7 @@ pub fn evaluation_views(rows: &[EvaluationRow]) -> Vec<EvaluationView> {
                 diagnostics,
                 pruned: r.pruned,
                 scenarios: r.scenarios.clone(),
+                scenario_range: crate::robust::ScenarioRange::of(&r.scenarios),
             }
         })
         .collect()

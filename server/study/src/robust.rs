@@ -271,6 +271,39 @@ impl ScenarioRecord {
     }
 }
 
+/// The spread of a robust evaluation's scenarios, as the dashboard's whiskers draw it: per
+/// objective the smallest and largest value over the scenarios that flew, and how many failed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ScenarioRange {
+    pub flown: usize,
+    pub failed: usize,
+    /// `[min, max]` of MSE_total (m²) over the scenarios that flew; `None` when none flew.
+    pub mse_total_m2: Option<[f64; 2]>,
+    /// `[min, max]` of E (J) over the scenarios that flew; `None` when none flew.
+    pub energy_j: Option<[f64; 2]>,
+}
+
+impl ScenarioRange {
+    /// The range of `scenarios`; `None` for a single flight (no scenarios).
+    pub fn of(scenarios: &[ScenarioRecord]) -> Option<Self> {
+        if scenarios.is_empty() {
+            return None;
+        }
+        let flown: Vec<[f64; 2]> = scenarios.iter().filter_map(|s| s.objectives).collect();
+        let span = |k: usize| -> Option<[f64; 2]> {
+            let mut values = flown.iter().map(|o| o[k]);
+            let first = values.next()?;
+            Some(values.fold([first, first], |[lo, hi], v| [lo.min(v), hi.max(v)]))
+        };
+        Some(Self {
+            flown: flown.len(),
+            failed: scenarios.len() - flown.len(),
+            mse_total_m2: span(0),
+            energy_j: span(1),
+        })
+    }
+}
+
 /// A robust evaluation's (objectives, violation, failure reason) from its scenarios in index
 /// order. With failure fraction f and tolerance P: f <= P and at least one flight gives the
 /// statistic of the flown scenarios and violation 0; otherwise violation = max(f − P, 0) +
@@ -368,5 +401,16 @@ mod tests {
         let (o, v, _) = reduce(Statistic::Mean, 1.0, &none);
         assert_eq!(o, None);
         assert!((v - 0.2).abs() < 1e-12, "{v}");
+        // The whiskers' range: over the scenarios that flew only.
+        let range = ScenarioRange::of(&mixed).unwrap();
+        assert_eq!((range.flown, range.failed), (2, 2));
+        assert_eq!(range.mse_total_m2, Some([1.0, 2.0]));
+        assert_eq!(range.energy_j, Some([10.0, 20.0]));
+        let range = ScenarioRange::of(&all).unwrap();
+        assert_eq!(range.mse_total_m2, Some([1.0, 6.0]));
+        assert_eq!(range.energy_j, Some([10.0, 40.0]));
+        let range = ScenarioRange::of(&none).unwrap();
+        assert_eq!((range.flown, range.failed, range.energy_j), (0, 2, None));
+        assert_eq!(ScenarioRange::of(&[]), None);
     }
 }

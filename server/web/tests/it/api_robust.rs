@@ -177,6 +177,66 @@ async fn robust_keys_are_checked_and_stored() {
     assert_eq!(e["violation"], 0.75);
     assert_eq!(e["scenarios"], serde_json::to_value(&scenarios).unwrap());
     assert_eq!(e["scenarios"][0]["objectives"][0], 0.1 + 0.2);
+    // The study's list carries each robust row's range (over the scenarios that flew) and
+    // failure count, so the dashboard draws whiskers without a request per evaluation.
+    let list = call(
+        app,
+        Method::GET,
+        &format!("/api/studies/{id}/evaluations"),
+        None,
+    )
+    .await
+    .json();
+    let row = list
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["evaluation_id"] == eid)
+        .expect("the robust row is listed");
+    assert_eq!(
+        row["scenario_range"],
+        json!({"flown": 1, "failed": 1,
+               "mse_total_m2": [0.1 + 0.2, 0.1 + 0.2],
+               "energy_j": [2326.000000000001, 2326.000000000001]})
+    );
+    assert_eq!(e["scenario_range"], row["scenario_range"]);
+    // A nominal study's rows are as they were: no scenarios, no range.
+    let r = call(app, Method::POST, "/api/studies", Some(&small(json!({})))).await;
+    assert_eq!(r.status, StatusCode::CREATED, "{}", r.text());
+    let nominal = r.json()["id"].as_i64().unwrap();
+    {
+        let mut store =
+            Store::open_writable(&s.state.db_path, false, StoreOptions::default()).unwrap();
+        store
+            .insert_evaluation(&NewEvaluation {
+                study_id: nominal,
+                generation: 0,
+                index: 0,
+                genes_json: "[]".into(),
+                design_id: 1,
+                cluster: 0,
+                weights: [1.0; 8],
+                objectives: Some([0.5, 2000.0]),
+                violation: 0.0,
+                diagnostics_json: "{}".into(),
+                wall_s: 1.0,
+                pruned: None,
+                scenarios: Vec::new(),
+            })
+            .unwrap();
+    }
+    let list = call(
+        app,
+        Method::GET,
+        &format!("/api/studies/{nominal}/evaluations"),
+        None,
+    )
+    .await
+    .json();
+    let row = &list[0];
+    assert_eq!(row["mse_total_m2"], 0.5);
+    assert!(row.get("scenario_range").is_none(), "{row}");
+    assert!(row.get("scenarios").is_none(), "{row}");
     // The same evaluation is not another study's.
     let r = call(
         app,
