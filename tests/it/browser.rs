@@ -1,11 +1,13 @@
 //! The dashboard in a real browser: runs `tests/browser/dashboard.mjs` (the study pages),
 //! `tests/browser/linked-views.mjs` (one filter for every view), `tests/browser/note.mjs` (notes
 //! and the stop rule), `tests/browser/forms.mjs` (the survey and campaign forms) and
-//! `tests/browser/stress.mjs` (a selected point's stress test) with Node +
+//! `tests/browser/stress.mjs` (a selected point's stress test) and `tests/browser/robust.mjs`
+//! (a robust study from the form, its whiskers and scenario table) with Node +
 //! playwright-core driving Debian's Chromium against this build's `jetcodesign serve`. They need
 //! the assets of `scripts/setup-assets.sh` and `/usr/bin/chromium`; without them the tests fail
 //! under CI (`CI=true`) and say they are skipped elsewhere. Screenshots land under `artifacts/`
-//! (`browser/`, `linked-views/`, `browser-note/`, `browser-forms/`, `browser-stress/`).
+//! (`browser/`, `linked-views/`, `browser-note/`, `browser-forms/`, `browser-stress/`,
+//! `browser-robust/`).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -135,4 +137,12 @@ fn note_and_stop_rule_in_chromium() {
 #[test]
 fn stress_test_in_chromium() {
     run_script("stress_test_in_chromium", "stress.mjs");
+}
+
+/// A robust study from the new-study form (`tests/browser/robust.mjs`): N = 0 refused under its
+/// field, the whiskers of its points at the API's scenario min–max, a point's scenario table and
+/// one of its scenarios replayed.
+#[test]
+fn robust_study_in_chromium() {
+    run_script("robust_study_in_chromium", "robust.mjs");
 }

@@ -34,6 +34,11 @@ export function hoverText(e, weightNames) {
   ];
   if (hasObjectives(e)) {
     lines.push(`MSE ${fmtNum(e.mse_total_m2)} m² · E ${fmtNum(e.energy_j)} J`);
+    const r = e.scenario_range;
+    if (r?.mse_total_m2 && r?.energy_j) {
+      lines.push(`over ${r.flown + r.failed} scenarios: MSE ${fmtNum(r.mse_total_m2[0])}–${fmtNum(r.mse_total_m2[1])}`
+        + ` · E ${fmtNum(r.energy_j[0])}–${fmtNum(r.energy_j[1])}${r.failed ? ` · ${r.failed} failed` : ''}`);
+    }
   } else if (e.pruned) {
     lines.push(`<b>pruned</b> after ${fmtNum(e.pruned.flown_s, 3)} s: could not survive selection`);
     lines.push(`MSE ≥ ${fmtNum(e.pruned.mse_total_m2)} m² · E ≥ ${fmtNum(e.pruned.energy_j)} J`);
@@ -42,6 +47,30 @@ export function hoverText(e, weightNames) {
     lines.push(`violation ${fmtNum(e.violation)}`);
   }
   return lines.join('<br>');
+}
+
+/**
+ * The whiskers of a robust study's points: for each evaluation of `evals` with a scenario range,
+ * a horizontal segment over its MSE_total min–max at its E and a vertical one over its E
+ * min–max at its MSE_total (the scenarios that flew; the point is the study's statistic). One
+ * trace, segments split by nulls, each vertex's customdata the evaluation id; empty for a
+ * nominal study, so the figure keeps its traces.
+ */
+export function whiskerTrace(evals, name, color, width) {
+  const x = [];
+  const y = [];
+  const ids = [];
+  for (const e of evals) {
+    const r = e.scenario_range;
+    if (!r?.mse_total_m2 || !r?.energy_j) continue;
+    x.push(r.mse_total_m2[0], r.mse_total_m2[1], null, e.mse_total_m2, e.mse_total_m2, null);
+    y.push(e.energy_j, e.energy_j, null, r.energy_j[0], r.energy_j[1], null);
+    ids.push(e.evaluation_id, e.evaluation_id, null, e.evaluation_id, e.evaluation_id, null);
+  }
+  return {
+    type: 'scatter', mode: 'lines', name, meta: name, x, y, customdata: ids,
+    line: { color, width }, hoverinfo: 'skip', showlegend: false,
+  };
 }
 
 /**
@@ -123,6 +152,9 @@ export function paretoFigure({
       hovertemplate: '%{text}<extra></extra>',
       marker: { symbol: 'circle-open', size: 8, color: PRUNED_COLOR, line: { width: 1.5 } },
     },
+    // A robust study's min–max over its scenarios, and the selected point's in its colour.
+    whiskerTrace(feasible, 'scenario range', 'rgba(55, 65, 81, 0.45)', 1.2),
+    whiskerTrace(feasible.filter((e) => e.evaluation_id === selectedId), 'selected scenario range', '#dc2626', 2),
   ];
   data.push(...pickTraces(picks, visibleIds));
   const pinned = mark(pinnedId, 'pinned', 'diamond-open', '#f59e0b');

@@ -4,6 +4,7 @@
 // with its nominal flight (web/src/stress.js).
 import { api, esc, fmtNum } from './api.js';
 import { PLOT_CONFIG, comFigure, jetsFigure, timeCursor } from './charts.js';
+import { createRobustBox } from './robust.js';
 import { createStress } from './stress.js';
 
 const $ = (id) => document.getElementById(id);
@@ -35,6 +36,14 @@ export function createDetail({ studyId, page, onPinChange, onStress = () => {} }
   const stress = createStress({
     studyId,
     onCloud: onStress,
+    onReplay: (query, k) => {
+      scenarioReplay = { query, k };
+      loadFlight();
+    },
+  });
+  // A robust study's scenario replayed beside the nominal flight, as a stress test's is.
+  const robustBox = createRobustBox({
+    studyId,
     onReplay: (query, k) => {
       scenarioReplay = { query, k };
       loadFlight();
@@ -215,6 +224,7 @@ export function createDetail({ studyId, page, onPinChange, onStress = () => {} }
       if (current?.evaluation_id !== e.evaluation_id) scenarioReplay = null;
       current = e;
       stress.show(e);
+      robustBox.show(e, study);
       showInfo(e, study, null);
       loadFlight();
       try {

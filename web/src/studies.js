@@ -212,8 +212,42 @@ function body() {
   out.mpc_model = form.elements.mpc_model.value;
   if (out.jet_plant === 'lab-nn') out.jet_nn = form.elements.jet_nn.value;
   if (form.elements.executor?.value === 'slurm') Object.assign(out, slurmBody());
+  if (robustBox.checked) Object.assign(out, robustBody());
   return out;
 }
+
+// ---- robust objectives (docs/optimization.md, "Robust objectives") -------------------------
+
+const robustBox = document.getElementById('f-robust');
+const ROBUST_NUMBER_FIELDS = ['scenario_count', 'scenario_seed', 'max_failure'];
+
+/**
+ * The robust keys of the request body: the set, the statistic (`cvar:ALPHA` with the α typed)
+ * and the numbers filled in. The server checks every value and names the key of a bad one
+ * (an α out of range is reported under the statistic, the key `robust`).
+ */
+function robustBody() {
+  const statistic = form.elements.robust.value;
+  let robust = statistic;
+  if (statistic === 'cvar') {
+    const alpha = form.elements.cvar_alpha.value.trim();
+    if (alpha === '' || !Number.isFinite(Number(alpha))) throw new ApiError(0, 'CVaR needs its α, a number in (0, 1]', 'robust');
+    robust = `cvar:${alpha}`;
+  }
+  return putNumbers(form, ROBUST_NUMBER_FIELDS, { robust, scenarios: form.elements.scenarios.value });
+}
+
+function showRobustFields() {
+  document.getElementById('robust-fields').hidden = !robustBox.checked;
+  document.getElementById('cvar-alpha-field').hidden = form.elements.robust.value !== 'cvar';
+}
+robustBox.addEventListener('change', showRobustFields);
+form.elements.robust.addEventListener('change', showRobustFields);
+// An edited α clears the message under the statistic, as editing a field clears its own.
+form.elements.cvar_alpha.addEventListener('input', () => {
+  form.querySelector('.field-error[data-for="robust"]').textContent = '';
+});
+showRobustFields();
 
 // ---- executor (offered when the server can submit to Slurm) --------------------------------
 
@@ -252,6 +286,13 @@ api('GET', '/api/flight-options').then((choices) => {
   const options = (names) => names.map((n, i) => `<option value="${esc(n)}"${i === 0 ? ' selected' : ''}>${esc(n)}</option>`).join('');
   form.elements.jet_plant.innerHTML = options(choices.jet_plants);
   form.elements.mpc_model.innerHTML = options(choices.mpc_models);
+  // The scenario sets a robust study may fly (the built-in lab first, then serve --scenarios).
+  const sets = choices.scenario_sets ?? [];
+  if (sets.length) {
+    form.elements.scenarios.innerHTML = sets
+      .map((s) => `<option value="${esc(s.name)}" title="${esc(s.description)}${s.uses_jet_nn ? ' (flies the server\'s jet network)' : ''}"${s.name === 'lab' ? ' selected' : ''}>${esc(s.name)}</option>`)
+      .join('');
+  }
   form.elements.jet_nn.innerHTML = choices.jet_networks
     .map((n, i) => `<option value="${esc(n.name)}" title="${esc(n.path)}"${i === 0 ? ' selected' : ''}>${esc(n.name)}</option>`)
     .join('');

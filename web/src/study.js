@@ -20,6 +20,7 @@ import { createFilterBar } from './filterbar.js';
 import { createHoverCard } from './hovercard.js';
 import { designFronts, nonDominated, upToGeneration } from './pareto.js';
 import { createPicks, rowsById, weightsParam } from './picks.js';
+import { statisticName } from './robust.js';
 
 const page = pageData();
 const studyId = page.study_id;
@@ -104,6 +105,7 @@ function updateHeader() {
   $('resume-study').disabled = !(s.state === 'stopped' || s.state === 'failed');
   updateSlurmStatus(s.executor);
   updateStopRule(s);
+  updateRobustHelp(s.config?.robust);
   const err = $('study-error');
   err.hidden = !s.error;
   err.textContent = s.error ? `Error: ${s.error}` : '';
@@ -119,6 +121,17 @@ function updateStopRule(s) {
   $('finish-reason').hidden = !s.finish_reason;
   $('finish-reason').textContent = s.finish_reason ? `Finished early: ${s.finish_reason}` : '';
   showNote(s.note ?? '');
+}
+
+/** What a robust study's points and whiskers are (the stored settings, docs/api.md). */
+function updateRobustHelp(robust) {
+  const line = $('robust-help');
+  line.hidden = !robust;
+  if (!robust) return;
+  line.textContent = `Robust study: each point is the ${statisticName(robust.statistic)} of each objective over the`
+    + ` ${robust.scenario_count} scenarios of set ${robust.scenarios} (scenario seed ${robust.scenario_seed}) that flew;`
+    + ` its whiskers span, per objective, the min–max over those scenarios (grey; red for the selected point).`
+    + ` An evaluation with more than ${robust.max_failure} of its scenarios failed is infeasible.`;
 }
 
 /** Whether the note box holds edits not saved yet (a refresh must not overwrite them). */
