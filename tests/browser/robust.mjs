@@ -21,7 +21,9 @@ import { CHROMIUM, CHROMIUM_ARGS, checks, chromium, repo, startServer, stopServe
 const ARTIFACTS = join(repo, 'artifacts', 'browser-robust');
 const TOTAL_TIMEOUT_MS = 6 * 60 * 1000;
 const N = 2;
-const SCENARIO_SEED = 7;
+// Scenario seed 3: of this study's 8 evaluations some fly both scenarios (whiskers of some
+// length), some fly one of the two (tolerated by max failure 0.5).
+const SCENARIO_SEED = 3;
 /** Relative tolerance of a drawn number against the API's (both are the stored f64). */
 const REL = 1e-9;
 
@@ -169,6 +171,10 @@ async function run() {
     let drawn = await whiskers(page);
     check('the axes are log by default', drawn.xaxis === 'log', drawn.xaxis);
     checkWhiskers('log axes', drawn, evals, drawn.feasible);
+    const spread = Object.values(drawn.byId ?? {}).filter((w) => w.x[1] > w.x[0] && w.y[1] > w.y[0]).length;
+    check('some whiskers span a range (points whose two scenarios both flew)',
+      spread > 0 && spread === robustPoints.filter((e) => e.scenario_range.flown === N).length,
+      `${spread} of ${robustPoints.length}`);
     await page.screenshot({ path: join(ARTIFACTS, '2-whiskers.png'), fullPage: true });
     await page.uncheck('#log-axes');
     await page.waitForFunction(() => document.getElementById('pareto-plot').layout.xaxis.type === 'linear');
