@@ -231,7 +231,7 @@ impl RobustArgs {
             self.scenario_seed,
             self.robust.as_deref(),
             self.max_failure,
-            true,
+            jc_study::robust::SetSource::BuiltinOrFile,
         )?)
     }
 }

@@ -161,17 +161,28 @@ impl RobustSettings {
     }
 }
 
+/// Where a request's `scenarios` is looked up.
+pub enum SetSource<'a> {
+    /// The command line: a built-in set's name or a set file.
+    BuiltinOrFile,
+    /// The API, which never reads a path it is sent: the name of a set the server offers
+    /// (`offered` lists the names for the message; `get` gives the set of a name).
+    Offered {
+        offered: Vec<&'a str>,
+        get: &'a dyn Fn(&str) -> Option<ScenarioSet>,
+    },
+}
+
 /// The robust settings a request asks for (the command line's flags or the API's keys, named
 /// as the API names them): `None` when none is given; `robust` is required with any of the
-/// others. `allow_files`: whether `scenarios` may be a set file (the command line) or only a
-/// built-in set's name (the API, which never reads a path it is sent).
+/// others. `sets` says what `scenarios` may name.
 pub fn request(
     scenarios: Option<&str>,
     scenario_count: Option<usize>,
     scenario_seed: Option<u64>,
     robust: Option<&str>,
     max_failure: Option<f64>,
-    allow_files: bool,
+    sets: SetSource<'_>,
 ) -> Result<Option<RobustSettings>, StudyError> {
     let bad = |field, value: String, reason: String| StudyError::Setting {
         field,
@@ -204,21 +215,23 @@ pub fn request(
         ));
     };
     let source = scenarios.unwrap_or("lab");
-    let set = match ScenarioSet::builtin(source) {
-        Some(set) => set,
-        None if !allow_files => {
-            return Err(bad(
+    let set = match sets {
+        SetSource::BuiltinOrFile => match ScenarioSet::builtin(source) {
+            Some(set) => set,
+            None => ScenarioSet::load(source),
+        }
+        .map_err(|e| bad("scenarios", source.to_string(), e.to_string()))?,
+        SetSource::Offered { offered, get } => get(source).ok_or_else(|| {
+            bad(
                 "scenarios",
                 source.to_string(),
                 format!(
                     "expected the name of a scenario set this server offers ({}), not a path",
-                    crate::scenarios::BUILTIN_SETS.join(", ")
+                    offered.join(", ")
                 ),
-            ));
-        }
-        None => ScenarioSet::load(source),
-    }
-    .map_err(|e| bad("scenarios", source.to_string(), e.to_string()))?;
+            )
+        })?,
+    };
     RobustSettings::new(
         source,
         set,

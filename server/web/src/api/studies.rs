@@ -18,6 +18,7 @@ use crate::api::flight_options::{FlightOptionsView, parse_flight_options};
 use crate::api::{JsonObject, parse_id};
 use crate::error::{ApiError, blocking};
 use crate::manager::{Managed, Manager};
+use crate::scenario_sets::ScenarioSets;
 use crate::state::AppState;
 
 /// Most designs a study may sample: the DoE is held in memory while a study is created
@@ -173,8 +174,17 @@ pub async fn detail(
     .await
 }
 
-/// The overrides of a `POST /api/studies` body, each key checked for its type and range.
+/// The overrides of a `POST /api/studies` body, each key checked for its type and range; a
+/// robust study's `scenarios` names one of the built-in sets.
 pub fn parse_create(body: &Map<String, Value>) -> Result<(Preset, Overrides), ApiError> {
+    parse_create_offering(body, &ScenarioSets::default())
+}
+
+/// [`parse_create`] on a server offering `sets` (`serve --scenarios`) to robust studies.
+pub fn parse_create_offering(
+    body: &Map<String, Value>,
+    sets: &ScenarioSets,
+) -> Result<(Preset, Overrides), ApiError> {
     if let Some(key) = body
         .keys()
         .find(|k| !CREATE_KEYS.contains(&k.as_str()) && !EXECUTOR_KEYS.contains(&k.as_str()))
@@ -338,13 +348,17 @@ pub fn parse_create(body: &Map<String, Value>) -> Result<(Preset, Overrides), Ap
         })? as usize),
     };
     // Sets by name only: the server never reads a path it is sent.
+    let offered_set = |name: &str| sets.get(name).map(|(set, _)| set.clone());
     let robust = jc_study::robust::request(
         string("scenarios")?.as_deref(),
         scenario_count,
         seed_of("scenario_seed")?,
         string("robust")?.as_deref(),
         max_failure,
-        false,
+        jc_study::robust::SetSource::Offered {
+            offered: sets.names(),
+            get: &offered_set,
+        },
     )?;
     // A robust study flies every scenario in full unless pruning was asked for (refused).
     let pruning = match (pruning, &robust) {
@@ -427,7 +441,7 @@ pub async fn create(
     State(state): State<Arc<AppState>>,
     JsonObject(body): JsonObject,
 ) -> Result<Response, ApiError> {
-    let (preset, mut overrides) = parse_create(&body)?;
+    let (preset, mut overrides) = parse_create_offering(&body, &state.scenario_sets)?;
     overrides.flight_options = parse_flight_options(&state.jet_networks, &body)?;
     let executor = parse_executor(&body)?;
     let robot = parse_robot(&state, &body)?;

@@ -248,3 +248,52 @@ async fn robust_keys_are_checked_and_stored() {
     assert_eq!(r.status, StatusCode::NOT_FOUND, "{}", r.text());
     s.state.manager.shutdown();
 }
+
+/// A set the server offers by name (`serve --scenarios NAME=FILE`) makes robust studies too, as
+/// the dashboard's form offers it; an unknown name is 422 listing the server's sets.
+#[tokio::test(flavor = "multi_thread")]
+async fn a_served_set_makes_robust_studies() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("calm.toml");
+    let text = jc_study::scenarios::set::LAB_TOML.replacen("name = \"lab\"", "name = \"calm\"", 1);
+    std::fs::write(&file, &text).unwrap();
+    let sets = jc_web::scenario_sets::ScenarioSets::load(vec![(
+        "calm".into(),
+        file.display().to_string(),
+    )])
+    .unwrap();
+    let hash = sets.get("calm").unwrap().1.to_string();
+    let s = common::server(dir.path()).scenario_sets(sets).start();
+    s.state.manager.close_gate();
+    let app = &s.app;
+    let r = call(
+        app,
+        Method::POST,
+        "/api/studies",
+        Some(&small(
+            json!({"robust": "worst", "scenarios": "calm", "scenario_count": 2}),
+        )),
+    )
+    .await;
+    assert_eq!(r.status, StatusCode::CREATED, "{}", r.text());
+    let id = r.json()["id"].as_i64().unwrap();
+    let detail = call(app, Method::GET, &format!("/api/studies/{id}"), None)
+        .await
+        .json();
+    let robust = &detail["config"]["robust"];
+    assert_eq!(robust["scenarios"], "calm");
+    assert_eq!(robust["set"]["name"], "calm");
+    assert_eq!(robust["set_sha256"], hash.as_str());
+    let r = call(
+        app,
+        Method::POST,
+        "/api/studies",
+        Some(&small(
+            json!({"robust": "worst", "scenarios": "gusty", "scenario_count": 2}),
+        )),
+    )
+    .await;
+    let message = r.error(StatusCode::UNPROCESSABLE_ENTITY, Some("scenarios"));
+    assert!(message.contains("offers (calm, lab)"), "{message}");
+    s.state.manager.shutdown();
+}

@@ -29,6 +29,7 @@ pub struct Setup {
     max_running: usize,
     robots: Option<Robots>,
     jet_networks: Option<JetNetworks>,
+    scenario_sets: Option<jc_web::scenario_sets::ScenarioSets>,
 }
 
 /// A server on `dir`: loopback, one study at a time, the built-in robot, no jet networks
@@ -40,6 +41,7 @@ pub fn server(dir: &Path) -> Setup {
         max_running: 1,
         robots: None,
         jet_networks: None,
+        scenario_sets: None,
     }
 }
 
@@ -64,6 +66,12 @@ impl Setup {
         self
     }
 
+    /// The sets `serve --scenarios` would offer (with the built-in ones).
+    pub fn scenario_sets(mut self, sets: jc_web::scenario_sets::ScenarioSets) -> Self {
+        self.scenario_sets = Some(sets);
+        self
+    }
+
     /// Starts the study manager on the database (re-queuing what it left running or queued)
     /// and builds the router.
     pub fn start(self) -> TestServer {
@@ -77,6 +85,9 @@ impl Setup {
         }
         if let Some(networks) = self.jet_networks {
             state = state.with_jet_networks(networks);
+        }
+        if let Some(sets) = self.scenario_sets {
+            state = state.with_scenario_sets(sets);
         }
         let state = Arc::new(state);
         let app = jc_web::app(Arc::clone(&state));
