@@ -20,6 +20,7 @@ use crate::error::{ApiError, blocking};
 use crate::manager::{Managed, Manager};
 use crate::scenario_sets::ScenarioSets;
 use crate::state::AppState;
+use jc_study::scenarios::BUILTIN_SETS;
 
 /// Most designs a study may sample: the DoE is held in memory while a study is created
 /// (the paper samples 5,000).
@@ -177,13 +178,14 @@ pub async fn detail(
 /// The overrides of a `POST /api/studies` body, each key checked for its type and range; a
 /// robust study's `scenarios` names one of the built-in sets.
 pub fn parse_create(body: &Map<String, Value>) -> Result<(Preset, Overrides), ApiError> {
-    parse_create_offering(body, &ScenarioSets::default())
+    parse_create_offering(body, None)
 }
 
-/// [`parse_create`] on a server offering `sets` (`serve --scenarios`) to robust studies.
+/// [`parse_create`] on a server offering `sets` (`serve --scenarios`) to robust studies
+/// (`None`: the built-in sets, read only when a robust study names one).
 pub fn parse_create_offering(
     body: &Map<String, Value>,
-    sets: &ScenarioSets,
+    sets: Option<&ScenarioSets>,
 ) -> Result<(Preset, Overrides), ApiError> {
     if let Some(key) = body
         .keys()
@@ -348,7 +350,10 @@ pub fn parse_create_offering(
         })? as usize),
     };
     // Sets by name only: the server never reads a path it is sent.
-    let offered_set = |name: &str| sets.get(name).map(|(set, _)| set.clone());
+    let offered_set = |name: &str| match sets {
+        Some(sets) => sets.get(name).map(|(set, _)| set.clone()),
+        None => jc_study::scenarios::ScenarioSet::builtin(name).and_then(Result::ok),
+    };
     let robust = jc_study::robust::request(
         string("scenarios")?.as_deref(),
         scenario_count,
@@ -356,7 +361,7 @@ pub fn parse_create_offering(
         string("robust")?.as_deref(),
         max_failure,
         jc_study::robust::SetSource::Offered {
-            offered: sets.names(),
+            offered: sets.map_or_else(|| BUILTIN_SETS.to_vec(), ScenarioSets::names),
             get: &offered_set,
         },
     )?;
@@ -441,7 +446,7 @@ pub async fn create(
     State(state): State<Arc<AppState>>,
     JsonObject(body): JsonObject,
 ) -> Result<Response, ApiError> {
-    let (preset, mut overrides) = parse_create_offering(&body, &state.scenario_sets)?;
+    let (preset, mut overrides) = parse_create_offering(&body, Some(&state.scenario_sets))?;
     overrides.flight_options = parse_flight_options(&state.jet_networks, &body)?;
     let executor = parse_executor(&body)?;
     let robot = parse_robot(&state, &body)?;
