@@ -179,17 +179,28 @@ impl RobustSettings {
     }
 }
 
+/// Where a request's `scenarios` is looked up.
+pub enum SetSource<'a> {
+    /// The command line: a built-in set's name or a set file.
+    BuiltinOrFile,
+    /// The API, which never reads a path it is sent: the name of a set the server offers
+    /// (`offered` lists the names for the message; `get` gives the set of a name).
+    Offered {
+        offered: Vec<&'a str>,
+        get: &'a dyn Fn(&str) -> Option<ScenarioSet>,
+    },
+}
+
 /// The robust settings a request asks for (the command line's flags or the API's keys, named
 /// as the API names them): `None` when none is given; `robust` is required with any of the
-/// others. `allow_files`: whether `scenarios` may be a set file (the command line) or only a
-/// built-in set's name (the API, which never reads a path it is sent).
+/// others. `sets` says what `scenarios` may name.
 pub fn request(
     scenarios: Option<&str>,
     scenario_count: Option<usize>,
     scenario_seed: Option<u64>,
     robust: Option<&str>,
     max_failure: Option<f64>,
-    allow_files: bool,
+    sets: SetSource<'_>,
 ) -> Result<Option<RobustSettings>, StudyError> {
     let bad = |field, value: String, reason: String| StudyError::Setting {
         field,
@@ -222,21 +233,23 @@ pub fn request(
         ));
     };
     let source = scenarios.unwrap_or("lab");
-    let set = match ScenarioSet::builtin(source) {
-        Some(set) => set,
-        None if !allow_files => {
-            return Err(bad(
+    let set = match sets {
+        SetSource::BuiltinOrFile => match ScenarioSet::builtin(source) {
+            Some(set) => set,
+            None => ScenarioSet::load(source),
+        }
+        .map_err(|e| bad("scenarios", source.to_string(), e.to_string()))?,
+        SetSource::Offered { offered, get } => get(source).ok_or_else(|| {
+            bad(
                 "scenarios",
                 source.to_string(),
                 format!(
                     "expected the name of a scenario set this server offers ({}), not a path",
-                    crate::scenarios::BUILTIN_SETS.join(", ")
+                    offered.join(", ")
                 ),
-            ));
-        }
-        None => ScenarioSet::load(source),
-    }
-    .map_err(|e| bad("scenarios", source.to_string(), e.to_string()))?;
+            )
+        })?,
+    };
     RobustSettings::new(
         source,
         set,
@@ -270,6 +283,39 @@ impl ScenarioRecord {
             violation: e.outcome.violation,
             failure_reason: e.outcome.failure_reason.clone(),
         }
+    }
+}
+
+/// The spread of a robust evaluation's scenarios, as the dashboard's whiskers draw it: per
+/// objective the smallest and largest value over the scenarios that flew, and how many failed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ScenarioRange {
+    pub flown: usize,
+    pub failed: usize,
+    /// `[min, max]` of MSE_total (m²) over the scenarios that flew; `None` when none flew.
+    pub mse_total_m2: Option<[f64; 2]>,
+    /// `[min, max]` of E (J) over the scenarios that flew; `None` when none flew.
+    pub energy_j: Option<[f64; 2]>,
+}
+
+impl ScenarioRange {
+    /// The range of `scenarios`; `None` for a single flight (no scenarios).
+    pub fn of(scenarios: &[ScenarioRecord]) -> Option<Self> {
+        if scenarios.is_empty() {
+            return None;
+        }
+        let flown: Vec<[f64; 2]> = scenarios.iter().filter_map(|s| s.objectives).collect();
+        let span = |k: usize| -> Option<[f64; 2]> {
+            let mut values = flown.iter().map(|o| o[k]);
+            let first = values.next()?;
+            Some(values.fold([first, first], |[lo, hi], v| [lo.min(v), hi.max(v)]))
+        };
+        Some(Self {
+            flown: flown.len(),
+            failed: scenarios.len() - flown.len(),
+            mse_total_m2: span(0),
+            energy_j: span(1),
+        })
     }
 }
 
@@ -370,5 +416,16 @@ mod tests {
         let (o, v, _) = reduce(Statistic::Mean, 1.0, &none);
         assert_eq!(o, None);
         assert!((v - 0.2).abs() < 1e-12, "{v}");
+        // The whiskers' range: over the scenarios that flew only.
+        let range = ScenarioRange::of(&mixed).unwrap();
+        assert_eq!((range.flown, range.failed), (2, 2));
+        assert_eq!(range.mse_total_m2, Some([1.0, 2.0]));
+        assert_eq!(range.energy_j, Some([10.0, 20.0]));
+        let range = ScenarioRange::of(&all).unwrap();
+        assert_eq!(range.mse_total_m2, Some([1.0, 6.0]));
+        assert_eq!(range.energy_j, Some([10.0, 40.0]));
+        let range = ScenarioRange::of(&none).unwrap();
+        assert_eq!((range.flown, range.failed, range.energy_j), (0, 2, None));
+        assert_eq!(ScenarioRange::of(&[]), None);
     }
 }
