@@ -279,6 +279,9 @@ impl Manager {
             store.set_state(id, StudyState::Stopped, None)?;
         } else if let Some(worker) = inner.running.get_mut(&id) {
             store.request_stop(id)?;
+            // Also through the worker's own flag: a run that has not reached its start yet
+            // clears the stored request when it marks itself running.
+            worker.interrupt.store(true, Ordering::SeqCst);
             worker.user_stop = true;
             // A stopped study goes past the gate (to stop at its next boundary).
             self.gate_moved.notify_all();
