@@ -100,6 +100,16 @@ pub(crate) struct Structure {
     /// per entry (position in `a_eq.nzval`, index of its variable in z).
     pub dynamics_rowptr: Vec<Vec<u32>>,
     pub dynamics: Vec<Vec<(u32, u32)>>,
+    /// Per stage, the entries of −A_k grouped by column of x_k (each column's entries in their
+    /// order in `a`), for the adjoint: per column its start (nx + 1), and per entry (position in
+    /// `a_eq.nzval`, index in y of its row of x_{k+1}).
+    pub adjoint_colptr: Vec<Vec<u32>>,
+    pub adjoint: Vec<Vec<(u32, u32)>>,
+    /// The entries of −B_k of every stage grouped by input component (each component's entries
+    /// stage by stage, within a stage in their order in `b`), for the reduced gradient: per
+    /// component its start (nu + 1), and per entry (position in `a_eq.nzval`, index in y).
+    pub inputs_colptr: Vec<u32>,
+    pub inputs: Vec<(u32, u32)>,
     /// Position of the +1 of state s of x_k in row block k, at k·nx + s.
     pub ident: Vec<u32>,
     /// Per knot: cost entries within x_k (row ≤ col, local).
@@ -238,6 +248,34 @@ impl Structure {
             );
         }
 
+        // The same entries by column, for the adjoint's sums (each kept in a register).
+        let group = |keys: Vec<(u32, (u32, u32))>, cols: usize| {
+            let mut by_col: Vec<_> = keys.into_iter().enumerate().collect();
+            by_col.sort_by_key(|&(order, (col, _))| (col, order));
+            let mut colptr = vec![0u32; cols + 1];
+            for (_, (col, _)) in &by_col {
+                colptr[*col as usize + 1] += 1;
+            }
+            for c in 0..cols {
+                colptr[c + 1] += colptr[c];
+            }
+            let entries: Vec<(u32, u32)> = by_col.into_iter().map(|(_, (_, e))| e).collect();
+            (colptr, entries)
+        };
+        let y_of = |k: usize, e: &Entry| ((k + 1) * nx) as u32 + e.row;
+        let (adjoint_colptr, adjoint): (Vec<_>, Vec<_>) = (0..stages)
+            .map(|k| {
+                let keys = a[k].iter().map(|e| (e.col, (e.pos, y_of(k, e))));
+                group(keys.collect(), nx)
+            })
+            .unzip();
+        let (inputs_colptr, inputs) = group(
+            (0..stages)
+                .flat_map(|k| b[k].iter().map(move |e| (e.col, (e.pos, y_of(k, e)))))
+                .collect(),
+            nu,
+        );
+
         let p = &problem.p_upper;
         let mut q = vec![Vec::new(); stages + 1];
         let mut input_pairs = Vec::new();
@@ -290,6 +328,10 @@ impl Structure {
             b,
             dynamics_rowptr,
             dynamics,
+            adjoint_colptr,
+            adjoint,
+            inputs_colptr,
+            inputs,
             ident,
             q,
             r,

@@ -6,28 +6,39 @@ use super::layout::Structure;
 use crate::qp::{QpError, QpProblem};
 
 /// Fills the states of `z` from x_0 = b_0 and x_{k+1} = c_k + A_k x_k + B_k u (−A, −B stored),
-/// with the inputs already in `z`.
+/// with the inputs already in `z`: row by row of x_{k+1}, its sum in a register, the terms in
+/// their order in `a` and then `b` (`Structure::dynamics`).
 pub(super) fn simulate(s: &Structure, problem: &QpProblem, z: &mut [f64]) {
-    let (nx, sv) = (s.nx, s.sv);
+    let nx = s.nx;
     let a_nz = &problem.a_eq.nzval;
     let b = &problem.b_eq;
+    // The terms are read without bounds checks: their positions are in A_eq's pattern and their
+    // variables in z (`Structure::recognise`).
+    assert!(a_nz.len() == s.a_entries() && z.len() == s.n && b.len() == s.m);
     z[..nx].copy_from_slice(&b[..nx]);
     for k in 0..s.stages {
-        let (now, next) = z.split_at_mut((k + 1) * nx);
-        let (next_x, inputs) = next.split_at_mut(sv - (k + 1) * nx);
-        let next_x = &mut next_x[..nx];
-        next_x.copy_from_slice(&b[(k + 1) * nx..(k + 2) * nx]);
-        for e in &s.a[k] {
-            next_x[e.row as usize] -= a_nz[e.pos as usize] * now[k * nx + e.col as usize];
-        }
-        for e in &s.b[k] {
-            next_x[e.row as usize] -= a_nz[e.pos as usize] * inputs[e.col as usize];
+        let (rowptr, terms) = (&s.dynamics_rowptr[k], &s.dynamics[k]);
+        for r in 0..nx {
+            let mut acc = b[(k + 1) * nx + r];
+            for &(pos, v) in &terms[rowptr[r] as usize..rowptr[r + 1] as usize] {
+                // SAFETY: pos < a_nz.len() and v < z.len() (asserted above, with `recognise`).
+                let (a, x) = unsafe {
+                    (
+                        *a_nz.get_unchecked(pos as usize),
+                        *z.get_unchecked(v as usize),
+                    )
+                };
+                acc -= a * x;
+            }
+            z[(k + 1) * nx + r] = acc;
         }
     }
 }
 
 /// Costates from the states' stationarity, backwards (y_k = −∇_{x_k} f − (−A_k)ᵀ y_{k+1}), and
-/// the reduced gradient of every input: mu = ∇_u f + (−B)ᵀ y.
+/// the reduced gradient of every input: mu = ∇_u f + (−B)ᵀ y. Each entry's sum is kept in a
+/// register, its terms in their order in `a` (`Structure::adjoint`) and, for mu, stage by stage
+/// in their order in `b` (`Structure::inputs`).
 pub(super) fn adjoint(
     s: &Structure,
     problem: &QpProblem,
@@ -38,24 +49,44 @@ pub(super) fn adjoint(
     let (nx, sv) = (s.nx, s.sv);
     let a_nz = &problem.a_eq.nzval;
     let big_n = s.stages;
+    // The terms are read without bounds checks: their positions are in A_eq's pattern and their
+    // costates in y (rows of x_1 … x_N, `Structure::recognise`).
+    assert!(a_nz.len() == s.a_entries() && grad.len() == s.n);
+    assert!(y.len() == s.m && s.m == (big_n + 1) * nx && mu.len() == s.nu);
     for r in 0..nx {
         y[big_n * nx + r] = -grad[big_n * nx + r];
     }
     for k in (0..big_n).rev() {
-        let (now, next) = y.split_at_mut((k + 1) * nx);
-        let now = &mut now[k * nx..];
-        for r in 0..nx {
-            now[r] = -grad[k * nx + r];
-        }
-        for e in &s.a[k] {
-            now[e.col as usize] -= a_nz[e.pos as usize] * next[e.row as usize];
+        let (colptr, terms) = (&s.adjoint_colptr[k], &s.adjoint[k]);
+        for c in 0..nx {
+            let mut acc = -grad[k * nx + c];
+            for &(pos, at) in &terms[colptr[c] as usize..colptr[c + 1] as usize] {
+                // SAFETY: pos < a_nz.len() and at < y.len() (asserted above, with `recognise`).
+                let (a, v) = unsafe {
+                    (
+                        *a_nz.get_unchecked(pos as usize),
+                        *y.get_unchecked(at as usize),
+                    )
+                };
+                acc -= a * v;
+            }
+            y[k * nx + c] = acc;
         }
     }
-    mu.copy_from_slice(&grad[sv..]);
-    for k in 0..big_n {
-        for e in &s.b[k] {
-            mu[e.col as usize] += a_nz[e.pos as usize] * y[(k + 1) * nx + e.row as usize];
+    let (colptr, terms) = (&s.inputs_colptr, &s.inputs);
+    for (u, out) in mu.iter_mut().enumerate() {
+        let mut acc = grad[sv + u];
+        for &(pos, at) in &terms[colptr[u] as usize..colptr[u + 1] as usize] {
+            // SAFETY: as above.
+            let (a, v) = unsafe {
+                (
+                    *a_nz.get_unchecked(pos as usize),
+                    *y.get_unchecked(at as usize),
+                )
+            };
+            acc += a * v;
         }
+        *out = acc;
     }
 }
 
