@@ -188,7 +188,7 @@ impl Setup {
             self.zbar[sv + u] = if self.fixed[u] { self.value[u] } else { 0.0 };
         }
         simulate(s, problem, &mut self.zbar);
-        gradient(problem, &self.zbar, &mut self.grad);
+        gradient(s, problem, &self.zbar, &mut self.grad);
         self.values_ns += started.elapsed().as_nanos() as u64;
         self.kernel
             .solve(
@@ -204,7 +204,7 @@ impl Setup {
         for ((z, zb), d) in self.z.iter_mut().zip(&self.zbar).zip(&self.delta) {
             *z = zb + d;
         }
-        gradient(problem, &self.z, &mut self.grad);
+        gradient(s, problem, &self.z, &mut self.grad);
         adjoint(s, problem, &self.grad, &mut self.y, &mut self.mu);
         self.values_ns += started.elapsed().as_nanos() as u64;
         Ok(())

@@ -90,10 +90,38 @@ pub(super) fn adjoint(
     }
 }
 
-/// grad = P z + q.
-pub(super) fn gradient(problem: &QpProblem, z: &[f64], grad: &mut [f64]) {
+/// grad = P z + q, with P's upper triangle traversed as `CscMatrix::sym_upper_mul_add` does
+/// (column by column, each column's entries in order: P_rc z_c into grad_r, and P_rc z_r into
+/// grad_c when r ≠ c), so every entry receives the same additions in the same order. Column c
+/// is the last to add into grad_c before later columns' entries of row c do, so grad_c is
+/// summed in a register over its column; P's pattern is read without bounds checks.
+pub(super) fn gradient(s: &Structure, problem: &QpProblem, z: &[f64], grad: &mut [f64]) {
+    let p = &problem.p_upper;
+    let n = s.n;
+    // The pattern is the one `QpProblem::validate` accepted when the structure was recognised
+    // (`Structure::matches`): columns in order within nzval, rows below n.
+    assert!(p.ncols == n && z.len() == n && grad.len() == n && p.colptr.len() == n + 1);
+    assert!(p.colptr[n] == p.nzval.len() && p.rowval.len() == p.nzval.len());
     grad.copy_from_slice(&problem.q);
-    problem.p_upper.sym_upper_mul_add(z, grad);
+    for c in 0..n {
+        let zc = z[c];
+        let mut acc = grad[c];
+        for k in p.colptr[c]..p.colptr[c + 1] {
+            // SAFETY: k < nzval.len() = rowval.len() (colptr is non-decreasing up to
+            // colptr[n] = nzval.len()) and r < n = z.len() = grad.len() (validated pattern).
+            unsafe {
+                let r = *p.rowval.get_unchecked(k);
+                let v = *p.nzval.get_unchecked(k);
+                if r == c {
+                    acc += v * zc;
+                } else {
+                    *grad.get_unchecked_mut(r) += v * zc;
+                    acc += v * *z.get_unchecked(r);
+                }
+            }
+        }
+        grad[c] = acc;
+    }
 }
 
 /// ½ zᵀPz + qᵀz = ½ zᵀ(grad + q) with grad = Pz + q.
@@ -140,7 +168,9 @@ pub(super) fn validate_values(problem: &QpProblem) -> Result<(), QpError> {
         ("q", &problem.q),
         ("b_eq", &problem.b_eq),
     ] {
-        if let Some(index) = v.iter().position(|x| !x.is_finite()) {
+        if !all_finite(v)
+            && let Some(index) = v.iter().position(|x| !x.is_finite())
+        {
             return Err(QpError::NonFinite {
                 field,
                 index,
@@ -148,13 +178,56 @@ pub(super) fn validate_values(problem: &QpProblem) -> Result<(), QpError> {
             });
         }
     }
-    problem.validate_bounds()
+    if bounds_in_order(&problem.lo, &problem.hi) {
+        Ok(())
+    } else {
+        // Some bound is wrong: the problem's own check names it.
+        problem.validate_bounds()
+    }
+}
+
+/// True when every value is finite, found without a branch per value: x · 0 is ±0 for a finite
+/// x and NaN otherwise, and four lanes of such sums stay 0 only if all are (the first non-finite
+/// value is then looked up by the caller).
+fn all_finite(v: &[f64]) -> bool {
+    let mut acc = [0.0f64; 4];
+    let mut chunks = v.chunks_exact(4);
+    for c in &mut chunks {
+        for l in 0..4 {
+            acc[l] += c[l] * 0.0;
+        }
+    }
+    for (l, x) in chunks.remainder().iter().enumerate() {
+        acc[l] += x * 0.0;
+    }
+    acc.iter().all(|a| *a == 0.0)
+}
+
+/// True when `QpProblem::validate_bounds` would pass (lo not NaN or +∞, hi not NaN or −∞,
+/// lo ≤ hi), found without a branch per bound.
+fn bounds_in_order(lo: &[f64], hi: &[f64]) -> bool {
+    lo.iter().zip(hi).fold(true, |ok, (&l, &h)| {
+        ok & (l <= h) & (l != f64::INFINITY) & (h != f64::NEG_INFINITY)
+    })
 }
 
 /// Checks the values the structure relies on: unit identities and free states.
 pub(super) fn check_values(s: &Structure, problem: &QpProblem) -> Result<(), QpError> {
+    let a_nz = &problem.a_eq.nzval;
+    // Branch-free scans first; the loops below name the first offending value.
+    let ones = s
+        .ident
+        .iter()
+        .fold(true, |ok, &pos| ok & (a_nz[pos as usize] == 1.0));
+    let (lo, hi) = (&problem.lo[..s.sv], &problem.hi[..s.sv]);
+    let free = lo.iter().zip(hi).fold(true, |ok, (&l, &h)| {
+        ok & (l == f64::NEG_INFINITY) & (h == f64::INFINITY)
+    });
+    if ones && free {
+        return Ok(());
+    }
     for (c, &pos) in s.ident.iter().enumerate() {
-        let v = problem.a_eq.nzval[pos as usize];
+        let v = a_nz[pos as usize];
         if v != 1.0 {
             return Err(QpError::Structure {
                 field: "a_eq",
