@@ -505,14 +505,7 @@ impl Kernel {
             let mm = &mut self.mm[..ldy * ldy];
             let mv = &mut self.mv[..ldy];
             map.transpose_times::<AVX>(xt, mm);
-            for a in 0..ny {
-                let terms = map.colptr[a] as usize..map.colptr[a + 1] as usize;
-                let mut acc = 0.0;
-                for (&t, &r) in map.values[terms.clone()].iter().zip(&map.rows[terms]) {
-                    acc += t * pv1[r as usize];
-                }
-                mv[a] = acc;
-            }
+            map.transpose_times_vec(pv1, mv);
 
             // Stage cost: x_i's own block, the inputs decided here and their couplings.
             add_stage_cost(&sym.cost_at[i], p_nz, mm);
@@ -1162,11 +1155,24 @@ fn eliminate<const AVX: bool>(
     } = out;
     let m = ny - n;
     let ld = pad4(n);
+    // The Cholesky step, KT's copy of the eliminated columns and kk read and write without a
+    // bounds check per access: every index below lies in its slice by these.
+    assert!(ny <= ldm && mm.len() >= ldm * ny && mv.len() >= ny);
+    assert!(chol.len() >= m * m && inv_diag.len() >= m && kk.len() >= m && kt.len() >= m * ld);
+    macro_rules! at {
+        ($a:expr, $i:expr) => {{
+            let i: usize = $i;
+            debug_assert!(i < $a.len());
+            // SAFETY: i < len (the assertions above).
+            unsafe { *$a.get_unchecked(i) }
+        }};
+    }
     // Cholesky of the eliminated block (lower, column-major m × m), reciprocal pivots in `w`.
     for j in 0..m {
-        let mut d = mm[(n + j) * ldm + n + j];
+        let mut d = at!(mm, (n + j) * ldm + n + j);
         for k in 0..j {
-            d -= chol[k * m + j] * chol[k * m + j];
+            let c = at!(chol, k * m + j);
+            d -= c * c;
         }
         if !(d > 0.0 && d.is_finite()) {
             return Err(KernelFailure::NotPositiveDefinite);
@@ -1176,23 +1182,24 @@ fn eliminate<const AVX: bool>(
         chol[j * m + j] = ljj;
         inv_diag[j] = inv;
         for i in j + 1..m {
-            let mut v = mm[(n + j) * ldm + n + i];
+            let mut v = at!(mm, (n + j) * ldm + n + i);
             for k in 0..j {
-                v -= chol[k * m + i] * chol[k * m + j];
+                v -= at!(chol, k * m + i) * at!(chol, k * m + j);
             }
-            chol[j * m + i] = v * inv;
+            // SAFETY: j·m + i < m·m ≤ chol.len() (asserted above).
+            unsafe { *chol.get_unchecked_mut(j * m + i) = v * inv };
         }
     }
     for j in 0..m {
         let (done, rest) = kt.split_at_mut(j * ld);
         let col = &mut rest[..ld];
         for (c, v) in col[..n].iter_mut().enumerate() {
-            *v = mm[c * ldm + n + j];
+            *v = at!(mm, c * ldm + n + j);
         }
         col[n..].fill(0.0);
         terms.clear();
         for k in 0..j {
-            terms.push((-chol[k * m + j], k as u32));
+            terms.push((-at!(chol, k * m + j), k as u32));
         }
         combine4::<AVX, true>(col, terms, done, ld, 0);
         let inv = inv_diag[j];
@@ -1203,7 +1210,7 @@ fn eliminate<const AVX: bool>(
     for j in 0..m {
         let mut v = mv[n + j];
         for k in 0..j {
-            v -= chol[k * m + j] * kk[k];
+            v -= at!(chol, k * m + j) * at!(kk, k);
         }
         kk[j] = v * inv_diag[j];
     }

@@ -42,6 +42,8 @@ pub(super) struct StageMap {
     source: Vec<(u32, u32)>,
     /// The entries' values of the current solve ([`StageMap::set_values`]).
     pub values: Vec<f64>,
+    /// One past the largest position in `source` (the length `a_eq.nzval` must at least have).
+    source_end: usize,
     /// row · ld1 (into P of stage k+1) and row · ldy (into Xᵀ) per entry.
     off_p: Vec<u32>,
     off_xt: Vec<u32>,
@@ -73,6 +75,7 @@ impl StageMap {
             runs: Vec::with_capacity(cols),
             needed: Vec::with_capacity(cols.div_ceil(4)),
             needed_rows: Vec::with_capacity(cols.div_ceil(4)),
+            source_end: 0,
             n1: 0,
             ny: 0,
         }
@@ -89,6 +92,7 @@ impl StageMap {
         self.runs.clear();
         self.needed.clear();
         self.needed_rows.clear();
+        self.source_end = 0;
     }
 
     /// Starts the next column.
@@ -102,6 +106,7 @@ impl StageMap {
             self.values.push(1.0);
         } else {
             self.source.push((self.rows.len() as u32, source));
+            self.source_end = self.source_end.max(source as usize + 1);
             self.values.push(0.0);
         }
         self.rows.push(row);
@@ -173,8 +178,39 @@ impl StageMap {
 
     /// The entries' values from the problem's A_eq values (stored negated) for this solve.
     pub fn set_values(&mut self, a_nz: &[f64]) {
+        assert!(
+            a_nz.len() >= self.source_end,
+            "A_eq values shorter than the map's pattern"
+        );
         for &(entry, src) in &self.source {
-            self.values[entry as usize] = -a_nz[src as usize];
+            // SAFETY: every entry was pushed with its value (entry < values.len()), and every
+            // source position is below source_end ≤ a_nz.len() (asserted above).
+            unsafe {
+                *self.values.get_unchecked_mut(entry as usize) = -*a_nz.get_unchecked(src as usize);
+            }
+        }
+    }
+
+    /// m = Tᵀ p1 over the ny columns (p1: the linear term of stage k+1, at least n1 values),
+    /// each entry one sum over its column's terms in order.
+    #[inline(always)]
+    pub fn transpose_times_vec(&self, p1: &[f64], m: &mut [f64]) {
+        assert!(p1.len() >= self.n1 && m.len() >= self.ny && self.colptr.len() == self.ny + 1);
+        for (a, out) in m[..self.ny].iter_mut().enumerate() {
+            // SAFETY: a + 1 < colptr.len() (asserted above), the column's terms lie in rows and
+            // values (`finish`), and every row is below n1 ≤ p1.len() (`finish`'s assertion).
+            unsafe {
+                let (t0, t1) = (
+                    *self.colptr.get_unchecked(a) as usize,
+                    *self.colptr.get_unchecked(a + 1) as usize,
+                );
+                let mut acc = 0.0;
+                for t in t0..t1 {
+                    let r = *self.rows.get_unchecked(t) as usize;
+                    acc += *self.values.get_unchecked(t) * *p1.get_unchecked(r);
+                }
+                *out = acc;
+            }
         }
     }
 
