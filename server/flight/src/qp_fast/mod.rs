@@ -336,7 +336,7 @@ impl QpSolver for FastQp {
         profile.factor_ns = k.factor_ns;
         profile.sweep_ns = k.sweep_ns;
         profile.values_ns = setup.values_ns;
-        let ok = status == QpStatus::Solved && setup.z.iter().all(|v| v.is_finite());
+        let ok = status == QpStatus::Solved && values::all_finite(&setup.z);
         let status = if ok { status } else { QpStatus::Failed };
         let termination = match (ok, solves >= self.settings.max_iterations) {
             (true, _) => QpTermination::Optimal,

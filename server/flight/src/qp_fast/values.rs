@@ -189,7 +189,7 @@ pub(super) fn validate_values(problem: &QpProblem) -> Result<(), QpError> {
 /// True when every value is finite, found without a branch per value: x · 0 is ±0 for a finite
 /// x and NaN otherwise, and four lanes of such sums stay 0 only if all are (the first non-finite
 /// value is then looked up by the caller).
-fn all_finite(v: &[f64]) -> bool {
+pub(super) fn all_finite(v: &[f64]) -> bool {
     let mut acc = [0.0f64; 4];
     let mut chunks = v.chunks_exact(4);
     for c in &mut chunks {
