@@ -6,28 +6,39 @@ use super::layout::Structure;
 use crate::qp::{QpError, QpProblem};
 
 /// Fills the states of `z` from x_0 = b_0 and x_{k+1} = c_k + A_k x_k + B_k u (−A, −B stored),
-/// with the inputs already in `z`.
+/// with the inputs already in `z`: row by row of x_{k+1}, its sum in a register, the terms in
+/// their order in `a` and then `b` (`Structure::dynamics`).
 pub(super) fn simulate(s: &Structure, problem: &QpProblem, z: &mut [f64]) {
-    let (nx, sv) = (s.nx, s.sv);
+    let nx = s.nx;
     let a_nz = &problem.a_eq.nzval;
     let b = &problem.b_eq;
+    // The terms are read without bounds checks: their positions are in A_eq's pattern and their
+    // variables in z (`Structure::recognise`).
+    assert!(a_nz.len() == s.a_entries() && z.len() == s.n && b.len() == s.m);
     z[..nx].copy_from_slice(&b[..nx]);
     for k in 0..s.stages {
-        let (now, next) = z.split_at_mut((k + 1) * nx);
-        let (next_x, inputs) = next.split_at_mut(sv - (k + 1) * nx);
-        let next_x = &mut next_x[..nx];
-        next_x.copy_from_slice(&b[(k + 1) * nx..(k + 2) * nx]);
-        for e in &s.a[k] {
-            next_x[e.row as usize] -= a_nz[e.pos as usize] * now[k * nx + e.col as usize];
-        }
-        for e in &s.b[k] {
-            next_x[e.row as usize] -= a_nz[e.pos as usize] * inputs[e.col as usize];
+        let (rowptr, terms) = (&s.dynamics_rowptr[k], &s.dynamics[k]);
+        for r in 0..nx {
+            let mut acc = b[(k + 1) * nx + r];
+            for &(pos, v) in &terms[rowptr[r] as usize..rowptr[r + 1] as usize] {
+                // SAFETY: pos < a_nz.len() and v < z.len() (asserted above, with `recognise`).
+                let (a, x) = unsafe {
+                    (
+                        *a_nz.get_unchecked(pos as usize),
+                        *z.get_unchecked(v as usize),
+                    )
+                };
+                acc -= a * x;
+            }
+            z[(k + 1) * nx + r] = acc;
         }
     }
 }
 
 /// Costates from the states' stationarity, backwards (y_k = −∇_{x_k} f − (−A_k)ᵀ y_{k+1}), and
-/// the reduced gradient of every input: mu = ∇_u f + (−B)ᵀ y.
+/// the reduced gradient of every input: mu = ∇_u f + (−B)ᵀ y. Each entry's sum is kept in a
+/// register, its terms in their order in `a` (`Structure::adjoint`) and, for mu, stage by stage
+/// in their order in `b` (`Structure::inputs`).
 pub(super) fn adjoint(
     s: &Structure,
     problem: &QpProblem,
@@ -38,31 +49,79 @@ pub(super) fn adjoint(
     let (nx, sv) = (s.nx, s.sv);
     let a_nz = &problem.a_eq.nzval;
     let big_n = s.stages;
+    // The terms are read without bounds checks: their positions are in A_eq's pattern and their
+    // costates in y (rows of x_1 … x_N, `Structure::recognise`).
+    assert!(a_nz.len() == s.a_entries() && grad.len() == s.n);
+    assert!(y.len() == s.m && s.m == (big_n + 1) * nx && mu.len() == s.nu);
     for r in 0..nx {
         y[big_n * nx + r] = -grad[big_n * nx + r];
     }
     for k in (0..big_n).rev() {
-        let (now, next) = y.split_at_mut((k + 1) * nx);
-        let now = &mut now[k * nx..];
-        for r in 0..nx {
-            now[r] = -grad[k * nx + r];
-        }
-        for e in &s.a[k] {
-            now[e.col as usize] -= a_nz[e.pos as usize] * next[e.row as usize];
+        let (colptr, terms) = (&s.adjoint_colptr[k], &s.adjoint[k]);
+        for c in 0..nx {
+            let mut acc = -grad[k * nx + c];
+            for &(pos, at) in &terms[colptr[c] as usize..colptr[c + 1] as usize] {
+                // SAFETY: pos < a_nz.len() and at < y.len() (asserted above, with `recognise`).
+                let (a, v) = unsafe {
+                    (
+                        *a_nz.get_unchecked(pos as usize),
+                        *y.get_unchecked(at as usize),
+                    )
+                };
+                acc -= a * v;
+            }
+            y[k * nx + c] = acc;
         }
     }
-    mu.copy_from_slice(&grad[sv..]);
-    for k in 0..big_n {
-        for e in &s.b[k] {
-            mu[e.col as usize] += a_nz[e.pos as usize] * y[(k + 1) * nx + e.row as usize];
+    let (colptr, terms) = (&s.inputs_colptr, &s.inputs);
+    for (u, out) in mu.iter_mut().enumerate() {
+        let mut acc = grad[sv + u];
+        for &(pos, at) in &terms[colptr[u] as usize..colptr[u + 1] as usize] {
+            // SAFETY: as above.
+            let (a, v) = unsafe {
+                (
+                    *a_nz.get_unchecked(pos as usize),
+                    *y.get_unchecked(at as usize),
+                )
+            };
+            acc += a * v;
         }
+        *out = acc;
     }
 }
 
-/// grad = P z + q.
-pub(super) fn gradient(problem: &QpProblem, z: &[f64], grad: &mut [f64]) {
+/// grad = P z + q, with P's upper triangle traversed as `CscMatrix::sym_upper_mul_add` does
+/// (column by column, each column's entries in order: P_rc z_c into grad_r, and P_rc z_r into
+/// grad_c when r ≠ c), so every entry receives the same additions in the same order. Column c
+/// is the last to add into grad_c before later columns' entries of row c do, so grad_c is
+/// summed in a register over its column; P's pattern is read without bounds checks.
+pub(super) fn gradient(s: &Structure, problem: &QpProblem, z: &[f64], grad: &mut [f64]) {
+    let p = &problem.p_upper;
+    let n = s.n;
+    // The pattern is the one `QpProblem::validate` accepted when the structure was recognised
+    // (`Structure::matches`): columns in order within nzval, rows below n.
+    assert!(p.ncols == n && z.len() == n && grad.len() == n && p.colptr.len() == n + 1);
+    assert!(p.colptr[n] == p.nzval.len() && p.rowval.len() == p.nzval.len());
     grad.copy_from_slice(&problem.q);
-    problem.p_upper.sym_upper_mul_add(z, grad);
+    for c in 0..n {
+        let zc = z[c];
+        let mut acc = grad[c];
+        for k in p.colptr[c]..p.colptr[c + 1] {
+            // SAFETY: k < nzval.len() = rowval.len() (colptr is non-decreasing up to
+            // colptr[n] = nzval.len()) and r < n = z.len() = grad.len() (validated pattern).
+            unsafe {
+                let r = *p.rowval.get_unchecked(k);
+                let v = *p.nzval.get_unchecked(k);
+                if r == c {
+                    acc += v * zc;
+                } else {
+                    *grad.get_unchecked_mut(r) += v * zc;
+                    acc += v * *z.get_unchecked(r);
+                }
+            }
+        }
+        grad[c] = acc;
+    }
 }
 
 /// ½ zᵀPz + qᵀz = ½ zᵀ(grad + q) with grad = Pz + q.
@@ -109,7 +168,9 @@ pub(super) fn validate_values(problem: &QpProblem) -> Result<(), QpError> {
         ("q", &problem.q),
         ("b_eq", &problem.b_eq),
     ] {
-        if let Some(index) = v.iter().position(|x| !x.is_finite()) {
+        if !all_finite(v)
+            && let Some(index) = v.iter().position(|x| !x.is_finite())
+        {
             return Err(QpError::NonFinite {
                 field,
                 index,
@@ -117,13 +178,56 @@ pub(super) fn validate_values(problem: &QpProblem) -> Result<(), QpError> {
             });
         }
     }
-    problem.validate_bounds()
+    if bounds_in_order(&problem.lo, &problem.hi) {
+        Ok(())
+    } else {
+        // Some bound is wrong: the problem's own check names it.
+        problem.validate_bounds()
+    }
+}
+
+/// True when every value is finite, found without a branch per value: x · 0 is ±0 for a finite
+/// x and NaN otherwise, and four lanes of such sums stay 0 only if all are (the first non-finite
+/// value is then looked up by the caller).
+pub(super) fn all_finite(v: &[f64]) -> bool {
+    let mut acc = [0.0f64; 4];
+    let mut chunks = v.chunks_exact(4);
+    for c in &mut chunks {
+        for l in 0..4 {
+            acc[l] += c[l] * 0.0;
+        }
+    }
+    for (l, x) in chunks.remainder().iter().enumerate() {
+        acc[l] += x * 0.0;
+    }
+    acc.iter().all(|a| *a == 0.0)
+}
+
+/// True when `QpProblem::validate_bounds` would pass (lo not NaN or +∞, hi not NaN or −∞,
+/// lo ≤ hi), found without a branch per bound.
+fn bounds_in_order(lo: &[f64], hi: &[f64]) -> bool {
+    lo.iter().zip(hi).fold(true, |ok, (&l, &h)| {
+        ok & (l <= h) & (l != f64::INFINITY) & (h != f64::NEG_INFINITY)
+    })
 }
 
 /// Checks the values the structure relies on: unit identities and free states.
 pub(super) fn check_values(s: &Structure, problem: &QpProblem) -> Result<(), QpError> {
+    let a_nz = &problem.a_eq.nzval;
+    // Branch-free scans first; the loops below name the first offending value.
+    let ones = s
+        .ident
+        .iter()
+        .fold(true, |ok, &pos| ok & (a_nz[pos as usize] == 1.0));
+    let (lo, hi) = (&problem.lo[..s.sv], &problem.hi[..s.sv]);
+    let free = lo.iter().zip(hi).fold(true, |ok, (&l, &h)| {
+        ok & (l == f64::NEG_INFINITY) & (h == f64::INFINITY)
+    });
+    if ones && free {
+        return Ok(());
+    }
     for (c, &pos) in s.ident.iter().enumerate() {
-        let v = problem.a_eq.nzval[pos as usize];
+        let v = a_nz[pos as usize];
         if v != 1.0 {
             return Err(QpError::Structure {
                 field: "a_eq",
