@@ -8,13 +8,21 @@ use std::path::Path;
 
 use jc_design::Workbench;
 use jc_store::{EvaluationRow, Store};
-use jc_study::robust::request;
+use jc_study::robust::{SetSource, request};
 use jc_study::{FlightEvaluator, Overrides, Preset, StudyConfig};
 
 use crate::study_pruning::{assert_same_selection, new_study, run};
 
 fn config(statistic: &str, seed: u64, pruning: bool) -> StudyConfig {
-    let robust = request(Some("lab"), Some(3), Some(1), Some(statistic), None, false).unwrap();
+    let robust = request(
+        Some("lab"),
+        Some(3),
+        Some(1),
+        Some(statistic),
+        None,
+        SetSource::BuiltinOrFile,
+    )
+    .unwrap();
     StudyConfig::from_preset(
         Preset::Paper50,
         &Overrides {
