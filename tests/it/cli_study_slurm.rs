@@ -797,7 +797,8 @@ fn a_robust_study_on_slurm_interrupted_and_resumed_equals_the_local_one() {
     let dir = tempfile::tempdir().unwrap();
     let local_db = dir.path().join("local.db").display().to_string();
     let started = Instant::now();
-    cli.ok(robust_args(&local_db, &[]));
+    // Slurm studies fly every evaluation in full: compare with the same locally.
+    cli.ok(robust_args(&local_db, &["--no-pruning"]));
     eprintln!(
         "local robust study: {:.1} s",
         started.elapsed().as_secs_f64()
