@@ -13,7 +13,7 @@ import { mkdirSync, mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 
-import { CHROMIUM, CHROMIUM_ARGS, checks, chromium, repo, startServer, stopServer } from './harness.mjs';
+import { CHROMIUM, CHROMIUM_ARGS, checks, chromium, repo, runChecked, startServer, stopServer } from './harness.mjs';
 
 const ARTIFACTS = join(repo, 'artifacts', 'browser-forms');
 const TOTAL_TIMEOUT_MS = 9 * 60 * 1000;
@@ -202,18 +202,4 @@ async function run() {
   }
 }
 
-const deadline = setTimeout(() => {
-  check('browser test finished in time', false, `${TOTAL_TIMEOUT_MS / 1000} s`);
-  console.log(summary());
-  server?.kill('SIGKILL');
-  process.exit(1);
-}, TOTAL_TIMEOUT_MS);
-
-try {
-  await run();
-} catch (e) {
-  check('browser test ran to the end', false, e.stack ?? String(e));
-}
-clearTimeout(deadline);
-console.log(summary());
-process.exit(success() ? 0 : 1);
+await runChecked(run, { timeoutMs: TOTAL_TIMEOUT_MS, check, summary, success, server: () => server });

@@ -70,3 +70,25 @@ export function stopServer(child) {
     child.kill('SIGINT');
   });
 }
+
+/**
+ * Runs a script's `run` under a deadline, then prints the summary of its checks and exits: 0 only
+ * when every check passed. An exception is a failed check; at the deadline the server that
+ * `server()` returns (if any) is killed and the script fails.
+ */
+export async function runChecked(run, { timeoutMs, check, summary, success, server }) {
+  const deadline = setTimeout(() => {
+    check('browser test finished in time', false, `${timeoutMs / 1000} s`);
+    console.log(summary());
+    server()?.kill('SIGKILL');
+    process.exit(1);
+  }, timeoutMs);
+  try {
+    await run();
+  } catch (e) {
+    check('browser test ran to the end', false, e.stack ?? String(e));
+  }
+  clearTimeout(deadline);
+  console.log(summary());
+  process.exit(success() ? 0 : 1);
+}

@@ -313,7 +313,7 @@ fn a_stored_evaluation_is_stressed_with_its_own_design_weights_and_track() {
     let e = row["evaluation_id"].as_i64().unwrap().to_string();
     let tmp_set = tmp.path().join("zero.toml");
     std::fs::write(&tmp_set, zero_set()).unwrap();
-    let v = json(&Cli::new(BIN).ok(&[
+    let stress_args = [
         "stress",
         "--study",
         "1",
@@ -326,7 +326,8 @@ fn a_stored_evaluation_is_stressed_with_its_own_design_weights_and_track() {
         "--scenario-count",
         "1",
         "--json",
-    ]));
+    ];
+    let v = json(&Cli::new(BIN).ok(stress_args));
     assert!(
         v["design"]
             .as_str()
@@ -379,20 +380,7 @@ fn a_stored_evaluation_is_stressed_with_its_own_design_weights_and_track() {
     drop(store);
     // The same stress again keeps the stored one; a design named on the command line (no
     // study) stores nothing, even beside a database.
-    let again = Cli::new(BIN).run([
-        "stress",
-        "--study",
-        "1",
-        "--evaluation",
-        &e,
-        "--db",
-        db,
-        "--scenarios",
-        tmp_set.to_str().unwrap(),
-        "--scenario-count",
-        "1",
-        "--json",
-    ]);
+    let again = Cli::new(BIN).run(stress_args);
     let told = String::from_utf8_lossy(&again.stderr);
     assert!(again.status.success(), "{told}");
     assert!(told.contains("already stored: stress result"), "{told}");
